@@ -1,0 +1,161 @@
+// drum-segregation contact law; equations, sign conventions and energy names in SchaeferLaw.hpp.
+#include "SchaeferLaw.hpp"
+#include <core/Cell.hpp>
+#include <core/EnergyTracker.hpp>
+#include <core/Scene.hpp>
+#include <core/State.hpp>
+#include <pkg/common/Sphere.hpp>
+#include <cmath>
+
+namespace yade {
+
+YADE_PLUGIN((SchaeferPhys)(Ip2_FrictMat_FrictMat_SchaeferPhys)(Law2_ScGeom_SchaeferPhys_Basic));
+
+SchaeferPhys::~SchaeferPhys() { }
+
+namespace {
+	bool isSphere(const shared_ptr<Body>& b) { return dynamic_cast<const Sphere*>(b->shape.get()) != nullptr; }
+}
+
+void Ip2_FrictMat_FrictMat_SchaeferPhys::go(const shared_ptr<Material>&, const shared_ptr<Material>&, const shared_ptr<Interaction>& I)
+{
+	if (I->phys) return; // no contact history: the physics of a contact never changes
+	const shared_ptr<Body>& b1   = Body::byId(I->getId1(), scene);
+	const shared_ptr<Body>& b2   = Body::byId(I->getId2(), scene);
+	const bool              s1   = isSphere(b1);
+	const bool              s2   = isSphere(b2);
+	auto                    phys = shared_ptr<SchaeferPhys>(new SchaeferPhys());
+	auto                    large = [this](const shared_ptr<Body>& b) { return (b->groupMask & largeMask) != 0 ? 1 : 0; };
+	Real                    m_eff;
+	if (s1 && s2) {
+		const Real m1       = b1->state->mass;
+		const Real m2       = b2->state->mass;
+		m_eff               = m1 * m2 / (m1 + m2);
+		phys->contactClass  = large(b1) + large(b2); // 0 ss, 1 sl, 2 ll
+	} else {
+		const shared_ptr<Body>& sphere = s1 ? b1 : b2;
+		const shared_ptr<Body>& wall   = s1 ? b2 : b1;
+		m_eff                          = sphere->state->mass;
+		phys->contactClass             = 3 + large(sphere); // 3 sw, 4 lw
+		phys->wallKind                 = (wall->groupMask & endWallMask) != 0 ? 2 : 1;
+		phys->wallSide                 = s1 ? 2 : 1;
+	}
+	const Real ln_e = std::log(restitution);
+	phys->kn        = kn;
+	phys->ks        = 0; // no tangential spring
+	phys->massEff   = m_eff;
+	phys->etaN      = -2 * ln_e * std::sqrt(m_eff * kn) / std::sqrt(M_PI * M_PI + ln_e * ln_e);
+	phys->etaT      = etaT;
+	phys->mu        = mu;
+	I->phys         = phys;
+}
+
+const std::array<std::string, Law2_ScGeom_SchaeferPhys_Basic::nEnergies>& Law2_ScGeom_SchaeferPhys_Basic::energyNames()
+{
+	static const std::array<std::string, nEnergies> names
+	        = { "diss_normal_ss", "diss_tangential_ss", "diss_normal_sl", "diss_tangential_sl", "diss_normal_ll",
+		    "diss_tangential_ll", "diss_normal_sw", "diss_tangential_sw", "diss_normal_lw", "diss_tangential_lw",
+		    "work_cyl_small", "work_cyl_large", "work_end_small", "work_end_large", "elastic" };
+	return names;
+}
+
+py::list Law2_ScGeom_SchaeferPhys_Basic::energyNamesPy() const
+{
+	py::list ret;
+	for (const auto& n : energyNames())
+		ret.append(n);
+	return ret;
+}
+
+void Law2_ScGeom_SchaeferPhys_Basic::refreshEnergyIds()
+{
+	EnergyTracker& tracker = *scene->energy;
+	for (int k = 0; k < nEnergies; k++) {
+		const std::string& name = energyNames()[k];
+		const auto         it   = tracker.names.find(name);
+		if (it != tracker.names.end()) {
+			ids[k] = it->second;
+		} else {
+			int id = -1;
+			tracker.findId(name, id, /*reset every step*/ k == idElastic, /*create*/ true);
+			ids[k] = id;
+		}
+	}
+	idsTracker = scene->energy.get();
+}
+
+bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>& ip, Interaction* I)
+{
+	const ScGeom& geom    = *static_cast<ScGeom*>(ig.get());
+	SchaeferPhys& phys    = *static_cast<SchaeferPhys*>(ip.get());
+	const Real    overlap = geom.penetrationDepth;
+	if (overlap < 0) return false; // contact ended: the interaction is erased
+
+	const Body::id_t id1      = I->getId1();
+	const Body::id_t id2      = I->getId2();
+	const State&     st1      = *Body::byId(id1, scene)->state;
+	const State&     st2      = *Body::byId(id2, scene)->state;
+	const Vector3r   shift2   = scene->isPeriodic ? scene->cell->intrShiftPos(I->cellDist) : Vector3r::Zero();
+	const Vector3r   shiftVel = scene->isPeriodic ? scene->cell->intrShiftVel(I->cellDist) : Vector3r::Zero();
+	const Vector3r&  n        = geom.normal;
+	const Vector3r   arm1     = geom.contactPoint - st1.pos;
+	const Vector3r   arm2     = geom.contactPoint - st2.pos - shift2;
+	const Vector3r   u1       = st1.vel + st1.angVel.cross(arm1);
+	const Vector3r   u2       = st2.vel + st2.angVel.cross(arm2) + shiftVel;
+	const Vector3r   u        = u2 - u1;
+	const Real       u_n      = n.dot(u);
+	const Vector3r   u_t      = u - u_n * n;
+	const Real       slip     = u_t.norm();
+
+	const Real f_n = phys.kn * overlap - phys.etaN * u_n; // eq. (1), unclamped
+	Real       f_t = 0;
+	Vector3r   F_t = Vector3r::Zero();
+	if (slip > 0) {
+		f_t = std::min(phys.etaT * slip, phys.mu * std::abs(f_n)); // eqs. (2)/(3)
+		F_t = (-f_t / slip) * u_t;
+	}
+	phys.normalForce = f_n * n;
+	phys.shearForce  = F_t;
+	const Vector3r F = phys.normalForce + F_t; // on body 2
+	addForce(id1, -F, scene);
+	addForce(id2, F, scene);
+	addTorque(id1, arm1.cross(-F), scene);
+	addTorque(id2, arm2.cross(F), scene);
+
+	if (scene->trackEnergy) {
+		long seen;
+#pragma omp atomic read seq_cst
+		seen = idsIter;
+		if (seen != scene->iter || idsTracker != scene->energy.get()) {
+#pragma omp critical(SchaeferLawEnergyIds)
+			{
+				if (idsIter != scene->iter || idsTracker != scene->energy.get()) {
+					refreshEnergyIds();
+#pragma omp atomic write seq_cst
+					idsIter = scene->iter;
+				}
+			}
+		}
+		const Real dt  = scene->dt;
+		const int  cls = phys.contactClass;
+		scene->energy->energies.add(ids[2 * cls], phys.etaN * u_n * u_n * dt);
+		scene->energy->energies.add(ids[2 * cls + 1], f_t * slip * dt);
+		scene->energy->energies.add(ids[idElastic], 0.5 * phys.kn * overlap * overlap);
+		if (phys.wallSide != 0) {
+			// force on the sphere and the wall's velocity at the contact point
+			const Vector3r F_sphere = phys.wallSide == 1 ? F : Vector3r(-F);
+			const Vector3r u_wall   = phys.wallSide == 1 ? u1 : u2;
+			const int      species  = cls - 3; // 0 small, 1 large
+			const int      k        = 2 * nClasses + 2 * (phys.wallKind - 1) + species;
+			scene->energy->energies.add(ids[k], F_sphere.dot(u_wall) * dt);
+		}
+	}
+	return true;
+}
+
+// core/Cell.hpp has inline code that references Cell::bodyFluctuationVelPy, which some
+// YADE releases (e.g. 2023.02a) do not define; a weak definition lets the plugin load
+// there and yields to the library's own definition where it exists.
+__attribute__((weak)) Vector3r Cell::bodyFluctuationVelPy(const shared_ptr<Body>& b) { return b->state->vel - velGrad * b->state->pos; }
+
+} // namespace yade

@@ -1,0 +1,120 @@
+// drum-segregation: the contact law of Arntz et al. (linear spring-dashpot normal force,
+// Schäfer's viscous/Coulomb tangential force, no tangential spring, no contact history)
+// as a YADE plugin, with per-interaction-class energy bookkeeping.
+//
+// Equations (plain text; paper "Repeated segregation and energy dissipation in an axially
+// segregated granular bed", eqs. (1)-(3)).
+//
+// Conventions (YADE's ScGeom): the unit normal n points from body 1 to body 2; the
+// overlap is Delta = ScGeom.penetrationDepth (> 0 in contact); c = ScGeom.contactPoint.
+// All forces below are the forces ON BODY 2; body 1 receives the opposite force.
+//
+//   velocity of the material point of body k at c:   u_k = v_k + w_k x (c - x_k)
+//   relative contact velocity (2 with respect to 1):  u   = u_2 - u_1
+//   normal relative speed (> 0: separating):          u_n = n . u
+//   slip velocity:                                    u_t = u - u_n n
+//
+//   (1) normal force, unclamped (it may become attractive at the end of a collision,
+//       which is what makes the restitution coefficient come out exactly):
+//         F_n = (k_n Delta - eta_n u_n) n
+//       eta_n from the restitution coefficient e and the pair's reduced mass
+//       m_eff = m_1 m_2 / (m_1 + m_2) (the sphere's own mass against a wall):
+//         eta_n = -2 ln(e) sqrt(m_eff k_n) / sqrt(pi^2 + ln^2 e)
+//   (2)/(3) tangential force, the smaller in magnitude of the viscous and Coulomb forces,
+//       always opposite to the slip velocity:
+//         F_t = -min(eta_t |u_t|, mu |F_n|) u_t / |u_t|       (0 when u_t = 0)
+//       Because u includes the rotation terms w_k x (c - x_k), with c - x_1 = +r_1 n and
+//       c - x_2 = -r_2 n (r_k the lever arms to the contact point), the slip velocity is
+//       u_t = v_t - (r_1 w_1 + r_2 w_2) x n, the paper's eq. (2) with its sign convention
+//       for n (the lever arms are |c - x_k|, i.e. R_k less half the overlap).
+//   torques: T_1 = (c - x_1) x (-F), T_2 = (c - x_2) x F, with F = F_n + F_t.
+//
+// Walls (facets) use the same law; the wall's velocity at c is that of its rigid motion
+// (v_w + w_w x (c - x_w)), as set by YADE's RotationEngine.
+//
+// Energy bookkeeping (only when O.trackEnergy is True), per step of length dt:
+//   normal dissipation      eta_n u_n^2 dt       -> "diss_normal_<cls>"
+//   tangential dissipation  |F_t| |u_t| dt       -> "diss_tangential_<cls>"
+//   work of a wall          F_sphere . u_wall dt -> "work_<cyl|end>_<small|large>"
+//   elastic energy          k_n Delta^2 / 2      -> "elastic" (reset every step)
+// with <cls> in ss, sl, ll (sphere pairs), sw, lw (small/large sphere against a wall).
+// In continuous time these close the balance exactly:
+//   sum(work) = sum(diss) + d(E_kin + E_pot + elastic).
+// Species and wall kinds are read once per contact from Body.groupMask (see
+// Ip2_FrictMat_FrictMat_SchaeferPhys): a sphere is large if groupMask & largeMask, a
+// facet is an end wall if groupMask & endWallMask, otherwise part of the cylinder.
+#pragma once
+#include <core/Dispatching.hpp>
+#include <pkg/common/ElastMat.hpp>
+#include <pkg/common/NormShearPhys.hpp>
+#include <pkg/dem/ScGeom.hpp>
+#include <array>
+#include <string>
+
+namespace yade {
+
+class SchaeferPhys : public NormShearPhys {
+public:
+	virtual ~SchaeferPhys();
+	// clang-format off
+	YADE_CLASS_BASE_DOC_ATTRS_CTOR(SchaeferPhys, NormShearPhys,
+		"Contact of the Arntz et al. drum law (see SchaeferLaw.hpp): linear spring-dashpot normal force, Schaefer tangential force. normalForce and shearForce are the last forces on body 2.",
+		((Real, etaN, 0, , "Normal damping coefficient eta_n [kg/s], from the restitution coefficient and massEff."))
+		((Real, etaT, 0, , "Tangential viscous coefficient eta_t [kg/s]."))
+		((Real, mu, 0, , "Coulomb friction coefficient."))
+		((Real, massEff, 0, , "Reduced mass of the pair [kg] (the sphere's mass against a wall)."))
+		((int, contactClass, -1, , "0 small-small, 1 small-large, 2 large-large, 3 small-wall, 4 large-wall."))
+		((int, wallKind, 0, , "0 no wall, 1 cylinder, 2 end wall."))
+		((int, wallSide, 0, , "Which body of the interaction is the wall: 0 none, 1 or 2.")),
+		createIndex();
+	);
+	// clang-format on
+	REGISTER_CLASS_INDEX(SchaeferPhys, NormShearPhys);
+};
+REGISTER_SERIALIZABLE(SchaeferPhys);
+
+class Ip2_FrictMat_FrictMat_SchaeferPhys : public IPhysFunctor {
+public:
+	void go(const shared_ptr<Material>& m1, const shared_ptr<Material>& m2, const shared_ptr<Interaction>& I) override;
+	// clang-format off
+	YADE_CLASS_BASE_DOC_ATTRS(Ip2_FrictMat_FrictMat_SchaeferPhys, IPhysFunctor,
+		"Creates SchaeferPhys for sphere-sphere and sphere-facet contacts. All parameters are set by the study (NaN by default: a scene that forgets one produces NaN forces, which the tests catch). The materials are only used for dispatch and density.",
+		((Real, kn, NaN, , "Normal spring constant k_n [N/m]."))
+		((Real, restitution, NaN, , "Normal restitution coefficient e, 0 < e <= 1."))
+		((Real, etaT, NaN, , "Tangential viscous coefficient eta_t [kg/s]."))
+		((Real, mu, NaN, , "Coulomb friction coefficient."))
+		((int, largeMask, 0, , "A sphere whose groupMask has any of these bits is large; otherwise small."))
+		((int, endWallMask, 0, , "A facet whose groupMask has any of these bits is an end wall; otherwise cylinder."))
+	);
+	// clang-format on
+	FUNCTOR2D(FrictMat, FrictMat);
+};
+REGISTER_SERIALIZABLE(Ip2_FrictMat_FrictMat_SchaeferPhys);
+
+class Law2_ScGeom_SchaeferPhys_Basic : public LawFunctor {
+public:
+	enum { nClasses = 5, nWork = 4, idElastic = 2 * nClasses + nWork, nEnergies = idElastic + 1 };
+	bool                                                go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>& ip, Interaction* I) override;
+	static const std::array<std::string, nEnergies>& energyNames();
+	py::list                                            energyNamesPy() const;
+	FUNCTOR2D(ScGeom, SchaeferPhys);
+	// clang-format off
+	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(Law2_ScGeom_SchaeferPhys_Basic, LawFunctor,
+		"The Arntz et al. drum contact law (equations and conventions in SchaeferLaw.hpp). With O.trackEnergy, books dissipation per interaction class, wall work per wall kind and species, and the elastic energy into O.energy under the names in energyNames.",
+		,
+		/*ctor*/ idsIter = -1; idsTracker = nullptr; ids.fill(-1);,
+		/*py*/ .add_property("energyNames", &Law2_ScGeom_SchaeferPhys_Basic::energyNamesPy, "Names this law books into O.energy.")
+	);
+	// clang-format on
+private:
+	// Energy ids are looked up by name once per iteration (they go stale after
+	// O.energy.clear() or when another scene is loaded); the look-up runs inside a named
+	// critical section (EnergyTracker::findId opens an unnamed one itself).
+	void                       refreshEnergyIds();
+	std::array<int, nEnergies> ids;
+	long                       idsIter;
+	const void*                idsTracker;
+};
+REGISTER_SERIALIZABLE(Law2_ScGeom_SchaeferPhys_Basic);
+
+} // namespace yade

@@ -1,0 +1,220 @@
+"""Build the contact-law plugin against the installed YADE; a no-op when it is up to date.
+
+Debian ships no YADE headers, so the headers come from the upstream source tarball that
+Debian's own archive serves (the mirror is read from apt's sources configuration), checked
+against a pinned sha256. Only headers are extracted, into the project's build folder; no
+YADE code is kept in the repository.
+
+The plugin is placed in a project-local YADE prefix (``.build/prefix``) whose library
+folder holds symlinks to the installed YADE libraries and Python modules plus the plugin
+in a subfolder; ``yade_scripts/yade`` runs YADE with ``YADE_PREFIX`` pointing there.
+
+Run with the system interpreter: ``/usr/bin/python3 yade_scripts/contact_law/build.py``.
+"""
+import glob
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tarfile
+import urllib.request
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+BUILD = os.path.join(ROOT, ".build")
+SOURCES = [os.path.join(HERE, "SchaeferLaw.hpp"), os.path.join(HERE, "SchaeferLaw.cpp")]
+PLUGIN_NAME = "libdrum_contact_law.so"
+
+# installed YADE version -> upstream source whose headers have its data layout
+# (2023.02a: the 2025.2.0 headers give identical class layouts; checked by the tests)
+HEADER_SOURCES = {
+    "2023.02a": ("2025.2.0", "42702372251bf5e8f07a364bdf30533a1318947e4db90435b1f89293dc029156"),
+    "2025.2.0": ("2025.2.0", "42702372251bf5e8f07a364bdf30533a1318947e4db90435b1f89293dc029156"),
+}
+
+# yade.config.features -> compile definitions (as YADE's CMakeLists sets them)
+FEATURE_DEFINES = {
+    "LOGGER": ["-DYADE_BOOST_LOG", "-DBOOST_LOG_DYN_LINK"],
+    "COMPLEX_MP": ["-DYADE_COMPLEX_MP"],
+    "VTK": ["-DYADE_VTK"],
+    "OPENMP": ["-DYADE_OPENMP", "-fopenmp"],
+    "GTS": ["-DYADE_GTS"],
+    "QT5": ["-DYADE_OPENGL", "-DYADE_QT5"],
+    "CGAL": ["-DYADE_CGAL", "-DCGAL_DISABLE_ROUNDING_MATH_CHECK", "-frounding-math"],
+    "PFVFLOW": ["-DFLOW_ENGINE"],
+    "LINSOLV": ["-DLINSOLV"],
+    "MPI": ["-DYADE_MPI"],
+    "TWOPHASEFLOW": ["-DTWOPHASEFLOW"],
+    "LS_DEM": ["-DYADE_LS_DEM"],
+    "FEMLIKE": ["-DYADE_FEM"],
+    "GL2PS": ["-DYADE_GL2PS"],
+    "LBMFLOW": ["-DLBM_ENGINE"],
+    "THERMAL": ["-DTHERMAL"],
+    "PARTIALSAT": ["-DPARTIALSAT"],
+    "POTENTIAL_PARTICLES": ["-DYADE_POTENTIAL_PARTICLES"],
+}
+IGNORED_FEATURES = {"USEFUL_ERRORS"}
+
+
+def fail(msg):
+    sys.exit(f"build.py: {msg}")
+
+
+def installed_yade():
+    """Version, features and library folder of the installed double-precision YADE."""
+    launcher = shutil.which("yade-double") or shutil.which("yade")
+    if not launcher:
+        fail("no YADE launcher on PATH (apt-get install yade)")
+    text = open(os.path.realpath(launcher)).read()
+    m = re.search(r"features,version,debugbuild='([^']*)'\.split\(' '\),'([^']*)'", text)
+    lib = re.search(r"libPATH='([^']*)'", text)
+    suffix = re.search(r"prefix,suffix=.*,'([^']*)'\s*$", text, re.M)
+    if not (m and lib and suffix):
+        fail(f"cannot read version and features from the YADE launcher {launcher}")
+    features = [f for f in m.group(1).split() if f]
+    return {
+        "version": m.group(2),
+        "features": sorted(set(features)),
+        "libdir_rel": f"{lib.group(1)}/yade{suffix.group(1)}",
+        "libdir": f"/usr/{lib.group(1)}/yade{suffix.group(1)}",
+    }
+
+
+def apt_mirrors():
+    """Archive URIs of Debian's main suites, from apt's own sources configuration."""
+    uris = []
+    files = ["/etc/apt/sources.list"] + sorted(glob.glob("/etc/apt/sources.list.d/*.list")) \
+        + sorted(glob.glob("/etc/apt/sources.list.d/*.sources"))
+    for path in files:
+        if not os.path.exists(path):
+            continue
+        text = open(path).read()
+        if path.endswith(".sources"):
+            for stanza in re.split(r"\n\s*\n", text):
+                fields = dict(re.findall(r"^(\w[\w-]*):\s*(.*)$", stanza, re.M))
+                if fields.get("Enabled", "yes").lower() == "no":
+                    continue
+                suites = fields.get("Suites", "").split()
+                if "deb" in fields.get("Types", "").split() and any(not s.endswith("-security") for s in suites):
+                    uris += fields.get("URIs", "").split()
+        else:
+            for line in text.splitlines():
+                parts = re.sub(r"\[[^]]*\]", "", line.split("#")[0]).split()
+                if len(parts) >= 3 and parts[0] == "deb" and not parts[2].endswith("-security"):
+                    uris.append(parts[1])
+    return [u.rstrip("/") for u in uris if u.startswith(("http://", "https://"))]
+
+
+def fetch_headers(upstream, sha256):
+    dest = os.path.join(BUILD, "yade-headers", upstream)
+    if os.path.exists(os.path.join(dest, ".complete")):
+        return dest
+    os.makedirs(os.path.join(BUILD, "downloads"), exist_ok=True)
+    tarball = os.path.join(BUILD, "downloads", f"yade_{upstream}.orig.tar.bz2")
+    if not (os.path.exists(tarball) and _sha256(tarball) == sha256):
+        errors = []
+        for mirror in apt_mirrors():
+            url = f"{mirror}/pool/main/y/yade/yade_{upstream}.orig.tar.bz2"
+            try:
+                with urllib.request.urlopen(url, timeout=120) as r, open(tarball + ".part", "wb") as f:
+                    shutil.copyfileobj(r, f)
+            except OSError as e:
+                errors.append(f"{url}: {e}")
+                continue
+            if _sha256(tarball + ".part") != sha256:
+                errors.append(f"{url}: sha256 mismatch")
+                continue
+            os.replace(tarball + ".part", tarball)
+            break
+        else:
+            fail("could not fetch YADE headers: " + "; ".join(errors or ["no Debian mirror in apt's sources"]))
+    tmp = dest + ".part"
+    shutil.rmtree(tmp, ignore_errors=True)
+    os.makedirs(tmp)
+    with tarfile.open(tarball) as tar:
+        members = []
+        for m in tar.getmembers():
+            parts = m.name.split("/", 1)
+            if len(parts) == 2 and m.isfile() and parts[1].split("/")[0] in ("core", "lib", "pkg") \
+                    and m.name.endswith((".hpp", ".h", ".ipp")):
+                m.name = parts[1]
+                members.append(m)
+        tar.extractall(tmp, members=members)
+    open(os.path.join(tmp, ".complete"), "w").close()
+    shutil.rmtree(dest, ignore_errors=True)
+    os.replace(tmp, dest)
+    return dest
+
+
+def _sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def compile_flags(yade, headers):
+    flags = ["-std=gnu++17", "-O2", "-fPIC", "-shared", "-DEIGEN_DONT_VECTORIZE", "-DEIGEN_DONT_ALIGN",
+             "-DEIGEN_DISABLE_UNALIGNED_ARRAY_ASSERT", "-DYADE_REAL_BIT=64", "-DYADE_REAL_DEC=15",
+             "-DMAX_LOG_LEVEL=4", "-DBOOST_BIND_GLOBAL_PLACEHOLDERS", "-DBOOST_ALLOW_DEPRECATED_HEADERS"]
+    unknown = [f for f in yade["features"] if f not in FEATURE_DEFINES and f not in IGNORED_FEATURES]
+    if unknown:
+        fail(f"YADE {yade['version']} has features this build does not know how to match: {unknown}")
+    for f in yade["features"]:
+        flags += FEATURE_DEFINES.get(f, [])
+    includes = [headers, "/usr/include/eigen3", sysconfig.get_paths()["include"]]
+    mpi = subprocess.run(["mpicxx", "--showme:incdirs"], capture_output=True, text=True)
+    if mpi.returncode == 0:
+        includes += mpi.stdout.split()
+    return flags + [f"-I{i}" for i in includes]
+
+
+def make_prefix(yade, plugin_dir):
+    """Project-local YADE prefix: symlinks to the installed libraries, plus our plugin folder."""
+    libdir = os.path.join(BUILD, "prefix", yade["libdir_rel"])
+    os.makedirs(libdir, exist_ok=True)
+    for name in os.listdir(yade["libdir"]):
+        link = os.path.join(libdir, name)
+        target = os.path.join(yade["libdir"], name)
+        if os.path.islink(link) and os.readlink(link) == target:
+            continue
+        if os.path.lexists(link):
+            os.remove(link)
+        os.symlink(target, link)
+    return os.path.join(libdir, plugin_dir)
+
+
+def main():
+    yade = installed_yade()
+    if yade["version"] not in HEADER_SOURCES:
+        fail(f"no compatible headers are known for YADE {yade['version']} "
+             f"(known: {', '.join(sorted(HEADER_SOURCES))}); add its source tarball to HEADER_SOURCES")
+    upstream, sha256 = HEADER_SOURCES[yade["version"]]
+    out_dir = make_prefix(yade, "drum_segregation")
+    plugin = os.path.join(out_dir, PLUGIN_NAME)
+    stamp_path = os.path.join(BUILD, "plugin.stamp.json")
+    h = hashlib.sha256()
+    for s in SOURCES:
+        h.update(open(s, "rb").read())
+    stamp = {"yade": yade, "headers": upstream, "sources_sha256": h.hexdigest()}
+    if os.path.exists(plugin) and os.path.exists(stamp_path) and json.load(open(stamp_path)) == stamp:
+        return
+    headers = fetch_headers(upstream, sha256)
+    os.makedirs(out_dir, exist_ok=True)
+    cmd = ["g++", *compile_flags(yade, headers), SOURCES[1], "-o", plugin + ".part"]
+    print(f"building the contact-law plugin for YADE {yade['version']} (headers {upstream}) ...", flush=True)
+    r = subprocess.run(cmd)
+    if r.returncode != 0:
+        fail("compilation failed: " + " ".join(cmd))
+    os.replace(plugin + ".part", plugin)
+    json.dump(stamp, open(stamp_path, "w"), indent=1)
+    print(f"plugin: {os.path.relpath(plugin, ROOT)}")
+
+
+if __name__ == "__main__":
+    main()
