@@ -1,0 +1,132 @@
+"""Run folder I/O: meta.json, timeseries.csv, snapshots and checkpoints (YADE only for reading state).
+
+Layout of ``results/<study>/seed<k>/`` (the data contract, see README):
+- meta.json        resolved study, seed, versions, counts, state, revolutions done, energy closure
+- timeseries.csv   one row per output interval: powers [W] averaged over the interval, energies [J] at its end
+- snapshots/snap_NNNNNN.npz   pos, vel, radius, species (0 small, 1 large), t, rev
+- settled.npz      the settled bed at the onset of rotation (t = 0)
+- checkpoint.npz   latest complete state: particles, time, rows and snapshots written, cumulative energies
+
+Everything is written to a temporary name and renamed, so a killed run leaves the last
+complete file of each kind; on resume rows and snapshots after the checkpoint are dropped.
+"""
+import json
+import math
+import os
+
+import numpy as np
+
+CLASSES = ("ss", "sl", "ll", "sw", "lw")
+WALL_WORK = {"power_cyl_small": "work_cyl_small", "power_cyl_large": "work_cyl_large",
+             "power_end_small": "work_end_small", "power_end_large": "work_end_large"}
+CUMULATIVE = [f"diss_{kind}_{c}" for c in CLASSES for kind in ("normal", "tangential")] + list(WALL_WORK.values())
+COLUMNS = (["t", "rev"] + [f"diss_{c}" for c in CLASSES] + list(WALL_WORK) + ["e_kin", "e_pot", "e_elastic"]
+           + [f"diss_{kind}_{c}" for c in CLASSES for kind in ("normal", "tangential")]
+           + ["diss_total", "power_total"])
+
+
+def atomic_write(path, write):
+    tmp = path + ".part"
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def write_json(path, data):
+    def w(tmp):
+        with open(tmp, "w") as f:
+            json.dump(data, f, indent=1, sort_keys=False)
+            f.write("\n")
+    atomic_write(path, w)
+
+
+def save_npz(path, **arrays):
+    def w(tmp):
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+    atomic_write(path, w)
+
+
+def sphere_arrays(ids):
+    """pos, vel, angVel (N,3) and mass (N,) of the given bodies, float64."""
+    from yade import O
+
+    n = len(ids)
+    out = np.empty((n, 10))
+    for k, i in enumerate(ids):
+        s = O.bodies[i].state
+        out[k, 0:3] = s.pos
+        out[k, 3:6] = s.vel
+        out[k, 6:9] = s.angVel
+        out[k, 9] = s.mass
+    return out[:, 0:3], out[:, 3:6], out[:, 6:9], out[:, 9]
+
+
+def cumulative_energies():
+    """The law's cumulative energies [J] from O.energy (0 for names not booked yet)."""
+    from yade import O
+
+    keys = set(O.energy.keys())
+    return {name: (O.energy[name] if name in keys else 0.0) for name in CUMULATIVE}
+
+
+def mechanical_energies(ids, radius, gravity):
+    """(e_kin, e_pot, e_elastic) [J]: kinetic incl. rotation, gravity (z = 0 on the axis), springs."""
+    from yade import O
+
+    pos, vel, ang_vel, mass = sphere_arrays(ids)
+    inertia = 0.4 * mass * radius ** 2
+    e_kin = 0.5 * float(np.sum(mass * np.sum(vel ** 2, axis=1)) + np.sum(inertia * np.sum(ang_vel ** 2, axis=1)))
+    e_pot = gravity * float(np.sum(mass * pos[:, 2]))
+    e_el = O.energy["elastic"] if "elastic" in set(O.energy.keys()) else 0.0
+    return e_kin, e_pot, e_el
+
+
+class Timeseries:
+    """Append-only CSV with one row per output interval; can be cut back to a checkpoint."""
+
+    def __init__(self, path):
+        self.path = path
+        if not os.path.exists(path):
+            with open(path, "w") as f:
+                f.write(",".join(COLUMNS) + "\n")
+
+    def truncate(self, n_rows):
+        with open(self.path) as f:
+            lines = f.readlines()
+        if len(lines) - 1 < n_rows:
+            raise RuntimeError(f"{self.path} has {len(lines) - 1} rows, the checkpoint expects {n_rows}")
+        if len(lines) - 1 > n_rows:
+            atomic_write(self.path, lambda tmp: open(tmp, "w").writelines(lines[: n_rows + 1]))
+
+    def append(self, row):
+        with open(self.path, "a") as f:
+            f.write(",".join(f"{row[c]:.10g}" for c in COLUMNS) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+
+def make_row(t, omega, dt_row, cum_now, cum_before, mech):
+    """One timeseries row from cumulative energies at the ends of an interval of length dt_row."""
+    d = {k: (cum_now[k] - cum_before[k]) / dt_row for k in CUMULATIVE}
+    row = {"t": t, "rev": omega * t / (2 * math.pi)}
+    for c in CLASSES:
+        row[f"diss_normal_{c}"] = d[f"diss_normal_{c}"]
+        row[f"diss_tangential_{c}"] = d[f"diss_tangential_{c}"]
+        row[f"diss_{c}"] = d[f"diss_normal_{c}"] + d[f"diss_tangential_{c}"]
+    for col, name in WALL_WORK.items():
+        row[col] = d[name]
+    row["diss_total"] = sum(row[f"diss_{c}"] for c in CLASSES)
+    row["power_total"] = sum(row[col] for col in WALL_WORK)
+    row["e_kin"], row["e_pot"], row["e_elastic"] = mech
+    return row
+
+
+def energy_closure(cum, mech_now, mech_start):
+    """Energy balance since the onset of rotation: work of the walls = dissipation + change of E_mech."""
+    work = sum(cum[n] for n in WALL_WORK.values())
+    diss = sum(cum[n] for n in CUMULATIVE if n.startswith("diss_"))
+    delta = sum(mech_now) - sum(mech_start)
+    residual = work - diss - delta
+    scale = max(abs(work), abs(diss), 1e-300)
+    return {"work_walls_J": work, "dissipation_J": diss, "delta_mechanical_J": delta,
+            "residual_J": residual, "relative_error": residual / scale}

@@ -1,0 +1,278 @@
+"""Entry point: run one seed of a study, resuming from its checkpoint if there is one.
+
+    yade_scripts/yade -n -x yade_scripts/run_study.py STUDY [--seed K] [--results DIR]
+                      [--revolutions R] [--max-minutes M]
+
+STUDY is a name in studies/ or a path to a .toml file. The run folder is
+DIR/<study>/seed<K> (DIR defaults to results/). A finished run is left alone; a run with a
+checkpoint continues from it; otherwise the bed is placed, settled and rotated.
+--revolutions overrides how far to run (the physics stays the study's); --max-minutes
+stops cleanly at the next output row after that much wall time (state "paused").
+Exit codes: 0 done or paused, 2 bad input (nothing is written).
+"""
+import argparse
+import datetime
+import math
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(sys.argv[0]))  # under "yade -x", __file__ is the launcher
+sys.path.insert(0, HERE)
+ROOT = os.path.dirname(HERE)
+
+import numpy as np  # noqa: E402
+
+import study  # noqa: E402
+import packing  # noqa: E402
+import recorders as rec  # noqa: E402
+
+
+def now():
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def git_commit():
+    try:
+        head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--", "yade_scripts", "studies"],
+                               capture_output=True, text=True).stdout.strip()
+        return head.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="run_study.py", description=__doc__.split("\n\n")[0])
+    ap.add_argument("study")
+    ap.add_argument("--seed", type=int, default=None, help="seed to run (default: the study's first)")
+    ap.add_argument("--results", default=os.path.join(ROOT, "results"))
+    ap.add_argument("--revolutions", type=float, default=None, help="run up to this many revolutions")
+    ap.add_argument("--max-minutes", type=float, default=None, help="pause after this much wall time")
+    return ap.parse_args(argv)
+
+
+def bad_input(msg):
+    print(f"run_study.py: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+class Run:
+    def __init__(self, name, params, chain, seed, run_dir, target_rev):
+        self.name, self.p, self.seed, self.dir = name, params, seed, run_dir
+        self.chain = [os.path.relpath(c, ROOT) if c.startswith(ROOT) else os.path.basename(c) for c in chain]
+        p = params
+        self.period = study.revolution_period(p)
+        self.iter_per_row = max(1, int(round(self.period / (p["timeseries_per_rev"] * p["dt"]))))
+        self.rows_per_snap = max(1, int(round(p["timeseries_per_rev"] / p["snapshots_per_rev"])))
+        self.dt_row = self.iter_per_row * p["dt"]
+        self.n_rows_target = int(math.ceil(target_rev * self.period / self.dt_row - 1e-9))
+        self.meta_path = os.path.join(run_dir, "meta.json")
+        self.ckpt_path = os.path.join(run_dir, "checkpoint.npz")
+        self.snap_dir = os.path.join(run_dir, "snapshots")
+
+    # -- state ---------------------------------------------------------------------------------
+    def fresh(self):
+        import scene
+        from yade import O
+
+        p = self.p
+        pos, radius, species = packing.place(p, self.seed)
+        n_small, n_large = int(np.sum(species == 0)), int(np.sum(species == 1))
+        os.makedirs(self.snap_dir, exist_ok=True)
+        import yade.config
+        self.meta = {
+            "study": self.name, "study_files": self.chain, "params": p, "seed": self.seed,
+            "yade_version": yade.config.version, "git_commit": git_commit(),
+            "n_small": n_small, "n_large": n_large,
+            "solid_volume_m3": packing.solid_volume(radius),
+            "fill_fraction_dense": packing.solid_volume(radius) / p["dense_packing_fraction"] / study.drum_volume(p),
+            "started": now(), "finished": None, "state": "settling", "revolutions_done": 0.0,
+            "energy_closure": None, "output": {"rows_per_rev": p["timeseries_per_rev"], "dt_row_s": self.dt_row,
+                                               "rows_per_snapshot": self.rows_per_snap},
+            "produced_by": "yade_scripts/run_study.py", "sessions": [],
+        }
+        rec.write_json(self.meta_path, self.meta)
+        rotation = scene.build(p, phase=0.0)
+        self.ids = scene.add_spheres(pos, radius, species)
+        self.radius, self.species = radius, species
+        t_settle, speed = self.settle()
+        self.meta.update(state="settled", settle_time_s=t_settle, settle_max_speed=speed)
+        # onset of rotation: t = 0, revolution 0
+        self.steps, self.rows, self.snaps = 0, 0, 0
+        self.cum_base = rec.cumulative_energies()
+        self.cum_prev = {k: 0.0 for k in rec.CUMULATIVE}
+        self.mech_start = rec.mechanical_energies(self.ids, radius, p["gravity"])
+        self.start_rotation(rotation)
+        self.save_state(os.path.join(self.dir, "settled.npz"))
+        self.snapshot()
+        self.checkpoint()
+        print(f"{self.name}/seed{self.seed}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
+              flush=True)
+
+    def settle(self):
+        """Drop the placed bed with the drum at rest until no particle is faster than settle_speed."""
+        from yade import O
+
+        p = self.p
+        _, _, z_top = packing.placement_region(p)
+        t_min = 2 * math.sqrt(2 * (z_top + p["D"] / 2) / p["gravity"]) if p["gravity"] > 0 else 0.0
+        chunk = max(1, int(round(0.01 / p["dt"])))
+        speed = float("inf")
+        while O.time < p["settle_max_time"]:
+            O.run(chunk, True)
+            _, vel, _, _ = rec.sphere_arrays(self.ids)
+            speed = float(np.sqrt((vel ** 2).sum(axis=1)).max())
+            if O.time >= t_min and speed < p["settle_speed"]:
+                break
+        return float(O.time), speed
+
+    def start_rotation(self, rotation):
+        """Turn the walls at omega; their velocities are set now so the first step already sees them."""
+        from yade import O, Quaternion, Vector3
+
+        rotation.angularVelocity = self.p["omega"]
+        q = Quaternion(Vector3(0, 1, 0), self.p["omega"] * self.p["dt"])
+        for i in rotation.ids:
+            s = O.bodies[i].state
+            s.angVel = Vector3(0, self.p["omega"], 0)
+            s.vel = (q * s.pos - s.pos) / self.p["dt"]
+
+    def resume(self):
+        import scene
+        from yade import O
+
+        p = self.p
+        ck = np.load(self.ckpt_path)
+        self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
+        t = self.steps * p["dt"]
+        rotation = scene.build(p, phase=-p["omega"] * t)
+        self.radius, self.species = ck["radius"], ck["species"].astype(np.int8)
+        self.ids = scene.add_spheres(ck["pos"], self.radius, self.species, ck["vel"], ck["ang_vel"])
+        self.cum_base = {k: 0.0 for k in rec.CUMULATIVE}
+        for name, value in zip(ck["energy_names"], ck["energy_values"]):
+            O.energy[str(name)] = float(value)
+        self.cum_prev = rec.cumulative_energies()
+        self.mech_start = tuple(ck["mech_start"])
+        O.time = t
+        self.start_rotation(rotation)
+        rec.Timeseries(os.path.join(self.dir, "timeseries.csv")).truncate(self.rows)
+        for f in os.listdir(self.snap_dir):
+            if f.startswith("snap_") and int(f[5:11]) >= self.snaps:
+                os.remove(os.path.join(self.snap_dir, f))
+        print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {p['omega'] * t / 2 / math.pi:.3f})",
+              flush=True)
+
+    # -- outputs -------------------------------------------------------------------------------
+    def t(self):
+        return self.steps * self.p["dt"]
+
+    def rev(self):
+        return self.p["omega"] * self.t() / (2 * math.pi)
+
+    def cumulative(self):
+        raw = rec.cumulative_energies()
+        return {k: raw[k] - self.cum_base[k] for k in rec.CUMULATIVE}
+
+    def save_state(self, path):
+        pos, vel, ang_vel, _ = rec.sphere_arrays(self.ids)
+        cum = self.cumulative()
+        rec.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
+                     steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
+                     drum_angle=self.p["omega"] * self.t(), energy_names=np.array(list(cum)),
+                     energy_values=np.array(list(cum.values())), mech_start=np.array(self.mech_start))
+
+    def snapshot(self):
+        pos, vel, _, _ = rec.sphere_arrays(self.ids)
+        if self.p["boundary"] == "periodic":  # report positions in the drum's span y in [-L/2, L/2)
+            pos = pos.copy()
+            pos[:, 1] = (pos[:, 1] + self.p["L"] / 2) % self.p["L"] - self.p["L"] / 2
+        rec.save_npz(os.path.join(self.snap_dir, f"snap_{self.snaps:06d}.npz"), pos=pos.astype(np.float32),
+                     vel=vel.astype(np.float32), radius=self.radius.astype(np.float32), species=self.species,
+                     t=self.t(), rev=self.rev())
+        self.snaps += 1
+
+    def checkpoint(self, state=None):
+        self.save_state(self.ckpt_path)
+        mech = rec.mechanical_energies(self.ids, self.radius, self.p["gravity"])
+        self.meta.update(revolutions_done=self.rev(), energy_closure=rec.energy_closure(self.cumulative(), mech,
+                                                                                      self.mech_start),
+                         rows_written=self.rows, snapshots_written=self.snaps, updated=now())
+        if state:
+            self.meta["state"] = state
+        rec.write_json(self.meta_path, self.meta)
+
+    def rotate(self, max_minutes):
+        from yade import O
+
+        series = rec.Timeseries(os.path.join(self.dir, "timeseries.csv"))
+        self.meta["state"] = "rotating"
+        self.meta["sessions"].append({"started": now(), "from_rev": self.rev()})
+        wall0 = time.time()
+        while self.rows < self.n_rows_target:
+            O.run(self.iter_per_row, True)
+            self.steps += self.iter_per_row
+            self.rows += 1
+            cum = self.cumulative()
+            mech = rec.mechanical_energies(self.ids, self.radius, self.p["gravity"])
+            series.append(rec.make_row(self.t(), self.p["omega"], self.dt_row, cum, self.cum_prev, mech))
+            self.cum_prev = cum
+            if self.rows % self.rows_per_snap == 0:
+                self.snapshot()
+                self.checkpoint("rotating")
+            elif max_minutes is not None and time.time() - wall0 > 60 * max_minutes:
+                break
+        self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
+        if self.rows >= self.n_rows_target:
+            self.meta["finished"] = now()
+            self.checkpoint("finished")
+            print(f"{self.name}/seed{self.seed}: finished at rev {self.rev():.3f}", flush=True)
+        else:
+            self.checkpoint("paused")
+            print(f"{self.name}/seed{self.seed}: paused at rev {self.rev():.3f}", flush=True)
+
+
+def main(argv):
+    args = parse_args(argv)
+    try:
+        name, params, chain = study.load(args.study)
+    except study.StudyError as e:
+        bad_input(str(e))
+    seed = params["seeds"][0] if args.seed is None else args.seed
+    if seed < 0:
+        bad_input(f"--seed = {seed}: must be >= 0")
+    target = params["revolutions"] if args.revolutions is None else args.revolutions
+    if not target > 0:
+        bad_input(f"--revolutions = {target}: must be > 0")
+    if args.max_minutes is not None and not args.max_minutes > 0:
+        bad_input(f"--max-minutes = {args.max_minutes}: must be > 0")
+    run_dir = os.path.join(args.results, name, f"seed{seed}")
+    run = Run(name, params, chain, seed, run_dir, target)
+    if os.path.exists(run.meta_path):
+        import json
+        meta = json.load(open(run.meta_path))
+        changed = sorted(k for k in set(meta["params"]) | set(params) if meta["params"].get(k) != params.get(k))
+        if changed:
+            diff = ", ".join(f"{k}: {meta['params'].get(k)!r} -> {params.get(k)!r}" for k in changed)
+            bad_input(f"{run_dir} was produced by other parameters ({diff}); nothing was changed. "
+                      "Use another study name or --results folder.")
+        if os.path.exists(run.ckpt_path):
+            rows_done = int(np.load(run.ckpt_path)["rows"])
+            if rows_done >= run.n_rows_target:
+                print(f"{name}/seed{seed}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
+                return 0
+            run.meta = meta
+            run.meta["finished"] = None
+            run.resume()
+        else:  # died while settling: start again from scratch
+            run.fresh()
+    else:
+        run.fresh()
+    run.rotate(args.max_minutes)
+    return 0
+
+
+if __name__ == "__main__":
+    code = main(sys.argv[1:])
+    sys.exit(code)

@@ -1,0 +1,192 @@
+"""Load, extend and validate a study file (``studies/<name>.toml``).
+
+A study is the physics of one campaign: geometry, particles, contact law, time step,
+rotation, boundary, seeds, length and output cadence. ``extends = "paper"`` takes every
+value of ``studies/paper.toml`` and overrides the keys given. Loading resolves the chain,
+checks every key (unknown key, wrong type, out-of-range value, a fill that does not fit,
+a time step above the stability estimate) and returns a flat dict of parameters.
+
+Plain Python (tomllib, math): used by the YADE scripts and by the analysis alike.
+"""
+import math
+import os
+import tomllib
+
+STUDIES_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "studies")
+
+
+class StudyError(ValueError):
+    """A study file that cannot be run; the message names the key and the value."""
+
+
+def _positive(v):
+    return v > 0
+
+
+def _fraction(v):
+    return 0 < v < 1
+
+
+# key: (type, check, what the check means, doc)
+SCHEMA = {
+    "description": (str, None, "", "one line saying what the study is for"),
+    # drum
+    "D": (float, _positive, "> 0", "drum diameter [m]"),
+    "L": (float, _positive, "> 0", "drum length along the axis y [m]"),
+    "omega": (float, _positive, "> 0", "angular speed of drum and end walls about +y [rad/s]"),
+    "boundary": (str, lambda v: v in ("walls", "periodic"), "one of 'walls', 'periodic'",
+                 "'walls': flat end walls rotating with the drum; 'periodic': periodic along the axis"),
+    "cylinder_segments": (int, lambda v: v >= 12, ">= 12", "facets around the cylinder (and end-wall fans)"),
+    "axial_segments": (int, lambda v: v >= 1, ">= 1", "facet rings along the axis (periodic needs >= 4)"),
+    # particles
+    "species": (str, lambda v: v in ("bidisperse", "small", "large"), "one of 'bidisperse', 'small', 'large'",
+                "bidisperse mixture, or a monodisperse bed of one species"),
+    "radius_small": (float, _positive, "> 0", "radius of the small species [m]"),
+    "radius_large": (float, _positive, "> 0", "radius of the large species [m]"),
+    "number_ratio": (int, lambda v: v >= 1, ">= 1", "small particles per large particle"),
+    "fill_fraction": (float, _fraction, "in (0, 1)", "bed volume at dense packing / drum volume"),
+    "dense_packing_fraction": (float, lambda v: 0 < v <= 0.7405, "in (0, 0.7405]",
+                               "solid fraction of the dense bed that defines the fill"),
+    "density": (float, _positive, "> 0", "particle density [kg/m^3]"),
+    # contact law
+    "kn": (float, _positive, "> 0", "normal spring constant k_n [N/m]"),
+    "restitution": (float, lambda v: 0 < v <= 1, "in (0, 1]", "normal restitution coefficient"),
+    "eta_t": (float, lambda v: v >= 0, ">= 0", "tangential viscous coefficient eta_t [kg/s]"),
+    "mu": (float, lambda v: v >= 0, ">= 0", "Coulomb friction coefficient"),
+    # run
+    "dt": (float, _positive, "> 0", "time step [s]"),
+    "gravity": (float, lambda v: v >= 0, ">= 0", "gravitational acceleration along -z [m/s^2]"),
+    "revolutions": (float, _positive, "> 0", "revolutions to simulate after the onset of rotation"),
+    "seeds": (list, lambda v: len(v) > 0 and all(type(s) is int and s >= 0 for s in v),
+              "a non-empty list of integers >= 0", "random seeds, one run each"),
+    "placement_solid_fraction": (float, lambda v: 0 < v <= 0.35, "in (0, 0.35]",
+                                 "solid fraction of the region where particles are first placed at random"),
+    "settle_speed": (float, _positive, "> 0", "settling ends when no particle is faster [m/s]"),
+    "settle_max_time": (float, _positive, "> 0", "settling ends at the latest after this time [s]"),
+    # output
+    "timeseries_per_rev": (int, lambda v: v >= 1, ">= 1", "rows of timeseries.csv per revolution"),
+    "snapshots_per_rev": (int, lambda v: v >= 1, ">= 1", "snapshots (and checkpoints) per revolution"),
+    "cell_target": (int, lambda v: v >= 2, ">= 2", "particles per filled cell for the order parameters"),
+}
+META_KEYS = ("extends",)
+
+
+def _read(path):
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except FileNotFoundError:
+        raise StudyError(f"study file not found: {path}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise StudyError(f"{path}: not valid TOML: {e}") from None
+
+
+def study_path(name_or_path):
+    if name_or_path.endswith(".toml") or os.sep in name_or_path:
+        return os.path.abspath(name_or_path)
+    return os.path.join(STUDIES_DIR, name_or_path + ".toml")
+
+
+def _resolve(path, seen):
+    if path in seen:
+        raise StudyError(f"{path}: 'extends' makes a cycle: {' -> '.join(seen + [path])}")
+    raw = _read(path)
+    parent = raw.get("extends")
+    if parent is None:
+        return dict(raw), [path]
+    if not isinstance(parent, str):
+        raise StudyError(f"{path}: extends = {parent!r}: must be the name of a study")
+    base, chain = _resolve(study_path(parent) if os.sep not in parent else os.path.join(os.path.dirname(path), parent),
+                           seen + [path])
+    base.update(raw)
+    return base, chain + [path]
+
+
+def load(name_or_path):
+    """Resolve and validate a study; returns (name, params, chain of files)."""
+    path = study_path(name_or_path)
+    raw, chain = _resolve(path, [])
+    params = {k: v for k, v in raw.items() if k not in META_KEYS}
+    validate(params, where=os.path.basename(path))
+    return os.path.splitext(os.path.basename(path))[0], params, chain
+
+
+def validate(params, where="study"):
+    for key, value in params.items():
+        if key not in SCHEMA:
+            raise StudyError(f"{where}: unknown key '{key}' (= {value!r}); known keys: {', '.join(sorted(SCHEMA))}")
+        typ, check, meaning, _ = SCHEMA[key]
+        if typ is float and type(value) is int:
+            value = params[key] = float(value)
+        if type(value) is not typ:
+            raise StudyError(f"{where}: {key} = {value!r}: must be of type {typ.__name__}")
+        if check is not None and not check(value):
+            raise StudyError(f"{where}: {key} = {value!r}: must be {meaning}")
+    missing = [k for k in SCHEMA if k not in params and k != "description"]
+    if missing:
+        raise StudyError(f"{where}: missing keys: {', '.join(missing)}")
+    p = params
+    if p["radius_large"] < p["radius_small"]:
+        raise StudyError(f"{where}: radius_large = {p['radius_large']!r}: must be >= radius_small = {p['radius_small']!r}")
+    r_max = max_radius(p)
+    if 2 * r_max >= min(p["L"], p["D"] / 4):
+        raise StudyError(f"{where}: radius {r_max!r}: particles do not fit in a drum of D = {p['D']!r}, L = {p['L']!r}")
+    if p["boundary"] == "periodic" and p["axial_segments"] < 4:
+        raise StudyError(f"{where}: axial_segments = {p['axial_segments']!r}: a periodic drum needs >= 4 "
+                         "(no facet may span more than a quarter of the periodic cell)")
+    solid = p["fill_fraction"] * p["dense_packing_fraction"] * drum_volume(p)
+    room = placement_room(p)
+    if solid / room > p["placement_solid_fraction"]:
+        raise StudyError(f"{where}: fill_fraction = {p['fill_fraction']!r}: the bed does not fit; its solid volume "
+                         f"{solid:.4g} m^3 is {solid / room:.3f} of the drum's room for particle centres "
+                         f"{room:.4g} m^3, above placement_solid_fraction = {p['placement_solid_fraction']!r}")
+    dt_max = stable_dt(p)
+    if p["dt"] > dt_max:
+        raise StudyError(f"{where}: dt = {p['dt']!r}: above the stability estimate {dt_max:.3g} s "
+                         "(min of contact duration/50 and the tangential-dashpot limit 2 m/(7 eta_t))")
+    return params
+
+
+def max_radius(p):
+    return p["radius_small"] if p["species"] == "small" else p["radius_large"]
+
+
+def min_radius(p):
+    return p["radius_large"] if p["species"] == "large" else p["radius_small"]
+
+
+def drum_volume(p):
+    return math.pi * (p["D"] / 2) ** 2 * p["L"]
+
+
+def placement_room(p):
+    """Volume available to particle centres (drum shrunk by the largest radius) [m^3]."""
+    r = max_radius(p)
+    length = p["L"] if p["boundary"] == "periodic" else p["L"] - 2 * r
+    return math.pi * (p["D"] / 2 - r) ** 2 * length
+
+
+def stable_dt(p):
+    """Stability estimate of the explicit integration [s].
+
+    Normal: a contact of two of the lightest spheres lasts t_c = pi sqrt(m/(2 k_n)); we
+    require dt <= t_c/50. Tangential: the slip of a sphere pair relaxes through the dashpot
+    with rate eta_t (1/m1 + R1^2/I1 + 1/m2 + R2^2/I2) = 7 eta_t/m; explicit integration of a
+    dashpot is stable for dt < 2 m/(7 eta_t).
+    """
+    m = p["density"] * 4 / 3 * math.pi * min_radius(p) ** 3
+    t_contact = math.pi * math.sqrt(m / 2 / p["kn"])
+    limits = [t_contact / 50]
+    if p["eta_t"] > 0:
+        limits.append(2 * m / (7 * p["eta_t"]))
+    return min(limits)
+
+
+def revolution_period(p):
+    return 2 * math.pi / p["omega"]
+
+
+def describe_schema():
+    """The keys of a study, their meaning and their checks (for the README and --help)."""
+    return "\n".join(f"{k:26s} {t.__name__:6s} {doc}" + (f" ({m})" if m else "")
+                     for k, (t, _, m, doc) in SCHEMA.items())
