@@ -20,6 +20,12 @@ def build(p, phase=0.0):
     facet_ids = drum.add_drum(p, material, phase)
     rotation = RotationEngine(ids=facet_ids, rotationAxis=(0, 1, 0), angularVelocity=0.0,
                               rotateAroundZero=True, zeroPoint=(0, 0, 0), label="rotation")
+    install_engines(p, rotation)
+    return rotation
+
+
+def install_engines(p, *kinematic_engines):
+    """The engine chain of every run and test: collider, the drum law, kinematics, Newton (no damping)."""
     O.engines = [
         ForceResetter(),
         InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
@@ -30,16 +36,15 @@ def build(p, phase=0.0):
                                                 endWallMask=drum.END_WALL_MASK)],
             [Law2_ScGeom_SchaeferPhys_Basic(label="law")],
         ),
-        rotation,
+        *kinematic_engines,
         NewtonIntegrator(gravity=(0, 0, -p["gravity"]), damping=0.0, label="newton"),
     ]
     O.dt = p["dt"]
     O.trackEnergy = True
-    return rotation
 
 
 def add_spheres(pos, radius, species, vel=None, ang_vel=None):
-    """Append spheres; species 1 is large. Returns their ids in the order given."""
+    """Append spheres (material 0); species 1 is large. Returns their ids in the order given."""
     material = O.materials[0]
     ids = []
     for i in range(len(radius)):
