@@ -100,7 +100,7 @@ class Timeseries:
 
     def append(self, row):
         with open(self.path, "a") as f:
-            f.write(",".join(f"{row[c]:.10g}" for c in COLUMNS) + "\n")
+            f.write(",".join(f"{row[c]:.17g}" if c in ("t", "rev") else f"{row[c]:.10g}" for c in COLUMNS) + "\n")
             f.flush()
             os.fsync(f.fileno())
 

@@ -155,7 +155,6 @@ class Run:
             O.energy[str(name)] = float(value)
         self.cum_prev = rec.cumulative_energies()
         self.mech_start = tuple(ck["mech_start"])
-        O.time = t
         self.start_rotation(rotation)
         rec.Timeseries(os.path.join(self.dir, "timeseries.csv")).truncate(self.rows)
         for f in os.listdir(self.snap_dir):

@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# drum-segregation batch runner: a short dispatcher, meant to be read and edited.
+#
+#   ./run_all.sh                         the default job: setup, run the demo study, analyse it
+#   ./run_all.sh setup                   install packages and build the plugin (no-op when done)
+#   ./run_all.sh test                    setup, then the whole test suite
+#   ./run_all.sh run STUDY [--seed K | --all-seeds] [--revolutions R] [--max-minutes M]
+#                                        run (or resume) one seed, or every seed of the study
+#   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
+#   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
+#   ./run_all.sh bench STUDY [--revolutions R]        speed of the simulation, µs per particle-step
+#
+# Runs go to results/<study>/seed<k>/ and resume from their checkpoint when re-run.
+set -euo pipefail
+cd "$(dirname "$0")"
+PY=/usr/bin/python3
+YADE=yade_scripts/yade
+
+setup() { bash yade_scripts/setup.sh; }
+
+seeds_of() {  # the seeds listed in a study
+  $PY -c 'import sys; sys.path.insert(0, "yade_scripts"); import study
+try:
+    print(" ".join(map(str, study.load(sys.argv[1])[1]["seeds"])))
+except study.StudyError as e:
+    sys.exit(f"run_all.sh: {e}")' "$1"
+}
+
+run() {
+  local study=$1; shift
+  if [ "${1:-}" = "--all-seeds" ]; then
+    shift
+    local seeds; seeds=$(seeds_of "$study")
+    for s in $seeds; do $YADE -n -x yade_scripts/run_study.py "$study" --seed "$s" "$@"; done
+  else
+    $YADE -n -x yade_scripts/run_study.py "$study" "$@"
+  fi
+}
+
+cmd=${1:-default}
+[ $# -gt 0 ] && shift
+case "$cmd" in
+  default)
+    setup
+    run demo
+    $PY -m analysis.report demo ;;
+  setup) setup ;;
+  test)
+    setup
+    $PY -m pytest -q tests "$@" ;;
+  run)
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh run STUDY [options]" >&2; exit 2; }
+    setup
+    run "$@" ;;
+  analyse|analyze)
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh analyse STUDY [--seed K] [--force]" >&2; exit 2; }
+    $PY -m analysis.report "$@" ;;
+  compare)
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh compare STUDY..." >&2; exit 2; }
+    $PY -m analysis.compare "$@" ;;
+  bench)
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--revolutions R]" >&2; exit 2; }
+    setup
+    $YADE -n -x yade_scripts/benchmark.py "$@" ;;
+  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, bench)" >&2; exit 2 ;;
+esac

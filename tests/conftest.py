@@ -1,0 +1,37 @@
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "yade_scripts"))
+sys.path.insert(0, ROOT)
+YADE = [os.path.join(ROOT, "yade_scripts", "yade"), "-n", "-x"]
+
+
+def run_yade(script, *args, check=True, timeout=900):
+    """Run a YADE script of this package; returns the CompletedProcess."""
+    proc = subprocess.run(YADE + [os.path.join(ROOT, script), *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, cwd=ROOT)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"{script} {args} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def case_result(*args):
+    """Run a case of tests/yade_cases.py and return its RESULT dict."""
+    proc = run_yade("tests/yade_cases.py", *args)
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    raise AssertionError(f"no RESULT from yade_cases.py {args}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory):
+    """One finished run of the smoke study (seed 0) in a temporary results folder."""
+    results = tmp_path_factory.mktemp("results")
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", results)
+    return os.path.join(results, "smoke", "seed0")

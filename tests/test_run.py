@@ -1,0 +1,132 @@
+"""A short run of the smoke study: the data contract, the energy balance, resume after a kill."""
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import packing
+import study
+from conftest import ROOT, YADE, run_yade
+
+CONTRACT_COLUMNS = ["t", "rev", "diss_ss", "diss_sl", "diss_ll", "diss_sw", "diss_lw", "power_cyl_small",
+                    "power_cyl_large", "power_end_small", "power_end_large", "e_kin", "e_pot", "e_elastic"]
+
+
+def test_meta_follows_the_contract(smoke_run):
+    meta = json.load(open(os.path.join(smoke_run, "meta.json")))
+    _, p, _ = study.load("smoke")
+    for key in ("study", "params", "seed", "yade_version", "git_commit", "n_small", "n_large", "started",
+                "finished", "revolutions_done", "energy_closure"):
+        assert key in meta, key
+    assert meta["params"] == p
+    assert (meta["n_small"], meta["n_large"]) == packing.particle_counts(p)
+    assert meta["finished"] is not None and meta["state"] == "finished"
+    assert meta["revolutions_done"] == pytest.approx(p["revolutions"], abs=1 / p["timeseries_per_rev"])
+
+
+def test_energy_balance_closes(smoke_run):
+    """Work delivered by the walls = dissipation + change of kinetic, potential and elastic energy."""
+    closure = json.load(open(os.path.join(smoke_run, "meta.json")))["energy_closure"]
+    assert closure["work_walls_J"] > 0 and closure["dissipation_J"] > 0
+    assert abs(closure["relative_error"]) < 0.01
+
+
+def test_timeseries_rows_and_powers(smoke_run):
+    ts = pd.read_csv(os.path.join(smoke_run, "timeseries.csv"))
+    for c in CONTRACT_COLUMNS:
+        assert c in ts.columns, c
+    _, p, _ = study.load("smoke")
+    dt_row = np.diff(np.concatenate([[0.0], ts["t"].to_numpy()]))
+    np.testing.assert_allclose(dt_row, dt_row[0], rtol=1e-9)
+    assert dt_row[0] == pytest.approx(2 * np.pi / p["omega"] / p["timeseries_per_rev"], rel=1e-3)
+    np.testing.assert_allclose(ts["rev"], ts["t"] * p["omega"] / (2 * np.pi), rtol=1e-12)
+    diss = ts[[f"diss_{c}" for c in ("ss", "sl", "ll", "sw", "lw")]]
+    assert (diss.to_numpy() >= 0).all()
+    np.testing.assert_allclose(diss.sum(axis=1), ts["diss_total"], rtol=1e-6, atol=1e-12)
+    # energy balance from the end of the first row to the end of the last:
+    # sum over rows 2..n of (power - dissipation) dt = change of mechanical energy
+    e_mech = ts["e_kin"] + ts["e_pot"] + ts["e_elastic"]
+    net = float(((ts["power_total"] - ts["diss_total"]) * dt_row)[1:].sum())
+    work = float((ts["power_total"] * dt_row)[1:].sum())
+    assert net == pytest.approx(e_mech.iloc[-1] - e_mech.iloc[0], abs=0.02 * work)
+
+
+def test_snapshots_follow_the_contract(smoke_run):
+    snaps = sorted(os.listdir(os.path.join(smoke_run, "snapshots")))
+    _, p, _ = study.load("smoke")
+    assert snaps[0] == "snap_000000.npz"
+    assert len(snaps) == round(p["revolutions"] * p["snapshots_per_rev"]) + 1
+    s = np.load(os.path.join(smoke_run, "snapshots", snaps[-1]))
+    n_small, n_large = packing.particle_counts(p)
+    assert s["pos"].shape == (n_small + n_large, 3) and s["vel"].shape == s["pos"].shape
+    assert set(np.unique(s["species"])) == {0, 1} and (s["species"] == 1).sum() == n_large
+    np.testing.assert_allclose(np.sort(np.unique(s["radius"])), [p["radius_small"], p["radius_large"]], rtol=1e-6)
+    assert float(s["rev"]) == pytest.approx(p["revolutions"], abs=1e-3)
+    # the bed stays inside the drum
+    assert (np.hypot(s["pos"][:, 0], s["pos"][:, 2]) < p["D"] / 2).all()
+    assert (np.abs(s["pos"][:, 1]) < p["L"] / 2).all()
+
+
+def test_same_seed_same_settled_state(smoke_run, tmp_path):
+    """Settling is deterministic on one thread: a second run of the same seed starts from the same bed."""
+    a = np.load(os.path.join(smoke_run, "settled.npz"))
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.01)
+    b = np.load(os.path.join(tmp_path, "smoke", "seed0", "settled.npz"))
+    np.testing.assert_array_equal(a["pos"], b["pos"])
+    np.testing.assert_array_equal(a["vel"], b["vel"])
+
+
+def test_resume_after_kill_continues_without_gap_or_duplicate(smoke_run, tmp_path):
+    run_dir = tmp_path / "smoke" / "seed0"
+    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
+                                    str(tmp_path)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 600
+    try:
+        while time.time() < deadline:
+            try:
+                meta = json.load(open(run_dir / "meta.json"))
+                if meta.get("rows_written", 0) >= 5 and meta["state"] == "rotating":
+                    break
+            except (FileNotFoundError, json.JSONDecodeError):
+                pass
+            time.sleep(0.2)
+        else:
+            pytest.fail("the run never reached its first rotating checkpoint")
+        time.sleep(1.0)  # let it write a few rows past the checkpoint
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    killed = json.load(open(run_dir / "meta.json"))
+    assert killed["finished"] is None
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
+    resumed = pd.read_csv(run_dir / "timeseries.csv")
+    full = pd.read_csv(os.path.join(smoke_run, "timeseries.csv"))
+    assert len(resumed) == len(full)
+    np.testing.assert_allclose(resumed["t"], full["t"], rtol=1e-12)  # no gap, no duplicate
+    np.testing.assert_allclose(resumed["e_pot"], full["e_pot"], rtol=1e-6)
+    np.testing.assert_allclose(resumed["power_total"], full["power_total"], rtol=1e-3, atol=1e-9)
+    assert len(os.listdir(run_dir / "snapshots")) == len(os.listdir(os.path.join(smoke_run, "snapshots")))
+    assert json.load(open(run_dir / "meta.json"))["state"] == "finished"
+    # a finished run is left alone
+    before = (run_dir / "timeseries.csv").read_bytes()
+    out = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
+    assert "nothing to do" in out.stdout
+    assert (run_dir / "timeseries.csv").read_bytes() == before
+
+
+def test_changed_parameters_refuse_to_touch_a_run(smoke_run, tmp_path):
+    import shutil
+    results = tmp_path / "results"
+    shutil.copytree(os.path.dirname(os.path.dirname(smoke_run)), results)
+    changed = tmp_path / "smoke.toml"  # same name, other physics
+    changed.write_text(f'extends = "{ROOT}/studies/smoke.toml"\nmu = 0.4\n')
+    before = (results / "smoke" / "seed0" / "timeseries.csv").read_bytes()
+    proc = run_yade("yade_scripts/run_study.py", changed, "--results", results, check=False)
+    assert proc.returncode == 2 and "mu: 0.5 -> 0.4" in proc.stderr
+    assert (results / "smoke" / "seed0" / "timeseries.csv").read_bytes() == before

@@ -1,0 +1,67 @@
+"""Study files: the paper's values, Froude similarity of the scaled drums, validation errors."""
+import math
+import os
+
+import pytest
+
+import study
+from conftest import ROOT, run_yade
+
+
+def test_paper_study_has_the_papers_values():
+    _, p, _ = study.load("paper")
+    assert (p["D"], p["L"], p["omega"]) == (0.300, 0.220, math.pi / 2)
+    assert (p["radius_small"], p["radius_large"], p["number_ratio"]) == (0.002, 0.004, 8)
+    assert (p["kn"], p["restitution"], p["eta_t"], p["mu"]) == (125.0, 0.1, 1.0, 0.5)
+    assert (p["dt"], p["density"], p["fill_fraction"], p["boundary"]) == (5e-6, 2500.0, 0.25, "walls")
+    assert len(p["seeds"]) == 11
+
+
+@pytest.mark.parametrize("name", ["scaled_d100", "scaled_d150", "demo", "smoke", "mono_small", "periodic"])
+def test_scaled_studies_are_froude_similar(name):
+    _, paper, _ = study.load("paper")
+    _, p, _ = study.load(name)
+    assert p["L"] / p["D"] == pytest.approx(paper["L"] / paper["D"], rel=1e-12)
+    assert p["omega"] ** 2 * p["D"] == pytest.approx(paper["omega"] ** 2 * paper["D"], rel=1e-12)
+    for k in ("radius_small", "radius_large", "kn", "restitution", "eta_t", "mu", "dt", "density"):
+        assert p[k] == paper[k], k
+
+
+def write(tmp_path, text, name="bad.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("line, words", [
+    ("diamter = 0.1", ["unknown key", "diamter"]),
+    ("D = 'wide'", ["D", "'wide'", "float"]),
+    ("D = -0.1", ["D", "-0.1", "> 0"]),
+    ("radius_small = 0", ["radius_small", "0"]),
+    ("fill_fraction = 0.9", ["fill_fraction", "does not fit"]),
+    ("dt = 1e-4", ["dt", "0.0001", "stability"]),
+    ("seeds = [1, -2]", ["seeds"]),
+    ("boundary = 'open'", ["boundary", "'open'"]),
+])
+def test_validation_names_key_and_value(tmp_path, line, words):
+    path = write(tmp_path, f'extends = "{ROOT}/studies/smoke.toml"\n{line}\n')
+    with pytest.raises(study.StudyError) as err:
+        study.load(path)
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_dt_limit_is_the_tangential_dashpot_limit_for_the_paper():
+    _, p, _ = study.load("paper")
+    m = 2500 * 4 / 3 * math.pi * 0.002 ** 3
+    assert study.stable_dt(p) == pytest.approx(2 * m / 7, rel=1e-12)
+    assert p["dt"] < study.stable_dt(p)
+
+
+def test_bad_study_exits_nonzero_and_writes_nothing(tmp_path):
+    path = write(tmp_path, f'extends = "{ROOT}/studies/smoke.toml"\nmu = -1\n')
+    results = tmp_path / "results"
+    proc = run_yade("yade_scripts/run_study.py", path, "--results", results, check=False)
+    assert proc.returncode == 2
+    assert "mu = -1" in proc.stderr
+    assert not results.exists()
