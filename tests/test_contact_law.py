@@ -5,7 +5,7 @@ import pytest
 from conftest import case_result
 
 
-@pytest.mark.parametrize("pair", ["ss", "sl", "ll", "sw", "lw"])
+@pytest.mark.parametrize("pair", ["ss", "sl", "ll", "sw", "lw", "sw_plane", "lw_plane"])
 def test_head_on_restitution(pair):
     """e = 0.1 exactly in continuous time; YADE's leapfrog evaluates the dashpot with the velocity
     half a step old, which shifts e by about e |ln e| omega_n dt <= 0.002 for two small spheres."""
@@ -49,3 +49,4 @@ def test_frictionless_elastic_gas_conserves_energy():
     res = case_result("gas")
     assert res["contacts_seen"] > 100  # the gas really collides
     assert res["drift_relative"] < 1e-3
+

@@ -3,7 +3,7 @@
     yade_scripts/yade -n -x tests/yade_cases.py CASE [options]
 
 Each case prints one line 'RESULT {json}' with what it measured. Cases:
-  restitution PAIR   head-on collision of ss, sl, ll or sw (sphere against a facet), no gravity
+  restitution PAIR   head-on collision of ss, sl, ll, sw/lw (against a facet), sw_plane/lw_plane (a Wall)
   sliding            sphere resting on a facet with imposed slip: forces of one step vs the formulas
   gas                frictionless elastic gas in the closed smoke drum: energy drift
 """
@@ -47,9 +47,15 @@ def restitution(pair, speed=0.5):
     empty_scene(p)
     rs, rl = p["radius_small"], p["radius_large"]
     (r1, s1), (r2, s2) = {"ss": ((rs, 0), (rs, 0)), "sl": ((rs, 0), (rl, 1)), "ll": ((rl, 1), (rl, 1)),
-                          "sw": ((None, None), (rs, 0)), "lw": ((None, None), (rl, 1))}[pair]
+                          "sw": ((None, None), (rs, 0)), "lw": ((None, None), (rl, 1)),
+                          "sw_plane": ((None, None), (rs, 0)), "lw_plane": ((None, None), (rl, 1))}[pair]
     gap = 1e-4
-    if r1 is None:
+    if r1 is None and pair.endswith("_plane"):  # an end wall: a YADE Wall (exact plane)
+        O.bodies.append(utils.wall((0, 0, 0), axis=2, material=O.materials[0],
+                                   mask=drum.SHARED_MASK | drum.END_WALL_MASK))
+        ids = scene.add_spheres([(0, 0, r2 + gap)], np.array([r2]), [s2], vel=[(0, 0, -speed)])
+        before = -speed
+    elif r1 is None:
         big_facet()
         ids = scene.add_spheres([(0, 0, r2 + gap)], np.array([r2]), [s2], vel=[(0, 0, -speed)])
         before = -speed

@@ -3,7 +3,8 @@ import math
 
 from yade import O, utils, Vector3
 from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Facet_Aabb, InteractionLoop,
-                  Ig2_Sphere_Sphere_ScGeom, Ig2_Facet_Sphere_ScGeom, Ip2_FrictMat_FrictMat_SchaeferPhys,
+                  Ig2_Sphere_Sphere_ScGeom, Ig2_Facet_Sphere_ScGeom, Ig2_Wall_Sphere_ScGeom, Bo1_Wall_Aabb,
+                  Ip2_FrictMat_FrictMat_SchaeferPhys,
                   Law2_ScGeom_SchaeferPhys_Basic, RotationEngine, NewtonIntegrator, FrictMat)
 
 import drum
@@ -28,9 +29,11 @@ def install_engines(p, *kinematic_engines):
     """The engine chain of every run and test: collider, the drum law, kinematics, Newton (no damping)."""
     O.engines = [
         ForceResetter(),
-        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb()]),
+        # facets of one wall never pair with each other (same mask, a bit in avoidSelfInteractionMask)
+        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb(), Bo1_Wall_Aabb()],
+                              avoidSelfInteractionMask=drum.CYLINDER_MASK | drum.END_WALL_MASK),
         InteractionLoop(
-            [Ig2_Sphere_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom()],
+            [Ig2_Sphere_Sphere_ScGeom(), Ig2_Facet_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
             [Ip2_FrictMat_FrictMat_SchaeferPhys(kn=p["kn"], restitution=p["restitution"], etaT=p["eta_t"],
                                                 mu=p["mu"], largeMask=drum.LARGE_MASK,
                                                 endWallMask=drum.END_WALL_MASK)],

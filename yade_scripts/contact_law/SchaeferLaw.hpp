@@ -31,6 +31,10 @@
 //
 // Walls (facets) use the same law; the wall's velocity at c is that of its rigid motion
 // (v_w + w_w x (c - x_w)), as set by YADE's RotationEngine.
+// Facet edges: Ig2_Facet_Sphere_ScGeom also makes contacts with a facet's edges and
+// vertices. They are kept: dropping them makes the wall force jump where a sphere crosses
+// a kink of the polygon (energy is then not conserved). The price is that within
+// sqrt(2 R Delta) of the seam between two coplanar facets a sphere has two contacts.
 //
 // Energy bookkeeping (only when O.trackEnergy is True), per step of length dt:
 //   normal dissipation      eta_n u_n^2 dt       -> "diss_normal_<cls>"
@@ -42,7 +46,8 @@
 //   sum(work) = sum(diss) + d(E_kin + E_pot + elastic).
 // Species and wall kinds are read once per contact from Body.groupMask (see
 // Ip2_FrictMat_FrictMat_SchaeferPhys): a sphere is large if groupMask & largeMask, a
-// facet is an end wall if groupMask & endWallMask, otherwise part of the cylinder.
+// wall body (facet, Wall, ...) is an end wall if groupMask & endWallMask, otherwise part
+// of the cylinder.
 #pragma once
 #include <core/Dispatching.hpp>
 #include <pkg/common/ElastMat.hpp>
@@ -78,13 +83,13 @@ public:
 	void go(const shared_ptr<Material>& m1, const shared_ptr<Material>& m2, const shared_ptr<Interaction>& I) override;
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS(Ip2_FrictMat_FrictMat_SchaeferPhys, IPhysFunctor,
-		"Creates SchaeferPhys for sphere-sphere and sphere-facet contacts. All parameters are set by the study (NaN by default: a scene that forgets one produces NaN forces, which the tests catch). The materials are only used for dispatch and density.",
+		"Creates SchaeferPhys for sphere-sphere and sphere-wall (facet, Wall) contacts. All parameters are set by the study (NaN by default: a scene that forgets one produces NaN forces, which the tests catch). The materials are only used for dispatch and density.",
 		((Real, kn, NaN, , "Normal spring constant k_n [N/m]."))
 		((Real, restitution, NaN, , "Normal restitution coefficient e, 0 < e <= 1."))
 		((Real, etaT, NaN, , "Tangential viscous coefficient eta_t [kg/s]."))
 		((Real, mu, NaN, , "Coulomb friction coefficient."))
 		((int, largeMask, 0, , "A sphere whose groupMask has any of these bits is large; otherwise small."))
-		((int, endWallMask, 0, , "A facet whose groupMask has any of these bits is an end wall; otherwise cylinder."))
+		((int, endWallMask, 0, , "A wall body whose groupMask has any of these bits is an end wall; otherwise cylinder."))
 	);
 	// clang-format on
 	FUNCTOR2D(FrictMat, FrictMat);

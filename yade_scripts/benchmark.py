@@ -1,0 +1,73 @@
+"""Speed of the simulation for a study: microseconds per particle-step and revolutions per hour.
+
+    yade_scripts/yade -n -x yade_scripts/benchmark.py STUDY [--steps N] [--seed K]
+
+Starts from the settled bed of results/<study>/seed<K>/settled.npz when there is one,
+otherwise places and settles a bed first (not timed). Then times N steps of the rotating
+drum (single thread unless OMP_NUM_THREADS says otherwise) and prints one JSON line.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
+sys.path.insert(0, HERE)
+ROOT = os.path.dirname(HERE)
+
+import numpy as np  # noqa: E402
+
+import packing  # noqa: E402
+import scene  # noqa: E402
+import study  # noqa: E402
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(prog="benchmark.py")
+    ap.add_argument("study")
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    try:
+        name, p, _ = study.load(args.study)
+    except study.StudyError as e:
+        print(f"benchmark.py: {e}", file=sys.stderr)
+        return 2
+    if args.steps <= 0:
+        print(f"benchmark.py: --steps = {args.steps}: must be > 0", file=sys.stderr)
+        return 2
+    from yade import O
+    import yade.config
+
+    settled = os.path.join(ROOT, "results", name, f"seed{args.seed}", "settled.npz")
+    rotation = scene.build(p)
+    if os.path.exists(settled):
+        s = np.load(settled)
+        ids = scene.add_spheres(s["pos"], s["radius"], s["species"], s["vel"], s["ang_vel"])
+        origin = os.path.relpath(settled, ROOT)
+    else:
+        pos, radius, species = packing.place(p, args.seed)
+        ids = scene.add_spheres(pos, radius, species)
+        O.run(int(round(0.3 / p["dt"])), True)
+        origin = "placed and dropped for 0.3 s"
+    rotation.angularVelocity = p["omega"]
+    O.run(100, True)  # warm-up: collider and interactions in place
+    t0 = time.perf_counter()
+    O.run(args.steps, True)
+    wall = time.perf_counter() - t0
+    n = len(ids)
+    us = wall / (args.steps * n) * 1e6
+    steps_per_rev = 2 * math.pi / p["omega"] / p["dt"]
+    out = {"study": name, "particles": n, "steps": args.steps, "wall_s": round(wall, 3),
+           "us_per_particle_step": round(us, 4), "revolutions_per_hour": round(3600 / (wall / args.steps * steps_per_rev), 4),
+           "cpu_hours_per_revolution": round(wall / args.steps * steps_per_rev / 3600, 4),
+           "threads": int(os.environ.get("OMP_NUM_THREADS", "1")), "yade_version": yade.config.version,
+           "start": origin, "interactions": O.interactions.countReal()}
+    print("BENCHMARK " + json.dumps(out), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
