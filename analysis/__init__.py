@@ -1,0 +1,1 @@
+"""Analysis of drum-segregation run folders: pure numpy/pandas/matplotlib, no YADE."""

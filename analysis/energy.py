@@ -1,0 +1,77 @@
+"""Energy dissipation and delivered power: running means, balance, relative drop.
+
+Input: timeseries.csv rows (powers in W averaged over each row's interval, energies in J
+at its end). Running means are centred over a quarter revolution, as in the paper.
+"""
+import numpy as np
+import pandas as pd
+
+DISSIPATION = {"diss_ss": "small-small", "diss_sl": "small-large", "diss_ll": "large-large",
+               "diss_walls": "particle-wall"}
+POWER_CYLINDER = {"power_cyl_small": "small", "power_cyl_large": "large"}
+POWER_END_WALLS = {"power_end_small": "small", "power_end_large": "large"}
+
+
+def rows_per_rev(rev):
+    rev = np.asarray(rev, dtype=float)
+    if len(rev) < 2:
+        return 1.0
+    return 1.0 / float(np.median(np.diff(rev)))
+
+
+def running_mean(df, columns, window_rev=0.25, rev_column="rev"):
+    """Centred running means over window_rev revolutions (at least one row) of the given columns."""
+    n = max(1, int(round(window_rev * rows_per_rev(df[rev_column]))))
+    return df[columns].rolling(n, center=True, min_periods=1).mean()
+
+
+def dissipation_table(ts):
+    """Dissipation by collision class [W]: ss, sl, ll, walls (sw + lw) and total."""
+    out = pd.DataFrame({"rev": ts["rev"], "diss_ss": ts["diss_ss"], "diss_sl": ts["diss_sl"],
+                        "diss_ll": ts["diss_ll"], "diss_walls": ts["diss_sw"] + ts["diss_lw"]})
+    out["diss_total"] = out[list(DISSIPATION)].sum(axis=1)
+    return out
+
+
+def power_table(ts):
+    """Power delivered by the cylinder and the end walls to each species [W], and totals."""
+    out = pd.DataFrame({"rev": ts["rev"]})
+    for c in list(POWER_CYLINDER) + list(POWER_END_WALLS):
+        out[c] = ts[c]
+    out["power_cylinder"] = out[list(POWER_CYLINDER)].sum(axis=1)
+    out["power_end_walls"] = out[list(POWER_END_WALLS)].sum(axis=1)
+    out["power_total"] = out["power_cylinder"] + out["power_end_walls"]
+    return out
+
+
+def smoothed(table, window_rev=0.25):
+    cols = [c for c in table.columns if c != "rev"]
+    out = running_mean(table, cols, window_rev)
+    out.insert(0, "rev", table["rev"].to_numpy())
+    return out
+
+
+def energy_balance(ts):
+    """Balance over the rows after the first: work of the walls, dissipation, change of E_mech [J]."""
+    if len(ts) < 2:
+        return {"work_walls_J": float("nan"), "dissipation_J": float("nan"), "delta_mechanical_J": float("nan"),
+                "relative_error": float("nan")}
+    dt = np.diff(ts["t"].to_numpy())
+    power = (ts[list(POWER_CYLINDER) + list(POWER_END_WALLS)].sum(axis=1)).to_numpy()[1:]
+    diss = ts[["diss_ss", "diss_sl", "diss_ll", "diss_sw", "diss_lw"]].sum(axis=1).to_numpy()[1:]
+    e = (ts["e_kin"] + ts["e_pot"] + ts["e_elastic"]).to_numpy()
+    work, dissipated, delta = float(np.sum(power * dt)), float(np.sum(diss * dt)), float(e[-1] - e[0])
+    scale = max(abs(work), abs(dissipated), 1e-300)
+    return {"work_walls_J": work, "dissipation_J": dissipated, "delta_mechanical_J": delta,
+            "relative_error": (work - dissipated - delta) / scale}
+
+
+def relative_drop(ts, window_rev=2.0, column="diss_total"):
+    """(first - last) / first of the mean of `column` over the first and the last window_rev revolutions."""
+    table = dissipation_table(ts) if column not in ts else ts
+    rev = table["rev"].to_numpy()
+    if len(rev) == 0 or rev[-1] < 2 * window_rev:
+        return float("nan")
+    first = table.loc[rev <= window_rev, column].mean()
+    last = table.loc[rev > rev[-1] - window_rev, column].mean()
+    return float((first - last) / first)

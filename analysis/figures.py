@@ -1,0 +1,121 @@
+"""One function per figure; each takes data frames or arrays and returns a matplotlib Figure.
+
+fig1_order_parameters   phi_o, phi_r, phi_a vs revolutions (quarter-revolution running means)
+fig_bed_views           top, side (along the axis), bottom and front views of one snapshot (figs 2-4)
+fig5_dissipation        dissipation by collision class and total
+fig6_power              power delivered by the cylinder and the end walls, by species, and total
+fig_repose_profile      angle of repose along the axis
+"""
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
+
+from analysis import energy  # noqa: E402
+
+SPECIES_COLOURS = {0: "#9be39b", 1: "#8b1a1a"}  # small: light green, large: dark red (as in the paper)
+SPECIES_NAMES = {0: "small", 1: "large"}
+
+
+def fig1_order_parameters(op, smooth_rev=0.25, title=None):
+    fig, ax = plt.subplots(figsize=(8, 4))
+    smooth = energy.running_mean(op, ["phi_o", "phi_r", "phi_a"], smooth_rev)
+    for col, label in (("phi_o", r"$\phi_o$ overall"), ("phi_r", r"$\phi_r$ radial"), ("phi_a", r"$\phi_a$ axial")):
+        ax.plot(op["rev"], smooth[col], label=label)
+    ax.set_xlabel("revolutions after onset of rotation")
+    ax.set_ylabel("order parameter")
+    ax.set_ylim(0, 1.05)
+    ax.legend(loc="lower left")
+    ax.set_title(title or f"Order parameters (running mean over {smooth_rev:g} rev)")
+    fig.tight_layout()
+    return fig
+
+
+# view name -> (horizontal axis, vertical axis, depth axis, depth sign: nearer = larger depth*sign)
+VIEWS = {
+    "top": (1, 0, 2, +1, "y [m]", "x [m]"),
+    "bottom": (1, 0, 2, -1, "y [m]", "x [m]"),
+    "side": (0, 2, 1, +1, "x [m]", "z [m]"),
+    "front": (1, 2, 0, +1, "y [m]", "z [m]"),
+}
+
+
+def draw_view(ax, pos, radius, species, view):
+    """Discs of true radius, coloured by species, nearest drawn last (over farther ones)."""
+    h, v, depth, sign, xl, yl = VIEWS[view]
+    order = np.argsort(sign * pos[:, depth])
+    colours = [SPECIES_COLOURS.get(int(s), "grey") for s in species[order]]
+    discs = EllipseCollection(2 * radius[order], 2 * radius[order], np.zeros(len(order)), units="xy",
+                              offsets=np.stack([pos[order, h], pos[order, v]], axis=1),
+                              offset_transform=ax.transData, facecolors=colours, edgecolors="k", linewidths=0.2)
+    ax.add_collection(discs)
+    r = radius.max()
+    ax.set_xlim(pos[:, h].min() - r, pos[:, h].max() + r)
+    ax.set_ylim(pos[:, v].min() - r, pos[:, v].max() + r)
+    ax.set_aspect("equal")
+    ax.set_xlabel(xl)
+    ax.set_ylabel(yl)
+    ax.set_title(f"{view} view")
+
+
+def fig_bed_views(snapshot, views=("top", "side", "bottom", "front")):
+    pos = np.asarray(snapshot["pos"], dtype=float)
+    radius = np.asarray(snapshot["radius"], dtype=float)
+    species = np.asarray(snapshot["species"])
+    fig, axes = plt.subplots(1, len(views), figsize=(4 * len(views), 4))
+    for ax, view in zip(np.atleast_1d(axes), views):
+        draw_view(ax, pos, radius, species, view)
+    handles = [plt.Line2D([], [], marker="o", ls="", color=SPECIES_COLOURS[s], label=SPECIES_NAMES[s])
+               for s in sorted(set(int(s) for s in np.unique(species)))]
+    fig.legend(handles=handles, loc="upper right")
+    fig.suptitle(f"Bed at revolution {float(snapshot.get('rev', np.nan)):.2f}")
+    fig.tight_layout()
+    return fig
+
+
+def fig5_dissipation(ts, smooth_rev=0.25):
+    table = energy.smoothed(energy.dissipation_table(ts), smooth_rev)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for col, label in energy.DISSIPATION.items():
+        ax.plot(table["rev"], table[col], label=label)
+    ax.plot(table["rev"], table["diss_total"], "k", label="total")
+    ax.set_xlabel("revolutions after onset of rotation")
+    ax.set_ylabel("dissipation [W]")
+    ax.legend()
+    ax.set_title(f"Energy dissipation by collision class (running mean over {smooth_rev:g} rev)")
+    fig.tight_layout()
+    return fig
+
+
+def fig6_power(ts, smooth_rev=0.25):
+    table = energy.smoothed(energy.power_table(ts), smooth_rev)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for col, label in energy.POWER_CYLINDER.items():
+        top.plot(table["rev"], table[col], label=label)
+    top.plot(table["rev"], table["power_total"], "k", label="total (all walls)")
+    top.set_ylabel("cylinder power [W]")
+    top.legend()
+    for col, label in energy.POWER_END_WALLS.items():
+        bottom.plot(table["rev"], table[col], label=label)
+    bottom.plot(table["rev"], table["power_end_walls"], "k--", label="end walls total")
+    bottom.set_ylabel("end-wall power [W]")
+    bottom.set_xlabel("revolutions after onset of rotation")
+    bottom.legend()
+    top.set_title(f"Power delivered by the walls (running mean over {smooth_rev:g} rev)")
+    fig.tight_layout()
+    return fig
+
+
+def fig_repose_profile(profile, L=None):
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.errorbar(profile["y"], profile["angle_deg"], yerr=profile["angle_se_deg"], marker="o", capsize=3)
+    if L is not None:
+        for y in (-L / 2, L / 2):
+            ax.axvline(y, color="grey", lw=0.8)
+    ax.set_xlabel("position along the axis y [m]")
+    ax.set_ylabel("dynamic angle of repose [deg]")
+    ax.set_title("Angle of repose along the axis")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,164 @@
+"""(Re)build the analysis of one run or of every run of a study, skipping what is up to date.
+
+    /usr/bin/python3 -m analysis.report STUDY|RUN_DIR [--seed K] [--results DIR] [--force]
+
+For each run folder it writes, beside the simulation's outputs:
+- order_parameters.csv   phi_o, phi_r, phi_a per snapshot (appended as snapshots arrive)
+                         and their quarter-revolution running means
+- analysis.json          energy balance, dissipation drop, angle of repose, fast oscillations
+- figures/*.png          fig1 order parameters, fig2 bed views, fig5 dissipation, fig6 power,
+                         angle-of-repose profile
+Works on a run that is still going (partial data) and on finished runs.
+"""
+import argparse
+import datetime
+import json
+import math
+import os
+import sys
+
+import numpy as np
+import pandas as pd
+
+from analysis import energy, figures, oscillations, repose, runs
+from analysis.order_parameters import cell_sizes, order_parameters
+
+FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
+           "fig_repose_profile.png")
+
+
+def _mtime(path):
+    return os.path.getmtime(path) if os.path.exists(path) else 0.0
+
+
+def update_order_parameters(run_dir, params):
+    """Append the order parameters of new snapshots to order_parameters.csv; returns the table."""
+    path = os.path.join(run_dir, "order_parameters.csv")
+    snaps = runs.snapshot_paths(run_dir)
+    old = pd.read_csv(path) if os.path.exists(path) else pd.DataFrame()
+    if len(old) and len(old) > len(snaps):
+        old = pd.DataFrame()  # the run was cut back to a checkpoint: rebuild
+    if len(old):
+        sizes = tuple(old.loc[0, ["a_o", "a_r", "a_a"]])
+    elif snaps:
+        s0 = runs.load_snapshot(snaps[0])
+        sizes = cell_sizes(s0["pos"], params["D"], params["L"], params["cell_target"])
+    rows = []
+    for i, sp in enumerate(snaps[len(old):], start=len(old)):
+        s = runs.load_snapshot(sp)
+        res = order_parameters(s["pos"], s["species"], params["D"], params["L"], sizes=sizes)
+        rows.append({"snapshot": i, "t": float(s["t"]), "rev": float(s["rev"]), "phi_o": res["phi_o"],
+                     "phi_r": res["phi_r"], "phi_a": res["phi_a"], "a_o": sizes[0], "a_r": sizes[1],
+                     "a_a": sizes[2], "per_cell_o": res["mean_per_cell_o"], "per_cell_r": res["mean_per_cell_r"],
+                     "per_cell_a": res["mean_per_cell_a"]})
+    table = pd.concat([old.drop(columns=[c for c in old.columns if c.endswith("_smooth")]), pd.DataFrame(rows)],
+                      ignore_index=True) if rows or len(old) else pd.DataFrame()
+    if len(table):
+        smooth = energy.running_mean(table, ["phi_o", "phi_r", "phi_a"], 0.25)
+        for c in ("phi_o", "phi_r", "phi_a"):
+            table[f"{c}_smooth"] = smooth[c]
+        table.to_csv(path + ".part", index=False)
+        os.replace(path + ".part", path)
+    return table
+
+
+def repose_summary(run_dir, params, window_rev=2.0):
+    """Mean angle-of-repose profile over the snapshots of the last window_rev revolutions (after rev 0.5)."""
+    snaps = [runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)]
+    if not snaps:
+        return None, {}
+    last = float(snaps[-1]["rev"])
+    chosen = [s for s in snaps if float(s["rev"]) >= max(0.5, last - window_rev)] or snaps[-1:]
+    profiles = [repose.repose_profile(s["pos"], s["radius"], params["L"]) for s in chosen]
+    profile = repose.mean_profile(profiles)
+    diff, unc = repose.end_minus_middle(profile, params["L"])
+    return profile, {"end_minus_middle_deg": diff, "uncertainty_deg": unc,
+                     "from_rev": float(chosen[0]["rev"]), "to_rev": float(chosen[-1]["rev"]),
+                     "snapshots": len(chosen)}
+
+
+def clean(obj):
+    if isinstance(obj, dict):
+        return {k: clean(v) for k, v in obj.items()}
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, (np.floating, np.integer)):
+        return clean(obj.item())
+    return obj
+
+
+def analyse_run(run_dir, force=False):
+    meta = runs.load_meta(run_dir)
+    params = meta["params"]
+    inputs = max(_mtime(os.path.join(run_dir, "timeseries.csv")), _mtime(os.path.join(run_dir, "meta.json")),
+                 max([_mtime(p) for p in runs.snapshot_paths(run_dir)] or [0.0]))
+    out_json = os.path.join(run_dir, "analysis.json")
+    fig_dir = os.path.join(run_dir, "figures")
+    if not force and _mtime(out_json) >= inputs and all(os.path.exists(os.path.join(fig_dir, f)) for f in FIGURES):
+        print(f"{run_dir}: up to date")
+        return json.load(open(out_json))
+    op = update_order_parameters(run_dir, params)
+    ts = runs.load_timeseries(run_dir)
+    profile, repose_info = repose_summary(run_dir, params)
+    bidisperse = meta.get("n_small", 1) > 0 and meta.get("n_large", 1) > 0
+    summary = {
+        "run": os.path.relpath(run_dir, runs.ROOT) if run_dir.startswith(runs.ROOT) else run_dir,
+        "study": meta["study"], "seed": meta["seed"], "state": meta.get("state"),
+        "revolutions_done": meta.get("revolutions_done"),
+        "energy_balance_timeseries": energy.energy_balance(ts) if len(ts) else None,
+        "energy_closure_run": meta.get("energy_closure"),
+        "dissipation_drop_first_to_last": energy.relative_drop(ts) if len(ts) else None,
+        "dissipation_mean_W": energy.dissipation_table(ts).drop(columns="rev").mean().to_dict() if len(ts) else None,
+        "repose": repose_info,
+        "order_parameters": ("undefined: one species" if not bidisperse else
+                             (op[["phi_o", "phi_r", "phi_a"]].iloc[-1].to_dict() if len(op) else None)),
+        "fast_oscillations": oscillations.fast_oscillations(op) if bidisperse and len(op) else None,
+        "produced_by": "analysis/report.py",
+        "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
+    os.makedirs(fig_dir, exist_ok=True)
+    made = {}
+    if bidisperse and len(op):
+        made["fig1_order_parameters.png"] = figures.fig1_order_parameters(op)
+    snaps = runs.snapshot_paths(run_dir)
+    if snaps:
+        made["fig2_bed_views.png"] = figures.fig_bed_views(runs.load_snapshot(snaps[-1]))
+    if len(ts):
+        made["fig5_dissipation.png"] = figures.fig5_dissipation(ts)
+        made["fig6_power.png"] = figures.fig6_power(ts)
+    if profile is not None:
+        profile.to_csv(os.path.join(run_dir, "repose_profile.csv"), index=False)
+        made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"])
+    for name, fig in made.items():
+        fig.savefig(os.path.join(fig_dir, name), dpi=110)
+        figures.plt.close(fig)
+    if not bidisperse:  # fig1 is meaningless for one species: say so in place of the figure
+        open(os.path.join(fig_dir, "fig1_order_parameters.png.txt"), "w").write(
+            "one species only: the order parameters are undefined\n")
+    with open(out_json + ".part", "w") as f:
+        json.dump(clean(summary), f, indent=1)
+        f.write("\n")
+    os.replace(out_json + ".part", out_json)
+    print(f"{summary['run']}: analysed to rev {meta.get('revolutions_done', 0):.2f} ({', '.join(made)})")
+    return summary
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python3 -m analysis.report", description=__doc__.split("\n\n")[0])
+    ap.add_argument("study", help="study name (all its seeds) or a run folder")
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--results", default=runs.RESULTS)
+    ap.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    args = ap.parse_args(argv)
+    dirs = runs.run_dirs(args.study, args.results, args.seed)
+    if not dirs:
+        print(f"report: no runs of '{args.study}'" + (f" with seed {args.seed}" if args.seed is not None else "")
+              + f" under {args.results}", file=sys.stderr)
+        return 2
+    for d in dirs:
+        analyse_run(d, args.force)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""Where results live and how to read a run folder (the one module that knows the layout).
+
+results/<study>/seed<k>/
+    meta.json, timeseries.csv, snapshots/snap_NNNNNN.npz      (written by the simulation)
+    order_parameters.csv, analysis.json, figures/*.png         (written by analysis.report)
+"""
+import glob
+import json
+import os
+
+import numpy as np
+import pandas as pd
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, "results")
+
+
+def run_dirs(study, results=RESULTS, seed=None):
+    """Run folders of a study (sorted by seed), or the folder itself if `study` is a run folder."""
+    if os.path.exists(os.path.join(study, "meta.json")):
+        return [study]
+    base = os.path.join(results, study)
+    if seed is not None:
+        d = os.path.join(base, f"seed{seed}")
+        return [d] if os.path.exists(os.path.join(d, "meta.json")) else []
+    dirs = [d for d in glob.glob(os.path.join(base, "seed*")) if os.path.exists(os.path.join(d, "meta.json"))]
+    return sorted(dirs, key=lambda d: int(os.path.basename(d)[4:]))
+
+
+def load_meta(run_dir):
+    with open(os.path.join(run_dir, "meta.json")) as f:
+        return json.load(f)
+
+
+def load_timeseries(run_dir):
+    path = os.path.join(run_dir, "timeseries.csv")
+    if not os.path.exists(path):
+        return pd.DataFrame()
+    return pd.read_csv(path)
+
+
+def snapshot_paths(run_dir):
+    return sorted(glob.glob(os.path.join(run_dir, "snapshots", "snap_*.npz")))
+
+
+def load_snapshot(path):
+    with np.load(path) as s:
+        return {k: s[k] for k in s.files}
+
+
+def figures_dir(run_dir):
+    d = os.path.join(run_dir, "figures")
+    os.makedirs(d, exist_ok=True)
+    return d

@@ -1,0 +1,112 @@
+"""Energy, angle of repose, fast oscillations, figures and the report on synthetic data."""
+import json
+import math
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis import energy, figures, oscillations, repose, report
+from synthetic import D, L, R_SMALL, write_run
+
+
+def test_running_mean_over_a_quarter_revolution():
+    rev = np.arange(1, 401) / 40
+    df = pd.DataFrame({"rev": rev, "x": np.where(np.arange(400) % 2 == 0, 1.0, 3.0)})
+    smooth = energy.running_mean(df, ["x"], 0.25)  # 10 rows
+    assert smooth["x"].iloc[100:300].to_numpy() == pytest.approx(2.0)
+
+
+def test_energy_balance_of_a_consistent_series():
+    rev = np.arange(1, 101) / 40
+    t = rev * 4.0
+    e = 0.5 * t  # mechanical energy grows at 0.5 W
+    ts = pd.DataFrame({"t": t, "rev": rev, "diss_ss": 1.0, "diss_sl": 0.5, "diss_ll": 0.0, "diss_sw": 0.25,
+                       "diss_lw": 0.25, "power_cyl_small": 2.0, "power_cyl_large": 0.3, "power_end_small": 0.1,
+                       "power_end_large": 0.1, "e_kin": e, "e_pot": 0.0, "e_elastic": 0.0})
+    bal = energy.energy_balance(ts)
+    assert bal["relative_error"] == pytest.approx(0.0, abs=1e-12)
+    ts["power_cyl_small"] = 2.25  # 10 % more work than the balance allows
+    assert energy.energy_balance(ts)["relative_error"] == pytest.approx(0.25 / 2.75, rel=1e-9)
+
+
+def test_relative_drop_of_dissipation():
+    rev = np.arange(1, 401) / 40
+    ts = pd.DataFrame({"rev": rev, "diss_ss": np.where(rev <= 2, 1.0, 0.75), "diss_sl": 0.0, "diss_ll": 0.0,
+                       "diss_sw": 0.0, "diss_lw": 0.0})
+    assert energy.relative_drop(ts, window_rev=2.0) == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize("angle", [25.0, 32.0, 40.0])
+def test_tilted_flat_surface_gives_its_angle(angle):
+    """Small spheres at the number density of a dense bed (solid fraction 0.6) in a 3 cm layer under
+    a plane through the axis at the given angle: every slice's fitted angle is within 0.5 degrees."""
+    rng = np.random.default_rng(0)
+    slope = math.tan(math.radians(angle))
+    density = 0.6 / (4 / 3 * math.pi * R_SMALL ** 3)
+    box = np.array([[-D / 2, D / 2], [-L / 2, L / 2], [-0.03, 0.0]])  # x, y, depth below the plane
+    n = int(density * np.prod(box[:, 1] - box[:, 0]) * math.sqrt(1 + slope ** 2))
+    u = rng.uniform(box[:, 0], box[:, 1], size=(n, 3))
+    pos = np.stack([u[:, 0], u[:, 1], slope * u[:, 0] + u[:, 2] * math.sqrt(1 + slope ** 2)], axis=1)
+    pos = pos[np.hypot(pos[:, 0], pos[:, 2]) < D / 2 - R_SMALL]
+    profile = repose.repose_profile(pos, np.full(len(pos), R_SMALL), L)
+    assert np.all(np.abs(profile["angle_deg"] - angle) < 0.5)
+    diff, unc = repose.end_minus_middle(profile, L)
+    assert abs(diff) < 0.5 and unc < 0.5
+
+
+def test_sine_of_known_period_and_opposite_phases():
+    rev = np.arange(0, 60, 1 / 8)
+    a = 0.6 + 0.002 * rev + 0.03 * np.sin(2 * np.pi * rev / 1.5)
+    r = 0.7 - 0.001 * rev - 0.02 * np.sin(2 * np.pi * rev / 1.5)
+    o = 0.5 + 0.001 * rev
+    res = oscillations.fast_oscillations(pd.DataFrame({"rev": rev, "phi_a": a, "phi_r": r, "phi_o": o}))
+    assert res["period_rev_a"] == pytest.approx(1.5, rel=0.02)
+    assert res["period_rev_r"] == pytest.approx(1.5, rel=0.02)
+    assert res["correlation_a_r"] < -0.9
+    assert abs(abs(res["phase_a_r_deg"]) - 180) < 10
+    assert res["amplitude_o"] < 0.1 * res["amplitude_a"]
+
+
+def test_figures_render_with_their_panels():
+    rev = np.arange(1, 81) / 8
+    op = pd.DataFrame({"rev": rev, "phi_o": 0.5, "phi_r": 0.6, "phi_a": 0.7})
+    assert len(figures.fig1_order_parameters(op).axes[0].lines) == 3
+    snap = {"pos": np.array([[0, 0, -0.1], [0.01, 0.01, -0.1]]), "radius": np.array([0.002, 0.004]),
+            "species": np.array([0, 1]), "rev": 1.0}
+    fig = figures.fig_bed_views(snap)
+    assert [ax.get_title() for ax in fig.axes] == ["top view", "side view", "bottom view", "front view"]
+    assert all(len(ax.collections) == 1 for ax in fig.axes)
+    ts = pd.DataFrame({"t": rev, "rev": rev, **{c: 1.0 for c in ["diss_ss", "diss_sl", "diss_ll", "diss_sw",
+                       "diss_lw", "power_cyl_small", "power_cyl_large", "power_end_small", "power_end_large"]}})
+    assert len(figures.fig5_dissipation(ts).axes[0].lines) == 5
+    assert len(figures.fig6_power(ts).axes) == 2
+
+
+def test_report_on_a_synthetic_run_and_a_growing_one(tmp_path):
+    run = str(tmp_path / "synthetic" / "seed0")
+    # phi_a oscillates: large particles move between the end walls and everywhere with period 2 rev
+    def species_fn(pos, rev):
+        band = np.abs(pos[:, 1]) > L / 2 - L / 18
+        rng = np.random.default_rng(int(rev * 8))
+        mixed = rng.uniform(size=len(pos)) < 1 / 9
+        return np.where(np.sin(2 * np.pi * rev / 2.0) > 0, band, mixed).astype(int)
+    write_run(run, n_snapshots=81, species_fn=species_fn, finished=False)
+    summary = report.analyse_run(run)
+    op = pd.read_csv(os.path.join(run, "order_parameters.csv"))
+    assert len(op) == 81 and {"phi_o", "phi_r", "phi_a", "phi_a_smooth"} <= set(op.columns)
+    assert summary["dissipation_drop_first_to_last"] == pytest.approx(0.25 * (10 - 2) / 10 * 10 / 9.975, rel=0.05)
+    assert summary["fast_oscillations"]["period_rev_a"] == pytest.approx(2.0, rel=0.05)
+    for f in report.FIGURES:
+        assert os.path.getsize(os.path.join(run, "figures", f)) > 1000
+    # up to date: nothing is rewritten
+    stamp = os.path.getmtime(os.path.join(run, "analysis.json"))
+    report.analyse_run(run)
+    assert os.path.getmtime(os.path.join(run, "analysis.json")) == stamp
+    # more snapshots arrive: only the new ones are added
+    write_run(run, n_snapshots=97, species_fn=species_fn, finished=False)
+    report.analyse_run(run)
+    op2 = pd.read_csv(os.path.join(run, "order_parameters.csv"))
+    assert len(op2) == 97
+    pd.testing.assert_frame_equal(op2.iloc[:81][["phi_o", "phi_r", "phi_a"]], op[["phi_o", "phi_r", "phi_a"]])
