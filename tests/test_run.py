@@ -130,3 +130,22 @@ def test_changed_parameters_refuse_to_touch_a_run(smoke_run, tmp_path):
     proc = run_yade("yade_scripts/run_study.py", changed, "--results", results, check=False)
     assert proc.returncode == 2 and "mu: 0.5 -> 0.4" in proc.stderr
     assert (results / "smoke" / "seed0" / "timeseries.csv").read_bytes() == before
+
+
+@pytest.mark.parametrize("name", ["smoke_periodic", "smoke_mono"])
+def test_control_variants_run_and_close_their_energy_balance(name, tmp_path):
+    run_yade("yade_scripts/run_study.py", name, "--results", tmp_path)
+    run_dir = tmp_path / name / "seed0"
+    meta = json.load(open(run_dir / "meta.json"))
+    assert abs(meta["energy_closure"]["relative_error"]) < 0.01
+    ts = pd.read_csv(run_dir / "timeseries.csv")
+    snap = np.load(sorted((run_dir / "snapshots").iterdir())[-1])
+    _, p, _ = study.load(name)
+    if name == "smoke_periodic":  # no end walls; positions reported inside the periodic span
+        assert (ts[["power_end_small", "power_end_large"]].to_numpy() == 0).all()
+        assert (ts["power_cyl_small"] > 0).all()
+        assert (np.abs(snap["pos"][:, 1]) <= p["L"] / 2).all()
+    else:  # one species: nothing is booked for the large one
+        assert meta["n_large"] == 0 and (snap["species"] == 0).all()
+        assert (ts[["diss_sl", "diss_ll", "diss_lw", "power_cyl_large", "power_end_large"]].to_numpy() == 0).all()
+        assert (ts["diss_ss"] > 0).all()

@@ -1,0 +1,99 @@
+"""Compare studies (e.g. bidisperse vs monodisperse vs periodic, or seeds): one table, one figure.
+
+    /usr/bin/python3 -m analysis.compare STUDY [STUDY ...] [--results DIR] [--name NAME]
+
+Brings each run's analysis up to date (analysis.report), then writes
+results/comparisons/NAME.csv (one row per run) and NAME.png (phi_a and total dissipation
+against revolutions, one line per run). NAME defaults to the studies joined by '+'.
+"""
+import argparse
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from analysis import energy, report, runs  # noqa: E402
+
+
+def run_row(run_dir, summary, window_rev=2.0):
+    meta = runs.load_meta(run_dir)
+    ts = runs.load_timeseries(run_dir)
+    op_path = os.path.join(run_dir, "order_parameters.csv")
+    op = pd.read_csv(op_path) if os.path.exists(op_path) else pd.DataFrame()
+    row = {"study": meta["study"], "seed": meta["seed"], "boundary": meta["params"]["boundary"],
+           "species": meta["params"]["species"], "n_small": meta["n_small"], "n_large": meta["n_large"],
+           "revolutions_done": meta.get("revolutions_done"), "state": meta.get("state")}
+    if len(op) and op["phi_o"].notna().any():
+        last = op[op["rev"] > op["rev"].iloc[-1] - window_rev]
+        for c in ("phi_o", "phi_r", "phi_a"):
+            row[f"{c}_last"] = float(last[c].mean())
+            row[f"{c}_min"] = float(op[c].min())
+    if len(ts):
+        d = energy.dissipation_table(ts)
+        row["diss_total_first_W"] = float(d.loc[d["rev"] <= window_rev, "diss_total"].mean())
+        row["diss_total_last_W"] = float(d.loc[d["rev"] > d["rev"].iloc[-1] - window_rev, "diss_total"].mean())
+        row["diss_drop"] = energy.relative_drop(ts, window_rev)
+        row["energy_balance_error"] = energy.energy_balance(ts)["relative_error"]
+    rep = summary.get("repose") or {}
+    row["repose_end_minus_middle_deg"] = rep.get("end_minus_middle_deg")
+    row["repose_uncertainty_deg"] = rep.get("uncertainty_deg")
+    osc = summary.get("fast_oscillations") or {}
+    row["oscillation_period_rev"] = osc.get("period_rev_a")
+    row["correlation_phi_a_phi_r"] = osc.get("correlation_a_r")
+    return row
+
+
+def fig_comparison(tables):
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for label, (op, ts) in tables.items():
+        if len(op) and op["phi_a"].notna().any():
+            top.plot(op["rev"], energy.running_mean(op, ["phi_a"], 0.25)["phi_a"], label=label)
+        if len(ts):
+            d = energy.smoothed(energy.dissipation_table(ts), 0.25)
+            bottom.plot(d["rev"], d["diss_total"], label=label)
+    top.set_ylabel(r"$\phi_a$ (quarter-rev mean)")
+    bottom.set_ylabel("total dissipation [W]")
+    bottom.set_xlabel("revolutions after onset of rotation")
+    top.legend(fontsize=8)
+    bottom.legend(fontsize=8)
+    top.set_title("Comparison of runs")
+    fig.tight_layout()
+    return fig
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python3 -m analysis.compare", description=__doc__.split("\n\n")[0])
+    ap.add_argument("studies", nargs="+")
+    ap.add_argument("--results", default=runs.RESULTS)
+    ap.add_argument("--name", default=None)
+    args = ap.parse_args(argv)
+    rows, tables = [], {}
+    missing = [s for s in args.studies if not runs.run_dirs(s, args.results)]
+    if missing:
+        print(f"compare: no runs of {', '.join(missing)} under {args.results}", file=sys.stderr)
+        return 2
+    for study in args.studies:
+        for d in runs.run_dirs(study, args.results):
+            summary = report.analyse_run(d)
+            rows.append(run_row(d, summary))
+            op_path = os.path.join(d, "order_parameters.csv")
+            tables[f"{study}/{os.path.basename(d)}"] = (pd.read_csv(op_path) if os.path.exists(op_path)
+                                                        else pd.DataFrame(), runs.load_timeseries(d))
+    name = args.name or "+".join(os.path.basename(os.path.normpath(s)) for s in args.studies)
+    out = os.path.join(args.results, "comparisons")
+    os.makedirs(out, exist_ok=True)
+    pd.DataFrame(rows).to_csv(os.path.join(out, f"{name}.csv"), index=False)
+    fig = fig_comparison(tables)
+    fig.savefig(os.path.join(out, f"{name}.png"), dpi=110)
+    plt.close(fig)
+    print(f"compare: {len(rows)} runs -> {os.path.join(out, name + '.csv')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
