@@ -36,7 +36,7 @@ SCHEMA = {
     "omega": (float, _positive, "> 0", "angular speed of drum and end walls about +y [rad/s]"),
     "boundary": (str, lambda v: v in ("walls", "periodic"), "one of 'walls', 'periodic'",
                  "'walls': flat end walls rotating with the drum; 'periodic': periodic along the axis"),
-    "cylinder_segments": (int, lambda v: v >= 12, ">= 12", "facets around the cylinder (and end-wall fans)"),
+    "cylinder_segments": (int, lambda v: v >= 12, ">= 12", "sides of the polygon that approximates the cylinder"),
     "axial_segments": (int, lambda v: v >= 1, ">= 1", "facet rings along the axis (periodic needs >= 4)"),
     # particles
     "species": (str, lambda v: v in ("bidisperse", "small", "large"), "one of 'bidisperse', 'small', 'large'",
