@@ -1,7 +1,8 @@
 """One function per figure; each takes data frames or arrays and returns a matplotlib Figure.
 
 fig1_order_parameters   phi_o, phi_r, phi_a vs revolutions (quarter-revolution running means)
-fig_bed_views           top, side (along the axis), bottom and front views of one snapshot (figs 2-4)
+fig_bed_views           top, side (along the axis), bottom and front views of one snapshot (figs 2, 3)
+fig4_front_views        front views of consecutive snapshots (a fast oscillation)
 fig5_dissipation        dissipation by collision class and total
 fig6_power              power delivered by the cylinder and the end walls, by species, and total
 fig_repose_profile      angle of repose along the axis
@@ -71,6 +72,16 @@ def fig_bed_views(snapshot, views=("top", "side", "bottom", "front")):
                for s in sorted(set(int(s) for s in np.unique(species)))]
     fig.legend(handles=handles, loc="upper right")
     fig.suptitle(f"Bed at revolution {float(snapshot.get('rev', np.nan)):.2f}")
+    fig.tight_layout()
+    return fig
+
+
+def fig4_front_views(snapshots):
+    fig, axes = plt.subplots(1, len(snapshots), figsize=(4 * len(snapshots), 3.5))
+    for ax, snap in zip(np.atleast_1d(axes), snapshots):
+        draw_view(ax, np.asarray(snap["pos"], float), np.asarray(snap["radius"], float), np.asarray(snap["species"]),
+                  "front")
+        ax.set_title(f"front view, rev {float(snap['rev']):.2f}")
     fig.tight_layout()
     return fig
 

@@ -94,9 +94,11 @@ def analyse_run(run_dir, force=False):
                  max([_mtime(p) for p in runs.snapshot_paths(run_dir)] or [0.0]))
     out_json = os.path.join(run_dir, "analysis.json")
     fig_dir = os.path.join(run_dir, "figures")
-    if not force and _mtime(out_json) >= inputs and all(os.path.exists(os.path.join(fig_dir, f)) for f in FIGURES):
-        print(f"{run_dir}: up to date")
-        return json.load(open(out_json))
+    if not force and _mtime(out_json) >= inputs:
+        previous = json.load(open(out_json))
+        if all(os.path.exists(os.path.join(fig_dir, f)) for f in previous.get("figures", FIGURES)):
+            print(f"{run_dir}: up to date")
+            return previous
     op = update_order_parameters(run_dir, params)
     ts = runs.load_timeseries(run_dir)
     profile, repose_info = repose_summary(run_dir, params)
@@ -123,6 +125,18 @@ def analyse_run(run_dir, force=False):
     snaps = runs.snapshot_paths(run_dir)
     if snaps:
         made["fig2_bed_views.png"] = figures.fig_bed_views(runs.load_snapshot(snaps[-1]))
+    if bidisperse and len(op) >= 3:
+        # the paper's fig. 2: the bed at the deepest minimum of phi_o; fig. 4: front views half an
+        # oscillation apart around the largest excursion of the detrended phi_a
+        k_min = int(op["phi_o_smooth"].idxmin())
+        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(runs.load_snapshot(snaps[k_min]))
+        period = (summary["fast_oscillations"] or {}).get("period_rev_a")
+        step = float(np.median(np.diff(op["rev"])))
+        half = int(round(0.5 * period / step)) if period and np.isfinite(period) else 1
+        k = int(np.argmax(np.abs(oscillations.detrend(op["phi_a"].to_numpy(), op["rev"].to_numpy()))))
+        k = min(max(k, half), len(op) - 1 - half) if len(op) > 2 * half else len(op) // 2
+        ks = sorted({max(0, k - half), k, min(len(op) - 1, k + half)})
+        made["fig4_front_views.png"] = figures.fig4_front_views([runs.load_snapshot(snaps[i]) for i in ks])
     if len(ts):
         made["fig5_dissipation.png"] = figures.fig5_dissipation(ts)
         made["fig6_power.png"] = figures.fig6_power(ts)
@@ -135,6 +149,7 @@ def analyse_run(run_dir, force=False):
     if not bidisperse:  # fig1 is meaningless for one species: say so in place of the figure
         open(os.path.join(fig_dir, "fig1_order_parameters.png.txt"), "w").write(
             "one species only: the order parameters are undefined\n")
+    summary["figures"] = sorted(made)
     with open(out_json + ".part", "w") as f:
         json.dump(clean(summary), f, indent=1)
         f.write("\n")
