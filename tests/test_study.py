@@ -65,3 +65,16 @@ def test_bad_study_exits_nonzero_and_writes_nothing(tmp_path):
     assert proc.returncode == 2
     assert "mu = -1" in proc.stderr
     assert not results.exists()
+
+
+def test_extends_cycle_is_an_error(tmp_path):
+    write(tmp_path, 'extends = "b.toml"\n', "a.toml")
+    write(tmp_path, 'extends = "a.toml"\n', "b.toml")
+    with pytest.raises(study.StudyError, match="cycle"):
+        study.load(str(tmp_path / "a.toml"))
+
+
+def test_periodic_study_needs_axial_rings(tmp_path):
+    path = write(tmp_path, f'extends = "{ROOT}/studies/smoke.toml"\nboundary = "periodic"\naxial_segments = 2\n')
+    with pytest.raises(study.StudyError, match="axial_segments = 2"):
+        study.load(path)

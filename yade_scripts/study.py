@@ -2,7 +2,8 @@
 
 A study is the physics of one campaign: geometry, particles, contact law, time step,
 rotation, boundary, seeds, length and output cadence. ``extends = "paper"`` takes every
-value of ``studies/paper.toml`` and overrides the keys given. Loading resolves the chain,
+value of ``studies/paper.toml`` and overrides the keys given (a path ending in .toml is
+taken relative to the extending file). Loading resolves the chain,
 checks every key (unknown key, wrong type, out-of-range value, a fill that does not fit,
 a time step above the stability estimate) and returns a flat dict of parameters.
 
@@ -81,10 +82,12 @@ def _read(path):
         raise StudyError(f"{path}: not valid TOML: {e}") from None
 
 
-def study_path(name_or_path):
-    if name_or_path.endswith(".toml") or os.sep in name_or_path:
-        return os.path.abspath(name_or_path)
-    return os.path.join(STUDIES_DIR, name_or_path + ".toml")
+def study_path(name_or_path, relative_to=None):
+    """studies/<name>.toml for a bare name; a path (ending in .toml or with a folder) as given,
+    relative to `relative_to` (the extending file's folder) or the working directory."""
+    if not (name_or_path.endswith(".toml") or os.sep in name_or_path):
+        return os.path.join(STUDIES_DIR, name_or_path + ".toml")
+    return os.path.abspath(os.path.join(relative_to or os.getcwd(), name_or_path))
 
 
 def _resolve(path, seen):
@@ -96,8 +99,7 @@ def _resolve(path, seen):
         return dict(raw), [path]
     if not isinstance(parent, str):
         raise StudyError(f"{path}: extends = {parent!r}: must be the name of a study")
-    base, chain = _resolve(study_path(parent) if os.sep not in parent else os.path.join(os.path.dirname(path), parent),
-                           seen + [path])
+    base, chain = _resolve(study_path(parent, relative_to=os.path.dirname(path)), seen + [path])
     base.update(raw)
     return base, chain + [path]
 
