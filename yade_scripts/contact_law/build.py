@@ -84,11 +84,11 @@ def installed_yade():
     }
 
 
-def apt_mirrors():
+def apt_mirrors(etc="/etc/apt"):
     """Archive URIs of Debian's main suites, from apt's own sources configuration."""
     uris = []
-    files = ["/etc/apt/sources.list"] + sorted(glob.glob("/etc/apt/sources.list.d/*.list")) \
-        + sorted(glob.glob("/etc/apt/sources.list.d/*.sources"))
+    files = [os.path.join(etc, "sources.list")] + sorted(glob.glob(os.path.join(etc, "sources.list.d", "*.list"))) \
+        + sorted(glob.glob(os.path.join(etc, "sources.list.d", "*.sources")))
     for path in files:
         if not os.path.exists(path):
             continue
