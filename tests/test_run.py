@@ -149,3 +149,19 @@ def test_control_variants_run_and_close_their_energy_balance(name, tmp_path):
         assert meta["n_large"] == 0 and (snap["species"] == 0).all()
         assert (ts[["diss_sl", "diss_ll", "diss_lw", "power_cyl_large", "power_end_large"]].to_numpy() == 0).all()
         assert (ts["diss_ss"] > 0).all()
+
+
+def test_analysis_of_a_real_run(smoke_run, tmp_path):
+    """The analysis reads what the simulation writes: one row of order parameters per snapshot, the
+    balance from the timeseries agrees with the run's own closure, and the figures are written."""
+    import shutil
+    from analysis import report
+    run_dir = str(tmp_path / "seed0")
+    shutil.copytree(smoke_run, run_dir)
+    summary = report.analyse_run(run_dir)
+    op = pd.read_csv(os.path.join(run_dir, "order_parameters.csv"))
+    assert len(op) == len(os.listdir(os.path.join(run_dir, "snapshots")))
+    assert ((op[["phi_o", "phi_r", "phi_a"]] > 0.5) & (op[["phi_o", "phi_r", "phi_a"]] <= 1)).all().all()
+    assert abs(summary["energy_balance_timeseries"]["relative_error"]) < 0.01
+    for name in summary["figures"]:
+        assert os.path.getsize(os.path.join(run_dir, "figures", name)) > 1000

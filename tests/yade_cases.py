@@ -144,7 +144,7 @@ def gas(duration=0.1, speed=0.3, seed=3):
     for _ in range(int(round(duration / 0.005))):
         O.run(chunk, True)
         collisions += O.interactions.countReal()
-        energies.append(sum(recorders.mechanical_energies(ids, radius, p["gravity"])))
+        energies.append(sum(recorders.mechanical_energies(recorders.sphere_arrays(ids), radius, p["gravity"])))
     energies = np.array(energies)
     kinetic0 = 0.5 * float(np.sum(4 / 3 * math.pi * radius ** 3 * p["density"] * np.sum(vel ** 2, axis=1)))
     result(drift_relative=float((energies.max() - energies.min()) / kinetic0), kinetic0=kinetic0,

@@ -69,11 +69,12 @@ def cumulative_energies():
     return {name: (O.energy[name] if name in keys else 0.0) for name in CUMULATIVE}
 
 
-def mechanical_energies(ids, radius, gravity):
-    """(e_kin, e_pot, e_elastic) [J]: kinetic incl. rotation, gravity (z = 0 on the axis), springs."""
+def mechanical_energies(arrays, radius, gravity):
+    """(e_kin, e_pot, e_elastic) [J] from sphere_arrays(): kinetic incl. rotation, gravity
+    (z = 0 on the axis), springs."""
     from yade import O
 
-    pos, vel, ang_vel, mass = sphere_arrays(ids)
+    pos, vel, ang_vel, mass = arrays
     inertia = 0.4 * mass * radius ** 2
     e_kin = 0.5 * float(np.sum(mass * np.sum(vel ** 2, axis=1)) + np.sum(inertia * np.sum(ang_vel ** 2, axis=1)))
     e_pot = gravity * float(np.sum(mass * pos[:, 2]))

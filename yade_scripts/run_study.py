@@ -103,11 +103,12 @@ class Run:
         self.steps, self.rows, self.snaps = 0, 0, 0
         self.cum_base = rec.cumulative_energies()
         self.cum_prev = {k: 0.0 for k in rec.CUMULATIVE}
-        self.mech_start = rec.mechanical_energies(self.ids, radius, p["gravity"])
+        arrays = rec.sphere_arrays(self.ids)
+        self.mech_start = rec.mechanical_energies(arrays, radius, p["gravity"])
         self.start_rotation(rotation)
-        self.save_state(os.path.join(self.dir, "settled.npz"))
-        self.snapshot()
-        self.checkpoint()
+        self.save_state(os.path.join(self.dir, "settled.npz"), arrays)
+        self.snapshot(arrays)
+        self.checkpoint(arrays)
         print(f"{self.name}/seed{self.seed}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
               flush=True)
 
@@ -174,16 +175,16 @@ class Run:
         raw = rec.cumulative_energies()
         return {k: raw[k] - self.cum_base[k] for k in rec.CUMULATIVE}
 
-    def save_state(self, path):
-        pos, vel, ang_vel, _ = rec.sphere_arrays(self.ids)
+    def save_state(self, path, arrays):
+        pos, vel, ang_vel, _ = arrays
         cum = self.cumulative()
         rec.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
                      steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
                      drum_angle=self.p["omega"] * self.t(), energy_names=np.array(list(cum)),
                      energy_values=np.array(list(cum.values())), mech_start=np.array(self.mech_start))
 
-    def snapshot(self):
-        pos, vel, _, _ = rec.sphere_arrays(self.ids)
+    def snapshot(self, arrays):
+        pos, vel, _, _ = arrays
         if self.p["boundary"] == "periodic":  # report positions in the drum's span y in [-L/2, L/2)
             pos = pos.copy()
             pos[:, 1] = (pos[:, 1] + self.p["L"] / 2) % self.p["L"] - self.p["L"] / 2
@@ -192,9 +193,10 @@ class Run:
                      t=self.t(), rev=self.rev())
         self.snaps += 1
 
-    def checkpoint(self, state=None):
-        self.save_state(self.ckpt_path)
-        mech = rec.mechanical_energies(self.ids, self.radius, self.p["gravity"])
+    def checkpoint(self, arrays, state=None, mech=None):
+        """Save the state, and in meta.json the progress and the energy balance since t = 0."""
+        self.save_state(self.ckpt_path, arrays)
+        mech = mech or rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
         self.meta.update(revolutions_done=self.rev(), energy_closure=rec.energy_closure(self.cumulative(), mech,
                                                                                       self.mech_start),
                          rows_written=self.rows, snapshots_written=self.snaps, updated=now())
@@ -214,21 +216,23 @@ class Run:
             self.steps += self.iter_per_row
             self.rows += 1
             cum = self.cumulative()
-            mech = rec.mechanical_energies(self.ids, self.radius, self.p["gravity"])
+            arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
+            mech = rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
             series.append(rec.make_row(self.t(), self.p["omega"], self.dt_row, cum, self.cum_prev, mech))
             self.cum_prev = cum
             if self.rows % self.rows_per_snap == 0:
-                self.snapshot()
-                self.checkpoint("rotating")
+                self.snapshot(arrays)
+                self.checkpoint(arrays, "rotating", mech)
             elif max_minutes is not None and time.time() - wall0 > 60 * max_minutes:
                 break
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
+        arrays = rec.sphere_arrays(self.ids)
         if self.rows >= self.n_rows_target:
             self.meta["finished"] = now()
-            self.checkpoint("finished")
+            self.checkpoint(arrays, "finished")
             print(f"{self.name}/seed{self.seed}: finished at rev {self.rev():.3f}", flush=True)
         else:
-            self.checkpoint("paused")
+            self.checkpoint(arrays, "paused")
             print(f"{self.name}/seed{self.seed}: paused at rev {self.rev():.3f}", flush=True)
 
 
