@@ -3,7 +3,8 @@
     yade_scripts/yade -n -x yade_scripts/benchmark.py STUDY [--steps N] [--seed K]
 
 Starts from the settled bed of results/<study>/seed<K>/settled.npz when there is one,
-otherwise places and settles a bed first (not timed). Then times N steps of the rotating
+otherwise places a bed and lets it fall for --drop-seconds first (not timed; a bed that
+has not settled has fewer contacts, so that number is optimistic). Then times N steps of the rotating
 drum (single thread unless OMP_NUM_THREADS says otherwise) and prints one JSON line.
 """
 import argparse
@@ -29,6 +30,8 @@ def main(argv):
     ap.add_argument("study")
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--drop-seconds", type=float, default=0.3,
+                    help="without a settled bed: let the placed bed fall this long first (not timed)")
     args = ap.parse_args(argv)
     try:
         name, p, _ = study.load(args.study)
@@ -50,8 +53,8 @@ def main(argv):
     else:
         pos, radius, species = packing.place(p, args.seed)
         ids = scene.add_spheres(pos, radius, species)
-        O.run(int(round(0.3 / p["dt"])), True)
-        origin = "placed and dropped for 0.3 s"
+        O.run(max(1, int(round(args.drop_seconds / p["dt"]))), True)
+        origin = f"placed and dropped for {args.drop_seconds:g} s"
     rotation.angularVelocity = p["omega"]
     O.run(100, True)  # warm-up: collider and interactions in place
     t0 = time.perf_counter()
