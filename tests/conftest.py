@@ -11,10 +11,11 @@ sys.path.insert(0, ROOT)
 YADE = [os.path.join(ROOT, "yade_scripts", "yade"), "-n", "-x"]
 
 
-def run_yade(script, *args, check=True, timeout=900):
+def run_yade(script, *args, check=True, timeout=900, threads=1):
     """Run a YADE script of this package; returns the CompletedProcess."""
-    proc = subprocess.run(YADE + [os.path.join(ROOT, script), *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, cwd=ROOT)
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+    proc = subprocess.run(YADE[:1] + [f"-j{threads}"] + YADE[1:] + [os.path.join(ROOT, script), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)
     if check and proc.returncode != 0:
         raise AssertionError(f"{script} {args} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
     return proc

@@ -165,3 +165,21 @@ def test_analysis_of_a_real_run(smoke_run, tmp_path):
     assert abs(summary["energy_balance_timeseries"]["relative_error"]) < 0.01
     for name in summary["figures"]:
         assert os.path.getsize(os.path.join(run_dir, "figures", name)) > 1000
+
+
+def test_extending_a_finished_run_on_two_threads(smoke_run, tmp_path):
+    """--revolutions beyond a finished run continues it; on two OpenMP threads the law's energy
+    bookkeeping (per-thread accumulators, ids refreshed in a named critical section) still closes."""
+    import shutil
+    results = tmp_path / "results"
+    shutil.copytree(os.path.dirname(os.path.dirname(smoke_run)), results)
+    run_dir = results / "smoke" / "seed0"
+    before = pd.read_csv(run_dir / "timeseries.csv")
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", results, "--revolutions", 0.12, threads=2)
+    after = pd.read_csv(run_dir / "timeseries.csv")
+    _, p, _ = study.load("smoke")
+    assert len(after) == round(0.12 * p["timeseries_per_rev"])
+    pd.testing.assert_frame_equal(after.iloc[: len(before)], before)
+    meta = json.load(open(run_dir / "meta.json"))
+    assert meta["state"] == "finished" and abs(meta["energy_closure"]["relative_error"]) < 0.01
+    assert len(meta["sessions"]) == 2
