@@ -6,6 +6,8 @@ For each run folder it writes, beside the simulation's outputs:
 - order_parameters.csv   phi_o, phi_r, phi_a per snapshot (appended as snapshots arrive)
                          and their quarter-revolution running means
 - analysis.json          energy balance, dissipation drop, angle of repose, fast oscillations
+- dissipation_smoothed.csv, power_smoothed.csv   quarter-revolution running means [W]
+- repose_profile.csv     angle of repose per slice along the axis
 - figures/*.png          fig1 order parameters, fig2 bed views, fig5 dissipation, fig6 power,
                          angle-of-repose profile
 Works on a run that is still going (partial data) and on finished runs.
@@ -138,6 +140,9 @@ def analyse_run(run_dir, force=False):
         ks = sorted({max(0, k - half), k, min(len(op) - 1, k + half)})
         made["fig4_front_views.png"] = figures.fig4_front_views([runs.load_snapshot(snaps[i]) for i in ks])
     if len(ts):
+        for name, table in (("dissipation_smoothed.csv", energy.dissipation_table(ts)),
+                            ("power_smoothed.csv", energy.power_table(ts))):
+            energy.smoothed(table).to_csv(os.path.join(run_dir, name), index=False)
         made["fig5_dissipation.png"] = figures.fig5_dissipation(ts)
         made["fig6_power.png"] = figures.fig6_power(ts)
     if profile is not None:
