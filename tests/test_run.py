@@ -120,6 +120,26 @@ def test_resume_after_kill_continues_without_gap_or_duplicate(smoke_run, tmp_pat
     assert (run_dir / "timeseries.csv").read_bytes() == before
 
 
+def test_sigterm_pauses_at_the_next_row(tmp_path):
+    run_dir = tmp_path / "smoke" / "seed0"
+    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
+                                    str(tmp_path)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    while time.time() < deadline:
+        try:
+            if json.load(open(run_dir / "meta.json"))["state"] == "rotating":
+                break
+        except (FileNotFoundError, json.JSONDecodeError, KeyError):
+            pass
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 0
+    meta = json.load(open(run_dir / "meta.json"))
+    assert meta["state"] == "paused" and meta["finished"] is None
+    ts = pd.read_csv(run_dir / "timeseries.csv")
+    assert len(ts) == meta["rows_written"] < 20  # stopped early, checkpoint at the last row written
+
+
 def test_changed_parameters_refuse_to_touch_a_run(smoke_run, tmp_path):
     import shutil
     results = tmp_path / "results"

@@ -7,13 +7,15 @@ STUDY is a name in studies/ or a path to a .toml file. The run folder is
 DIR/<study>/seed<K> (DIR defaults to results/). A finished run is left alone; a run with a
 checkpoint continues from it; otherwise the bed is placed, settled and rotated.
 --revolutions overrides how far to run (the physics stays the study's); --max-minutes
-stops cleanly at the next output row after that much wall time (state "paused").
+stops cleanly at the next output row after that much wall time (state "paused"), and so
+does SIGTERM or SIGINT (e.g. a batch system's warning before the end of a job).
 Exit codes: 0 done or paused, 2 bad input (nothing is written).
 """
 import argparse
 import datetime
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -211,6 +213,9 @@ class Run:
         self.meta["state"] = "rotating"
         self.meta["sessions"].append({"started": now(), "from_rev": self.rev()})
         wall0 = time.time()
+        stop = []
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda number, frame: stop.append(number))
         while self.rows < self.n_rows_target:
             O.run(self.iter_per_row, True)
             self.steps += self.iter_per_row
@@ -223,7 +228,7 @@ class Run:
             if self.rows % self.rows_per_snap == 0:
                 self.snapshot(arrays)
                 self.checkpoint(arrays, "rotating", mech)
-            elif max_minutes is not None and time.time() - wall0 > 60 * max_minutes:
+            if stop or (max_minutes is not None and time.time() - wall0 > 60 * max_minutes):
                 break
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
         arrays = rec.sphere_arrays(self.ids)
