@@ -8,6 +8,7 @@
 #                                        run (or resume) one seed, or every seed of the study
 #   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
+#   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
 #   ./run_all.sh bench STUDY [--revolutions R]        speed of the simulation, µs per particle-step
 #
 # Runs go to results/<study>/seed<k>/ and resume from their checkpoint when re-run.
@@ -58,9 +59,10 @@ case "$cmd" in
   compare)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh compare STUDY..." >&2; exit 2; }
     $PY -m analysis.compare "$@" ;;
+  status) $PY -m analysis.status "$@" ;;
   bench)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--revolutions R]" >&2; exit 2; }
     setup
     $YADE -n -x yade_scripts/benchmark.py "$@" ;;
-  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, bench)" >&2; exit 2 ;;
+  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, bench)" >&2; exit 2 ;;
 esac

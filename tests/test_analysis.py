@@ -110,3 +110,14 @@ def test_report_on_a_synthetic_run_and_a_growing_one(tmp_path):
     op2 = pd.read_csv(os.path.join(run, "order_parameters.csv"))
     assert len(op2) == 97
     pd.testing.assert_frame_equal(op2.iloc[:81][["phi_o", "phi_r", "phi_a"]], op[["phi_o", "phi_r", "phi_a"]])
+
+
+def test_status_lists_runs_with_their_progress(tmp_path, capsys):
+    from analysis import status
+    write_run(str(tmp_path / "synthetic" / "seed0"), n_snapshots=9, finished=False)
+    write_run(str(tmp_path / "synthetic" / "seed1"), n_snapshots=9, seed=1)
+    assert status.main(["--results", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].split()[:4] == ["synthetic", "seed0", "rotating", "1.00"]
+    assert lines[2].split()[:3] == ["synthetic", "seed1", "finished"]
+    assert status.main(["other", "--results", str(tmp_path)]) == 2
