@@ -21,7 +21,7 @@ def main(argv=None):
     for study in dict.fromkeys(studies):
         for d in runs.run_dirs(study, args.results):
             m = runs.load_meta(d)
-            target = m["params"]["revolutions"]
+            target = m["params"].get("revolutions", float("nan"))
             closure = (m.get("energy_closure") or {}).get("relative_error")
             rows.append((m["study"], f"seed{m['seed']}", m.get("state", "?"), f"{m.get('revolutions_done', 0):.2f}",
                          f"{target:g}", m["n_small"] + m["n_large"], "" if closure is None else f"{closure:+.1e}"))
