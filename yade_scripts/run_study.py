@@ -77,13 +77,12 @@ class Run:
     # -- state ---------------------------------------------------------------------------------
     def fresh(self):
         import scene
-        from yade import O
+        import yade.config
 
         p = self.p
         pos, radius, species = packing.place(p, self.seed)
         n_small, n_large = int(np.sum(species == 0)), int(np.sum(species == 1))
         os.makedirs(self.snap_dir, exist_ok=True)
-        import yade.config
         self.meta = {
             "study": self.name, "study_files": self.chain, "params": p, "seed": self.seed,
             "yade_version": yade.config.version, "git_commit": git_commit(),
