@@ -41,7 +41,7 @@ def dominant_period(values, rev, min_period_rev=0.5, max_period_rev=None):
     if not ok.any():
         return float("nan")
     k = np.flatnonzero(ok)[np.argmax(power[ok])]
-    if 0 < k < len(power) - 1:  # parabolic interpolation of the peak (in log power)
+    if ok[k - 1] and k + 1 < len(power) and ok[k + 1]:  # parabolic interpolation of an inner peak (log power)
         a, b, c = np.log(power[k - 1: k + 2] + 1e-300)
         shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c != 0 else 0.0
         f = freq[k] + shift * (freq[1] - freq[0])

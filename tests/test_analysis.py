@@ -69,6 +69,13 @@ def test_sine_of_known_period_and_opposite_phases():
     assert res["amplitude_o"] < 0.1 * res["amplitude_a"]
 
 
+def test_detected_period_stays_in_the_searched_range():
+    """A slow drift puts the periodogram's peak at the edge of the range; the period stays inside it."""
+    rev = np.arange(0, 8, 1 / 8)
+    period = oscillations.dominant_period(np.sin(2 * np.pi * rev / 7.0), rev, 0.5, 4.0)
+    assert 0.5 <= period <= 4.0
+
+
 def test_figures_render_with_their_panels():
     rev = np.arange(1, 81) / 8
     op = pd.DataFrame({"rev": rev, "phi_o": 0.5, "phi_r": 0.6, "phi_a": 0.7})
