@@ -11,12 +11,13 @@ import math
 import numpy as np
 import pandas as pd
 
+from analysis import energy
+
 
 def detrend(values, rev, window_rev=4.0):
-    values = pd.Series(np.asarray(values, dtype=float))
-    step = float(np.median(np.diff(rev))) if len(rev) > 1 else 1.0
-    n = max(1, int(round(window_rev / step)))
-    return (values - values.rolling(n, center=True, min_periods=1).mean()).to_numpy()
+    """The series less its centred running mean over window_rev revolutions."""
+    df = pd.DataFrame({"rev": np.asarray(rev, dtype=float), "y": np.asarray(values, dtype=float)})
+    return (df["y"] - energy.running_mean(df, ["y"], window_rev)["y"]).to_numpy()
 
 
 def _uniform(values, rev):
