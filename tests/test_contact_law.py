@@ -46,7 +46,7 @@ def test_rolling_and_spin_give_no_tangential_force(sliding):
 
 
 def test_frictionless_elastic_gas_conserves_energy():
-    res = case_result("gas")
+    res = case_result("gas", "interaction_loop")
     assert res["contacts_seen"] > 100  # the gas really collides
     assert res["drift_relative"] < 1e-3
 

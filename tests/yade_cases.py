@@ -5,14 +5,19 @@
 Each case prints one line 'RESULT {json}' with what it measured. Cases:
   restitution PAIR   head-on collision of ss, sl, ll, sw/lw (against a facet), sw_plane/lw_plane (a Wall)
   sliding            sphere resting on a facet with imposed slip: forces of one step vs the formulas
-  gas                frictionless elastic gas in the closed smoke drum: energy drift
+  gas [ENGINE]       frictionless elastic gas in the closed smoke drum: energy drift
+  equivalence STUDY  forces and torques of the two contact engines on the study's committed dense bed
+  shell              single spheres against the turning shell and end walls (fused engine): forces,
+                     torques, booked energies, contact counts
+  seam               a sphere pushed at constant depth across a strip's diagonal, both engines
+  kink               a sphere pushed at constant depth across a vertex of the polygon (fused engine)
 """
 import json
 import math
 import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0])))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0])))  # noqa
 sys.path.insert(0, os.path.join(ROOT, "yade_scripts"))
 
 import numpy as np  # noqa: E402
@@ -25,6 +30,7 @@ import scene  # noqa: E402
 import study  # noqa: E402
 
 PAPER = study.load("paper")[1]
+INTERACTION_LOOP = "interaction_loop"
 
 
 def result(**values):
@@ -32,9 +38,10 @@ def result(**values):
 
 
 def empty_scene(p):
+    """No drum: the InteractionLoop chain, which finds whatever facets and walls a case adds."""
     O.reset()
     O.materials.append(FrictMat(density=p["density"], frictionAngle=math.atan(p["mu"]), young=1.0))
-    scene.install_engines(p)
+    scene.install_engines(dict(p, contact_engine=INTERACTION_LOOP))
 
 
 def big_facet(z=0.0, mask=drum.SHARED_MASK | drum.CYLINDER_MASK):
@@ -129,9 +136,9 @@ def sliding():
     result(**out)
 
 
-def gas(duration=0.1, speed=0.3, seed=3):
+def gas(engine="fused", duration=0.1, speed=0.3, seed=3):
     """Frictionless elastic spheres (e = 1, mu = 0, eta_t = 0, no gravity) in the closed smoke drum at rest."""
-    p = dict(study.load("smoke")[1], restitution=1.0, mu=0.0, eta_t=0.0, gravity=0.0)
+    p = dict(study.load("smoke")[1], restitution=1.0, mu=0.0, eta_t=0.0, gravity=0.0, contact_engine=engine)
     study.validate(p)
     scene.build(p)
     pos, radius, species = packing.place(p, seed)
@@ -143,7 +150,7 @@ def gas(duration=0.1, speed=0.3, seed=3):
     collisions = 0
     for _ in range(int(round(duration / 0.005))):
         O.run(chunk, True)
-        collisions += O.interactions.countReal()
+        collisions += O.interactions.countReal() if engine == INTERACTION_LOOP else sum(O.engines[1].contactCounts)
         energies.append(sum(recorders.mechanical_energies(recorders.sphere_arrays(ids), radius, p["gravity"])))
     energies = np.array(energies)
     kinetic0 = 0.5 * float(np.sum(4 / 3 * math.pi * radius ** 3 * p["density"] * np.sum(vel ** 2, axis=1)))
@@ -151,6 +158,147 @@ def gas(duration=0.1, speed=0.3, seed=3):
            contacts_seen=int(collisions), n=len(radius))
 
 
+def one_step_forces(ids):
+    """Forces and torques of the current state: one step with Newton switched off."""
+    O.engines[-1].dead = True
+    O.step()
+    return np.array([O.forces.f(i) for i in ids]), np.array([O.forces.t(i) for i in ids])
+
+
+def equivalence(name):
+    """Both engines on the committed dense bed of a study (checkpoint: a turning bed), shell left
+    out (its facets are what the fused engine replaces): sphere pairs and end walls."""
+    p = study.load(name)[1]
+    folder = os.path.join(ROOT, "results", name, "seed0")
+    bed = np.load(os.path.join(folder, "checkpoint.npz"))
+    out = {}
+    for engine in ("fused", INTERACTION_LOOP):
+        q = dict(p, contact_engine=engine)
+        O.reset()
+        if q["boundary"] == "periodic":
+            drum.set_periodic_cell(q)
+        material = O.materials.append(FrictMat(density=q["density"], frictionAngle=math.atan(q["mu"]), young=1.0))
+        walls = []
+        if q["boundary"] == "walls":
+            walls = [O.bodies.append(utils.wall((0, y, 0), axis=1, material=material,
+                                                mask=drum.SHARED_MASK | drum.END_WALL_MASK))
+                     for y in (-q["L"] / 2, q["L"] / 2)]
+        scene.install_engines(q)
+        if engine == "fused":
+            O.engines[1].endWalls = q["boundary"] == "walls"
+            O.engines[1].omega = q["omega"]
+        for w in walls:
+            O.bodies[w].state.angVel = Vector3(0, q["omega"], 0)
+        ids = scene.add_spheres(bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
+        f, t = one_step_forces(ids)
+        out[engine] = {"f": f, "t": t, "energy": {k: O.energy[k] for k in O.energy.keys() if k in recorders.CUMULATIVE
+                                                  or k == "elastic"}}
+    a, b = out["fused"], out[INTERACTION_LOOP]
+    result(force_rel=float(np.abs(a["f"] - b["f"]).max() / np.abs(b["f"]).max()),
+           torque_rel=float(np.abs(a["t"] - b["t"]).max() / np.abs(b["t"]).max()),
+           per_sphere_force_rel=float(np.max(np.linalg.norm(a["f"] - b["f"], axis=1)
+                                             / np.maximum(np.linalg.norm(b["f"], axis=1), 1e-300))),
+           energy_fused=a["energy"], energy_loop=b["energy"], n=len(bed["radius"]))
+
+
+def drum_scene(p, spheres, engine="fused", steps_turned=0):
+    """The study's drum turning at omega, spheres given as (pos, radius, species, vel, ang_vel)."""
+    q = dict(p, contact_engine=engine)
+    rotation = scene.build(q, steps_turned=steps_turned)
+    pos, radius, species, vel, ang_vel = spheres
+    ids = scene.add_spheres(pos, np.asarray(radius, float), species, vel, ang_vel)
+    scene.start_rotation(q, rotation)
+    return ids
+
+
+def shell():
+    """Single spheres at chosen places against the shell and end walls of the smoke drum."""
+    p = dict(study.load("smoke")[1], gravity=0.0)
+    R, n = p["D"] / 2, p["cylinder_segments"]
+    beta = 2 * math.pi / n
+    rs, rl = p["radius_small"], p["radius_large"]
+    steps_turned = 1234
+    angle = -p["omega"] * p["dt"] * steps_turned  # polar angle of vertex 0
+    inr = R * math.cos(beta / 2)
+    cases = {}
+    # (polar angle of the centre relative to vertex 0, distance from the axis, y, radius, species, vel, angVel)
+    places = {
+        "strip_middle_small_at_rest": (1.5 * beta, inr - rs + 2e-5, 0.0, rs, 0, (0, 0, 0), (0, 0, 0)),
+        "strip_middle_large_sliding": (4.5 * beta, inr - rl + 5e-5, 0.003, rl, 1, (0.01, 0.002, 0.0), (0, 3.0, 0)),
+        "near_diagonal_small": (7.0 * beta + 0.3 * beta, inr - rs + 3e-5, -0.2 * p["L"] + 0.6 * p["L"] * 0.3 - 0.3 * p["L"] / 2, rs, 0, (0, 0, 0.001), (1.0, 0, 0)),
+        "kink_small": (10.0 * beta, R - rs + 2e-5, 0.0, rs, 0, (0.0, 0.0, 0.0), (0, 0, 0)),
+        "kink_large_spinning": (13.0 * beta + 0.01 * beta, R - rl + 4e-5, 0.0, rl, 1, (0, 0, 0), (0, 0, 20.0)),
+        "end_wall_small": (20.5 * beta, 0.5 * R, p["L"] / 2 - rs + 1e-5, rs, 0, (0.001, 0, 0), (0, 0, 0)),
+        "end_and_shell_large": (25.5 * beta, inr - rl + 3e-5, -p["L"] / 2 + rl - 2e-5, rl, 1, (0, 0, 0), (0, 0, 0)),
+    }
+    for name, (phi, rho, y, r, sp, v, w) in places.items():
+        theta = angle + phi
+        x = (rho * math.cos(theta), y, rho * math.sin(theta))
+        ids = drum_scene(p, ([x], [r], [sp], [v], [w]), steps_turned=steps_turned)
+        f, t = one_step_forces(ids)
+        e = O.engines[1]
+        cases[name] = {"pos": x, "radius": r, "species": sp, "vel": v, "ang_vel": w, "force": f[0].tolist(),
+                       "torque": t[0].tolist(), "counts": list(e.contactCounts), "on_walls": list(e.spheresOnWalls),
+                       "energy": {k: O.energy[k] for k in O.energy.keys()}}
+    result(params=p, polygon_angle=angle, cases=cases)
+
+
+def seam(samples=41):
+    """A small sphere at constant depth below the middle of a strip, pushed along a line that
+    crosses the strip's diagonal (the seam between its two triangles)."""
+    p = dict(study.load("smoke")[1], gravity=0.0, eta_t=0.0, mu=0.0, omega=0.0)  # drum at rest: no damping
+    R, n = p["D"] / 2, p["cylinder_segments"]
+    beta = 2 * math.pi / n
+    rs, depth = p["radius_small"], 2e-5
+    out = {}
+    for engine in ("fused", INTERACTION_LOOP):
+        rows = []
+        for k in range(samples):
+            a = k / (samples - 1)  # along the strip's width, while y goes from -L/4 to +L/4: crosses the diagonal
+            phi = (0.2 + 0.6 * a) * beta
+            y = -p["L"] / 4 + a * p["L"] / 2
+            # distance from the axis so that the distance to the strip's plane is r - depth
+            inr = R * math.cos(beta / 2)
+            rho = (inr - (rs - depth)) / math.cos(phi - beta / 2)
+            x = (rho * math.cos(phi), y, rho * math.sin(phi))
+            ids = drum_scene(p, ([x], [rs], [0], [(0, 0, 0)], [(0, 0, 0)]), engine=engine)
+            f, _ = one_step_forces(ids)
+            shell_contacts = (O.engines[1].contactCounts[3] if engine == "fused"
+                              else sum(1 for i in O.interactions if i.isReal))
+            rows.append({"force": float(np.linalg.norm(f[0])), "contacts": int(shell_contacts)})
+        out[engine] = rows
+    result(expected_force=p["kn"] * depth, rows=out)
+
+
+def kink(samples=200, depth=3e-5):
+    """A small sphere pushed at constant depth across a vertex of the polygon: along the inner
+    parallel of strip 2 (its centre r - depth from the strip's plane) to the corner of that
+    parallel polygon over vertex 3, then along strip 3's parallel (drum at rest, no friction)."""
+    p = dict(study.load("smoke")[1], gravity=0.0, eta_t=0.0, mu=0.0, omega=0.0)  # drum at rest: no damping
+    R, n = p["D"] / 2, p["cylinder_segments"]
+    beta = 2 * math.pi / n
+    rs = p["radius_small"]
+    h = rs - depth
+    inr = R * math.cos(beta / 2)
+
+    def polar(rho, phi):
+        return np.array([rho * math.cos(phi), 0.0, rho * math.sin(phi)])
+
+    mid2, corner, mid3 = polar(inr - h, 2.5 * beta), polar((inr - h) / math.cos(beta / 2), 3 * beta), polar(inr - h, 3.5 * beta)
+    path = [mid2 + (corner - mid2) * k / (samples // 2) for k in range(samples // 2)] + \
+           [corner + (mid3 - corner) * k / (samples // 2) for k in range(samples // 2 + 1)]
+    forces, contacts = [], []
+    for x in path:
+        ids = drum_scene(p, ([tuple(x)], [rs], [0], [(0, 0, 0)], [(0, 0, 0)]))
+        f, _ = one_step_forces(ids)
+        forces.append(f[0].tolist())
+        contacts.append(O.engines[1].contactCounts[3])
+    result(forces=forces, contacts=contacts, step_m=float(np.linalg.norm(path[1] - path[0])), kn=p["kn"],
+           depth=depth, beta=beta)
+
+
 if __name__ == "__main__":
     case = sys.argv[1]
-    {"restitution": lambda: restitution(sys.argv[2]), "sliding": sliding, "gas": gas}[case]()
+    {"restitution": lambda: restitution(sys.argv[2]), "sliding": sliding,
+     "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
+     "shell": shell, "seam": seam, "kink": kink}[case]()

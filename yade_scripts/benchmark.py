@@ -20,9 +20,21 @@ ROOT = os.path.dirname(HERE)
 
 import numpy as np  # noqa: E402
 
+import drum  # noqa: E402
 import packing  # noqa: E402
 import scene  # noqa: E402
 import study  # noqa: E402
+
+
+def contacts(p):
+    """Contacts at the end (the fused engine's counts; YADE's real interactions otherwise)."""
+    from yade import O
+
+    if p["contact_engine"] == "fused":
+        e = O.engines[1]
+        return {"per_class": dict(zip(("ss", "sl", "ll", "small_cyl", "large_cyl", "small_end", "large_end"),
+                                      e.contactCounts)), "list_builds": e.rebuilds, "list_entries": e.listEntries}
+    return {"interactions": O.interactions.countReal()}
 
 
 def main(argv):
@@ -30,6 +42,11 @@ def main(argv):
     ap.add_argument("study")
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--engine", choices=("fused", "interaction_loop"), default=None,
+                    help="contact engine (default: the study's contact_engine)")
+    ap.add_argument("--profile", action="store_true", help="also print YADE's per-engine timing (yade.timing.stats)")
+    ap.add_argument("--start", default=None, help="start from this bed (npz with pos, vel, ang_vel, radius, species)")
+    ap.add_argument("--save-start", default=None, help="save the bed the timing starts from (npz) and exit without timing")
     ap.add_argument("--drop-seconds", type=float, default=0.3,
                     help="without a settled bed: let the placed bed fall this long first (not timed)")
     args = ap.parse_args(argv)
@@ -41,11 +58,15 @@ def main(argv):
     if args.steps <= 0:
         print(f"benchmark.py: --steps = {args.steps}: must be > 0", file=sys.stderr)
         return 2
+    if args.engine:
+        p = dict(p, contact_engine=args.engine)
     from yade import O
     import yade.config
 
     settled = os.path.join(ROOT, "results", name, f"seed{args.seed}", "settled.npz")
     rotation = scene.build(p)
+    if args.start:
+        settled = os.path.abspath(args.start)
     if os.path.exists(settled):
         s = np.load(settled)
         ids = scene.add_spheres(s["pos"], s["radius"], s["species"], s["vel"], s["ang_vel"])
@@ -55,11 +76,23 @@ def main(argv):
         ids = scene.add_spheres(pos, radius, species)
         O.run(max(1, int(round(args.drop_seconds / p["dt"]))), True)
         origin = f"placed and dropped for {args.drop_seconds:g} s"
-    rotation.angularVelocity = p["omega"]
+    if args.save_start:
+        import recorders
+        pos, vel, ang_vel, _ = recorders.sphere_arrays(ids)
+        species = np.array([1 if O.bodies[i].mask & drum.LARGE_MASK else 0 for i in ids], dtype=np.int8)
+        radius = np.array([O.bodies[i].shape.radius for i in ids])
+        recorders.save_npz(args.save_start, pos=pos, vel=vel, ang_vel=ang_vel, radius=radius, species=species)
+        print(f"benchmark.py: saved the start bed ({len(ids)} spheres, {origin}) to {args.save_start}")
+        return 0
+    scene.start_rotation(p, rotation)
     O.run(100, True)  # warm-up: collider and interactions in place
+    O.timingEnabled = args.profile
     t0 = time.perf_counter()
     O.run(args.steps, True)
     wall = time.perf_counter() - t0
+    if args.profile:
+        import yade.timing
+        yade.timing.stats()
     n = len(ids)
     us = wall / (args.steps * n) * 1e6
     steps_per_rev = 2 * math.pi / p["omega"] / p["dt"]
@@ -67,7 +100,7 @@ def main(argv):
            "us_per_particle_step": round(us, 4), "revolutions_per_hour": round(3600 / (wall / args.steps * steps_per_rev), 4),
            "cpu_hours_per_revolution": round(wall / args.steps * steps_per_rev / 3600, 4),
            "threads": int(os.environ.get("OMP_NUM_THREADS", "1")), "yade_version": yade.config.version,
-           "start": origin, "interactions": O.interactions.countReal()}
+           "start": origin, "contact_engine": p["contact_engine"], "contacts": contacts(p)}
     print("BENCHMARK " + json.dumps(out), flush=True)
     return 0
 

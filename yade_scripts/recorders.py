@@ -69,6 +69,14 @@ def cumulative_energies():
     return {name: (O.energy[name] if name in keys else 0.0) for name in CUMULATIVE}
 
 
+def zero_cumulative_energies():
+    """Set the law's cumulative energies in O.energy to 0 (the onset of rotation)."""
+    from yade import O
+
+    for name in CUMULATIVE:
+        O.energy[name] = 0.0
+
+
 def mechanical_energies(arrays, radius, gravity):
     """(e_kin, e_pot, e_elastic) [J] from sphere_arrays(): kinetic incl. rotation, gravity
     (z = 0 on the axis), springs."""

@@ -95,18 +95,20 @@ class Run:
             "produced_by": "yade_scripts/run_study.py", "sessions": [],
         }
         rec.write_json(self.meta_path, self.meta)
-        rotation = scene.build(p, phase=0.0)
+        rotation = scene.build(p)
         self.ids = scene.add_spheres(pos, radius, species)
         self.radius, self.species = radius, species
         t_settle, speed = self.settle()
         self.meta.update(state="settled", settle_time_s=t_settle, settle_max_speed=speed)
-        # onset of rotation: t = 0, revolution 0
+        # onset of rotation: t = 0, revolution 0; the law's cumulative energies start from 0
+        # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
         self.steps, self.rows, self.snaps = 0, 0, 0
-        self.cum_base = rec.cumulative_energies()
+        rec.zero_cumulative_energies()
+        self.cum_base = {k: 0.0 for k in rec.CUMULATIVE}
         self.cum_prev = {k: 0.0 for k in rec.CUMULATIVE}
         arrays = rec.sphere_arrays(self.ids)
         self.mech_start = rec.mechanical_energies(arrays, radius, p["gravity"])
-        self.start_rotation(rotation)
+        scene.start_rotation(p, rotation)
         self.save_state(os.path.join(self.dir, "settled.npz"), arrays)
         self.snapshot(arrays)
         self.checkpoint(arrays)
@@ -130,17 +132,6 @@ class Run:
                 break
         return float(O.time), speed
 
-    def start_rotation(self, rotation):
-        """Turn the walls at omega; their velocities are set now so the first step already sees them."""
-        from yade import O, Quaternion, Vector3
-
-        rotation.angularVelocity = self.p["omega"]
-        q = Quaternion(Vector3(0, 1, 0), self.p["omega"] * self.p["dt"])
-        for i in rotation.ids:
-            s = O.bodies[i].state
-            s.angVel = Vector3(0, self.p["omega"], 0)
-            s.vel = (q * s.pos - s.pos) / self.p["dt"]
-
     def resume(self):
         import scene
         from yade import O
@@ -149,7 +140,7 @@ class Run:
         ck = np.load(self.ckpt_path)
         self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
         t = self.steps * p["dt"]
-        rotation = scene.build(p, phase=-p["omega"] * t)
+        rotation = scene.build(p, steps_turned=self.steps)
         self.radius, self.species = ck["radius"], ck["species"].astype(np.int8)
         self.ids = scene.add_spheres(ck["pos"], self.radius, self.species, ck["vel"], ck["ang_vel"])
         self.cum_base = {k: 0.0 for k in rec.CUMULATIVE}
@@ -157,7 +148,7 @@ class Run:
             O.energy[str(name)] = float(value)
         self.cum_prev = rec.cumulative_energies()
         self.mech_start = tuple(ck["mech_start"])
-        self.start_rotation(rotation)
+        scene.start_rotation(p, rotation)
         rec.Timeseries(os.path.join(self.dir, "timeseries.csv")).truncate(self.rows)
         for f in os.listdir(self.snap_dir):
             if f.startswith("snap_") and int(f[5:11]) >= self.snaps:
@@ -210,7 +201,8 @@ class Run:
 
         series = rec.Timeseries(os.path.join(self.dir, "timeseries.csv"))
         self.meta["state"] = "rotating"
-        self.meta["sessions"].append({"started": now(), "from_rev": self.rev()})
+        self.meta["sessions"].append({"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
+                                      "git_commit": git_commit(), "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))})
         wall0 = time.time()
         stop = []
         for sig in (signal.SIGTERM, signal.SIGINT):
@@ -259,7 +251,7 @@ def main(argv):
     if os.path.exists(run.meta_path):
         import json
         meta = json.load(open(run.meta_path))
-        changed = sorted(k for k in set(meta["params"]) | set(params) if meta["params"].get(k) != params.get(k))
+        changed = study.physics_changes(meta["params"], params)
         if changed:
             diff = ", ".join(f"{k}: {meta['params'].get(k)!r} -> {params.get(k)!r}" for k in changed)
             bad_input(f"{run_dir} was produced by other parameters ({diff}); nothing was changed. "
@@ -270,6 +262,7 @@ def main(argv):
                 print(f"{name}/seed{seed}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
                 return 0
             run.meta = meta
+            run.meta["params"] = params  # non-physics keys (engine, revolutions, ...) as now
             run.meta["finished"] = None
             run.resume()
         else:  # died while settling: start again from scratch

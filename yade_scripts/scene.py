@@ -1,34 +1,55 @@
-"""Build a YADE scene from a resolved study: materials, the law, engines, drum, spheres."""
+"""Build a YADE scene from a resolved study: materials, the law, engines, drum, spheres.
+
+Two engine chains compute the same law (study key ``contact_engine``):
+- ``fused``: ForceResetter, DrumContactEngine (contact_law/DrumContactEngine.hpp: sphere
+  pairs, the shell as rectangular strips, the end walls, in one engine), RotationEngine,
+  NewtonIntegrator. The facets and walls are still in the scene (and turned), but the
+  contacts are computed from the drum's geometry; O.interactions stays empty.
+- ``interaction_loop``: ForceResetter, InsertionSortCollider, InteractionLoop with YADE's
+  Ig2 functors on the facets and walls, Ip2/Law2 of SchaeferLaw.hpp, RotationEngine, Newton.
+"""
 import math
 
-from yade import O, utils, Vector3
+from yade import O, utils, Vector3, Quaternion
 from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Facet_Aabb, InteractionLoop,
                   Ig2_Sphere_Sphere_ScGeom, Ig2_Facet_Sphere_ScGeom, Ig2_Wall_Sphere_ScGeom, Bo1_Wall_Aabb,
-                  Ip2_FrictMat_FrictMat_SchaeferPhys,
+                  Ip2_FrictMat_FrictMat_SchaeferPhys, DrumContactEngine,
                   Law2_ScGeom_SchaeferPhys_Basic, RotationEngine, NewtonIntegrator, FrictMat)
 
 import drum
 from packing import LARGE
 
+# Verlet skin of the fused engine, in units of the small radius (1 mm for R = 2 mm: ~30
+# list builds per 20,000 steps in the settled scaled drum).
+VERLET_SKIN_PER_RADIUS = 0.5
 
-def build(p, phase=0.0):
-    """Empty scene with the drum and engines (drum at rest); returns the RotationEngine."""
+
+def build(p, steps_turned=0):
+    """Empty scene with the drum and engines, the drum at rest after having turned
+    `steps_turned` steps at omega; returns the RotationEngine."""
     O.reset()
     if p["boundary"] == "periodic":
         drum.set_periodic_cell(p)
     material = O.materials.append(FrictMat(density=p["density"], frictionAngle=math.atan(p["mu"]), young=1.0,
                                            label="particles"))
-    facet_ids = drum.add_drum(p, material, phase)
+    facet_ids = drum.add_drum(p, material, phase=-p["omega"] * p["dt"] * steps_turned)
     rotation = RotationEngine(ids=facet_ids, rotationAxis=(0, 1, 0), angularVelocity=0.0,
                               rotateAroundZero=True, zeroPoint=(0, 0, 0), label="rotation")
-    install_engines(p, rotation)
+    install_engines(p, rotation, drum_present=True)
+    if p["contact_engine"] == "fused":
+        O.engines[1].rotationSteps = steps_turned
     return rotation
 
 
-def install_engines(p, *kinematic_engines):
-    """The engine chain of every run and test: collider, the drum law, kinematics, Newton (no damping)."""
-    O.engines = [
-        ForceResetter(),
+def contact_engines(p, drum_present=True):
+    """The engines that compute the contacts, for the study's contact_engine."""
+    if p["contact_engine"] == "fused":
+        return [DrumContactEngine(
+            kn=p["kn"], restitution=p["restitution"], etaT=p["eta_t"], mu=p["mu"], largeMask=drum.LARGE_MASK,
+            drumRadius=p["D"] / 2, sides=p["cylinder_segments"] if drum_present else 0, phase=0.0, omega=0.0,
+            endWalls=drum_present and p["boundary"] == "walls", halfLength=p["L"] / 2,
+            skin=VERLET_SKIN_PER_RADIUS * min(p["radius_small"], p["radius_large"]), label="contacts")]
+    return [
         # facets of one wall never pair with each other (same mask, a bit in avoidSelfInteractionMask)
         InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb(), Bo1_Wall_Aabb()],
                               avoidSelfInteractionMask=drum.CYLINDER_MASK | drum.END_WALL_MASK),
@@ -39,11 +60,31 @@ def install_engines(p, *kinematic_engines):
                                                 endWallMask=drum.END_WALL_MASK)],
             [Law2_ScGeom_SchaeferPhys_Basic(label="law")],
         ),
-        *kinematic_engines,
-        NewtonIntegrator(gravity=(0, 0, -p["gravity"]), damping=0.0, label="newton"),
     ]
+
+
+def install_engines(p, *kinematic_engines, drum_present=False):
+    """The engine chain of every run and test: contacts, kinematics, Newton (no damping).
+    drum_present: the fused engine computes the study's shell and end walls (the
+    interaction_loop chain finds whatever facets and walls the scene has)."""
+    O.engines = [ForceResetter(), *contact_engines(p, drum_present), *kinematic_engines,
+                 NewtonIntegrator(gravity=(0, 0, -p["gravity"]), damping=0.0, label="newton")]
     O.dt = p["dt"]
-    O.trackEnergy = True
+    # the fused engine books the law's energies itself (bookEnergies); YADE's own energy
+    # terms (NewtonIntegrator's) are not used and cost time
+    O.trackEnergy = p["contact_engine"] != "fused"
+
+
+def start_rotation(p, rotation):
+    """Turn the walls at omega; their velocities are set now so the first step already sees them."""
+    rotation.angularVelocity = p["omega"]
+    if p["contact_engine"] == "fused":
+        O.engines[1].omega = p["omega"]
+    q = Quaternion(Vector3(0, 1, 0), p["omega"] * p["dt"])
+    for i in rotation.ids:
+        s = O.bodies[i].state
+        s.angVel = Vector3(0, p["omega"], 0)
+        s.vel = (q * s.pos - s.pos) / p["dt"]
 
 
 def add_spheres(pos, radius, species, vel=None, ang_vel=None):

@@ -68,8 +68,19 @@ SCHEMA = {
     "timeseries_per_rev": (int, lambda v: v >= 1, ">= 1", "rows of timeseries.csv per revolution"),
     "snapshots_per_rev": (int, lambda v: v >= 1, ">= 1", "snapshots (and checkpoints) per revolution"),
     "cell_target": (int, lambda v: v >= 2, ">= 2", "particles per filled cell for the order parameters"),
+    # numerics
+    "contact_engine": (str, lambda v: v in CONTACT_ENGINES, "one of 'fused', 'interaction_loop'",
+                       "'fused': DrumContactEngine (analytic strips, Verlet list); 'interaction_loop': "
+                       "YADE's collider + Ig2/Ip2/Law2 functors on facets (the reference)"),
 }
+# Keys that may change between the segments of one run without making it another run:
+# what it is called, which seeds and how far it goes, how it is analysed, which engine
+# computes the contacts (meta.json's sessions record which one each segment used).
+NOT_PHYSICS = ("description", "seeds", "revolutions", "cell_target", "contact_engine")
+# Keys added after runs were made, with the value those runs implicitly used.
+DEFAULTS_OF_OLDER_RUNS = {"contact_engine": "interaction_loop"}
 META_KEYS = ("extends",)
+CONTACT_ENGINES = ("fused", "interaction_loop")
 
 
 def _read(path):
@@ -147,6 +158,12 @@ def validate(params, where="study"):
         raise StudyError(f"{where}: dt = {p['dt']!r}: above the stability estimate {dt_max:.3g} s "
                          "(min of contact duration/50 and the tangential-dashpot limit 2 m/(7 eta_t))")
     return params
+
+
+def physics_changes(old, new):
+    """Keys whose values differ between two resolved studies, ignoring NOT_PHYSICS keys."""
+    keys = (set(old) | set(new)) - set(NOT_PHYSICS)
+    return sorted(k for k in keys if old.get(k, DEFAULTS_OF_OLDER_RUNS.get(k)) != new.get(k, DEFAULTS_OF_OLDER_RUNS.get(k)))
 
 
 def max_radius(p):

@@ -40,17 +40,16 @@ void Ip2_FrictMat_FrictMat_SchaeferPhys::go(const shared_ptr<Material>&, const s
 		phys->wallKind                 = (wall->groupMask & endWallMask) != 0 ? 2 : 1;
 		phys->wallSide                 = s1 ? 2 : 1;
 	}
-	const Real ln_e = std::log(restitution);
 	phys->kn        = kn;
 	phys->ks        = 0; // no tangential spring
 	phys->massEff   = m_eff;
-	phys->etaN      = -2 * ln_e * std::sqrt(m_eff * kn) / std::sqrt(M_PI * M_PI + ln_e * ln_e);
+	phys->etaN      = schaefer::normalDamping(kn, restitution, m_eff);
 	phys->etaT      = etaT;
 	phys->mu        = mu;
 	I->phys         = phys;
 }
 
-const std::array<std::string, Law2_ScGeom_SchaeferPhys_Basic::nEnergies>& Law2_ScGeom_SchaeferPhys_Basic::energyNames()
+const std::array<std::string, schaefer::nEnergies>& schaefer::energyNames()
 {
 	static const std::array<std::string, nEnergies> names
 	        = { "diss_normal_ss", "diss_tangential_ss", "diss_normal_sl", "diss_tangential_sl", "diss_normal_ll",
@@ -59,29 +58,29 @@ const std::array<std::string, Law2_ScGeom_SchaeferPhys_Basic::nEnergies>& Law2_S
 	return names;
 }
 
-py::list Law2_ScGeom_SchaeferPhys_Basic::energyNamesPy() const
+void schaefer::EnergyIds::refresh(EnergyTracker& t)
 {
-	py::list ret;
-	for (const auto& n : energyNames())
-		ret.append(n);
-	return ret;
-}
-
-void Law2_ScGeom_SchaeferPhys_Basic::refreshEnergyIds()
-{
-	EnergyTracker& tracker = *scene->energy;
 	for (int k = 0; k < nEnergies; k++) {
 		const std::string& name = energyNames()[k];
-		const auto         it   = tracker.names.find(name);
-		if (it != tracker.names.end()) {
+		const auto         it   = t.names.find(name);
+		if (it != t.names.end()) {
 			ids[k] = it->second;
 		} else {
 			int id = -1;
-			tracker.findId(name, id, /*reset every step*/ k == idElastic, /*create*/ true);
+			t.findId(name, id, /*reset every step*/ k == idElastic, /*create*/ true);
 			ids[k] = id;
 		}
 	}
-	idsTracker = scene->energy.get();
+	tracker = &t;
+	size    = t.names.size();
+}
+
+py::list Law2_ScGeom_SchaeferPhys_Basic::energyNamesPy() const
+{
+	py::list ret;
+	for (const auto& n : schaefer::energyNames())
+		ret.append(n);
+	return ret;
 }
 
 bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>& ip, Interaction* I)
@@ -102,21 +101,10 @@ bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>
 	const Vector3r   arm2     = geom.contactPoint - st2.pos - shift2;
 	const Vector3r   u1       = st1.vel + st1.angVel.cross(arm1);
 	const Vector3r   u2       = st2.vel + st2.angVel.cross(arm2) + shiftVel;
-	const Vector3r   u        = u2 - u1;
-	const Real       u_n      = n.dot(u);
-	const Vector3r   u_t      = u - u_n * n;
-	const Real       slip     = u_t.norm();
-
-	const Real f_n = phys.kn * overlap - phys.etaN * u_n; // eq. (1), unclamped
-	Real       f_t = 0;
-	Vector3r   F_t = Vector3r::Zero();
-	if (slip > 0) {
-		f_t = std::min(phys.etaT * slip, phys.mu * std::abs(f_n)); // eqs. (2)/(3)
-		F_t = (-f_t / slip) * u_t;
-	}
-	phys.normalForce = f_n * n;
-	phys.shearForce  = F_t;
-	const Vector3r F = phys.normalForce + F_t; // on body 2
+	const auto       c        = schaefer::contactForce(phys.kn, phys.etaN, phys.etaT, phys.mu, overlap, n, u2 - u1);
+	const Vector3r&  F        = c.F; // on body 2
+	phys.normalForce          = c.f_n * n;
+	phys.shearForce           = c.F_t;
 	addForce(id1, -F, scene);
 	addForce(id2, F, scene);
 	addTorque(id1, arm1.cross(-F), scene);
@@ -126,28 +114,27 @@ bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>
 		long seen;
 #pragma omp atomic read seq_cst
 		seen = idsIter;
-		if (seen != scene->iter || idsTracker != scene->energy.get()) {
+		if (seen != scene->iter || energy.tracker != scene->energy.get()) {
 #pragma omp critical(SchaeferLawEnergyIds)
 			{
-				if (idsIter != scene->iter || idsTracker != scene->energy.get()) {
-					refreshEnergyIds();
+				if (idsIter != scene->iter || energy.tracker != scene->energy.get()) {
+					energy.refresh(*scene->energy);
 #pragma omp atomic write seq_cst
 					idsIter = scene->iter;
 				}
 			}
 		}
-		const Real dt  = scene->dt;
-		const int  cls = phys.contactClass;
-		scene->energy->energies.add(ids[2 * cls], phys.etaN * u_n * u_n * dt);
-		scene->energy->energies.add(ids[2 * cls + 1], f_t * slip * dt);
-		scene->energy->energies.add(ids[idElastic], 0.5 * phys.kn * overlap * overlap);
+		const auto& ids = energy.ids;
+		const Real  dt  = scene->dt;
+		const int   cls = phys.contactClass;
+		scene->energy->energies.add(ids[2 * cls], phys.etaN * c.u_n * c.u_n * dt);
+		scene->energy->energies.add(ids[2 * cls + 1], c.f_t * c.slip * dt);
+		scene->energy->energies.add(ids[schaefer::idElastic], 0.5 * phys.kn * overlap * overlap);
 		if (phys.wallSide != 0) {
 			// force on the sphere and the wall's velocity at the contact point
 			const Vector3r F_sphere = phys.wallSide == 1 ? F : Vector3r(-F);
 			const Vector3r u_wall   = phys.wallSide == 1 ? u1 : u2;
-			const int      species  = cls - 3; // 0 small, 1 large
-			const int      k        = 2 * nClasses + 2 * (phys.wallKind - 1) + species;
-			scene->energy->energies.add(ids[k], F_sphere.dot(u_wall) * dt);
+			scene->energy->energies.add(ids[schaefer::workIndex(phys.wallKind, cls - 3)], F_sphere.dot(u_wall) * dt);
 		}
 	}
 	return true;

@@ -54,9 +54,61 @@
 #include <pkg/common/NormShearPhys.hpp>
 #include <pkg/dem/ScGeom.hpp>
 #include <array>
+#include <cmath>
 #include <string>
 
 namespace yade {
+
+class EnergyTracker;
+
+// The law itself, shared by Law2_ScGeom_SchaeferPhys_Basic (YADE's InteractionLoop) and the
+// fused DrumContactEngine, so both evaluate exactly the same arithmetic.
+namespace schaefer {
+	// eta_n from the restitution coefficient and the pair's reduced mass (eq. 1)
+	inline Real normalDamping(Real kn, Real restitution, Real massEff)
+	{
+		const Real ln_e = std::log(restitution);
+		return -2 * ln_e * std::sqrt(massEff * kn) / std::sqrt(M_PI * M_PI + ln_e * ln_e);
+	}
+	struct Force {
+		Vector3r F;    // total force on body 2 (F_n n + F_t)
+		Vector3r F_t;  // tangential force on body 2
+		Real     f_n;  // signed normal force (> 0 repulsive)
+		Real     f_t;  // magnitude of the tangential force
+		Real     u_n;  // normal relative speed (> 0 separating)
+		Real     slip; // |u_t|
+	};
+	// eqs. (1)-(3): overlap > 0, unit normal n from body 1 to body 2, u = u_2 - u_1 at the contact point
+	__attribute__((always_inline)) inline Force contactForce(Real kn, Real etaN, Real etaT, Real mu, Real overlap, const Vector3r& n, const Vector3r& u)
+	{
+		Force          r;
+		r.u_n            = n.dot(u);
+		const Vector3r u_t = u - r.u_n * n;
+		r.slip           = u_t.norm();
+		r.f_n            = kn * overlap - etaN * r.u_n; // eq. (1), unclamped
+		r.f_t            = 0;
+		r.F_t            = Vector3r::Zero();
+		if (r.slip > 0) {
+			r.f_t = std::min(etaT * r.slip, mu * std::abs(r.f_n)); // eqs. (2)/(3)
+			r.F_t = (-r.f_t / r.slip) * u_t;
+		}
+		r.F = r.f_n * n + r.F_t;
+		return r;
+	}
+	// Energy names booked into O.energy, in this order (see the header comment above).
+	enum { nClasses = 5, nWork = 4, idWork = 2 * nClasses, idElastic = idWork + nWork, nEnergies = idElastic + 1 };
+	const std::array<std::string, nEnergies>& energyNames();
+	// index of the work of a wall on a sphere: wallKind 1 cylinder / 2 end wall, species 0 small / 1 large
+	inline int workIndex(int wallKind, int species) { return idWork + 2 * (wallKind - 1) + species; }
+	// Ids of those names in a tracker; looked up again whenever the tracker or its size changed
+	// (O.energy.clear(), another scene loaded). Call from serial code only.
+	struct EnergyIds {
+		std::array<int, nEnergies> ids;
+		const void*                tracker = nullptr;
+		size_t                     size    = 0;
+		void                       refresh(EnergyTracker& t);
+	};
+}
 
 class SchaeferPhys : public NormShearPhys {
 public:
@@ -98,16 +150,14 @@ REGISTER_SERIALIZABLE(Ip2_FrictMat_FrictMat_SchaeferPhys);
 
 class Law2_ScGeom_SchaeferPhys_Basic : public LawFunctor {
 public:
-	enum { nClasses = 5, nWork = 4, idElastic = 2 * nClasses + nWork, nEnergies = idElastic + 1 };
-	bool                                                go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>& ip, Interaction* I) override;
-	static const std::array<std::string, nEnergies>& energyNames();
-	py::list                                            energyNamesPy() const;
+	bool     go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>& ip, Interaction* I) override;
+	py::list energyNamesPy() const;
 	FUNCTOR2D(ScGeom, SchaeferPhys);
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(Law2_ScGeom_SchaeferPhys_Basic, LawFunctor,
 		"The Arntz et al. drum contact law (equations and conventions in SchaeferLaw.hpp). With O.trackEnergy, books dissipation per interaction class, wall work per wall kind and species, and the elastic energy into O.energy under the names in energyNames.",
 		,
-		/*ctor*/ idsIter = -1; idsTracker = nullptr; ids.fill(-1);,
+		/*ctor*/ idsIter = -1;,
 		/*py*/ .add_property("energyNames", &Law2_ScGeom_SchaeferPhys_Basic::energyNamesPy, "Names this law books into O.energy.")
 	);
 	// clang-format on
@@ -115,10 +165,8 @@ private:
 	// Energy ids are looked up by name once per iteration (they go stale after
 	// O.energy.clear() or when another scene is loaded); the look-up runs inside a named
 	// critical section (EnergyTracker::findId opens an unnamed one itself).
-	void                       refreshEnergyIds();
-	std::array<int, nEnergies> ids;
-	long                       idsIter;
-	const void*                idsTracker;
+	schaefer::EnergyIds energy;
+	long                idsIter;
 };
 REGISTER_SERIALIZABLE(Law2_ScGeom_SchaeferPhys_Basic);
 

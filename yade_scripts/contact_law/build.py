@@ -26,7 +26,9 @@ import urllib.request
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 BUILD = os.path.join(ROOT, ".build")
-SOURCES = [os.path.join(HERE, "SchaeferLaw.hpp"), os.path.join(HERE, "SchaeferLaw.cpp")]
+SOURCES = [os.path.join(HERE, f) for f in ("SchaeferLaw.hpp", "SchaeferLaw.cpp", "DrumContactEngine.hpp",
+                                           "DrumContactEngine.cpp")]
+COMPILED = [s for s in SOURCES if s.endswith(".cpp")]
 PLUGIN_NAME = "libdrum_contact_law.so"
 
 # installed YADE version -> upstream source whose headers have its data layout
@@ -159,7 +161,9 @@ def _sha256(path):
 
 
 def compile_flags(yade, headers):
-    flags = ["-std=gnu++17", "-O2", "-fPIC", "-shared", "-DEIGEN_DONT_VECTORIZE", "-DEIGEN_DONT_ALIGN",
+    # -O3 -fno-math-errno: inlined sqrt, same IEEE results; no -march (no FMA contraction), so a
+    # run gives the same bits on any x86-64 machine
+    flags = ["-std=gnu++17", "-O3", "-fno-math-errno", "-fPIC", "-shared", "-DEIGEN_DONT_VECTORIZE", "-DEIGEN_DONT_ALIGN",
              "-DEIGEN_DISABLE_UNALIGNED_ARRAY_ASSERT", "-DYADE_REAL_BIT=64", "-DYADE_REAL_DEC=15",
              "-DMAX_LOG_LEVEL=4", "-DBOOST_BIND_GLOBAL_PLACEHOLDERS", "-DBOOST_ALLOW_DEPRECATED_HEADERS"]
     unknown = [f for f in yade["features"] if f not in FEATURE_DEFINES and f not in IGNORED_FEATURES]
@@ -206,7 +210,7 @@ def main():
         return
     headers = fetch_headers(upstream, sha256)
     os.makedirs(out_dir, exist_ok=True)
-    cmd = ["g++", *compile_flags(yade, headers), SOURCES[1], "-o", plugin + ".part"]
+    cmd = ["g++", *compile_flags(yade, headers), *COMPILED, "-o", plugin + ".part"]
     print(f"building the contact-law plugin for YADE {yade['version']} (headers {upstream}) ...", flush=True)
     r = subprocess.run(cmd)
     if r.returncode != 0:

@@ -1,0 +1,448 @@
+// drum-segregation fused contact engine; what it computes and in which order: DrumContactEngine.hpp.
+#include "DrumContactEngine.hpp"
+#include <core/Cell.hpp>
+#include <core/EnergyTracker.hpp>
+#include <core/Scene.hpp>
+#include <core/State.hpp>
+#include <pkg/common/Sphere.hpp>
+#include <algorithm>
+#include <chrono>
+#include <limits>
+#include <cmath>
+#ifdef YADE_OPENMP
+#include <omp.h>
+#endif
+
+namespace yade {
+
+YADE_PLUGIN((DrumContactEngine));
+
+namespace {
+	// layout of the per-thread accumulator: energies, then counts
+	enum { kCounts = schaefer::nEnergies, kOnWalls = kCounts + 7 };
+	static_assert(kOnWalls + 4 <= 32, "per-thread accumulator too small");
+
+	int threadCount()
+	{
+#ifdef YADE_OPENMP
+		return omp_get_max_threads();
+#else
+		return 1;
+#endif
+	}
+	double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+	int    threadId()
+	{
+#ifdef YADE_OPENMP
+		return omp_get_thread_num();
+#else
+		return 0;
+#endif
+	}
+}
+
+py::list DrumContactEngine::energyNamesPy() const
+{
+	py::list ret;
+	for (const auto& n : schaefer::energyNames())
+		ret.append(n);
+	return ret;
+}
+
+void DrumContactEngine::scanBodies()
+{
+	ids.clear();
+	rad.clear();
+	mass.clear();
+	large.clear();
+	for (const auto& b : *scene->bodies) {
+		if (!b) continue;
+		const Sphere* s = dynamic_cast<const Sphere*>(b->shape.get());
+		if (!s) continue;
+		ids.push_back(b->id);
+		rad.push_back(s->radius);
+		mass.push_back(b->state->mass);
+		large.push_back((b->groupMask & largeMask) != 0 ? 1 : 0);
+	}
+	bodiesSeen = scene->bodies->size();
+	nSpheres   = (int)ids.size();
+	rMax       = 0;
+	for (Real r : rad)
+		rMax = std::max(rMax, r);
+	// eta_n by class when every sphere of a species has the same mass (the drum's case);
+	// otherwise per contact from the pair's masses
+	uniformMass          = true;
+	bool seen[2]         = { false, false };
+	for (size_t i = 0; i < ids.size(); i++) {
+		const int s = large[i];
+		if (!seen[s]) {
+			seen[s]          = true;
+			massBySpecies[s] = mass[i];
+		} else if (mass[i] != massBySpecies[s]) {
+			uniformMass = false;
+		}
+	}
+	for (int a = 0; a < 2; a++) {
+		for (int b = a; b < 2; b++) {
+			const Real m1 = massBySpecies[a], m2 = massBySpecies[b];
+			etaNPair[a + b] = (m1 > 0 && m2 > 0) ? schaefer::normalDamping(kn, restitution, m1 * m2 / (m1 + m2)) : 0;
+		}
+		etaNWall[a] = massBySpecies[a] > 0 ? schaefer::normalDamping(kn, restitution, massBySpecies[a]) : 0;
+	}
+	const size_t n = ids.size();
+	pos.assign(n, Vector3r::Zero());
+	vel.assign(n, Vector3r::Zero());
+	angVel.assign(n, Vector3r::Zero());
+	refPos.assign(n, Vector3r::Zero());
+	rescan = false;
+}
+
+void DrumContactEngine::rebuild()
+{
+	const int  n        = (int)ids.size();
+	const bool periodic = scene->isPeriodic;
+	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
+	const Real cs       = 2 * rMax + skin;
+	// bounding box of the finite positions
+	Vector3r lo = Vector3r::Constant(std::numeric_limits<Real>::infinity()), hi = -lo;
+	nonFinite   = 0;
+	for (int i = 0; i < n; i++) {
+		if (!pos[i].allFinite()) {
+			nonFinite++;
+			continue;
+		}
+		lo = lo.cwiseMin(pos[i]);
+		hi = hi.cwiseMax(pos[i]);
+	}
+	int nc[3] = { 1, 1, 1 };
+	for (int a = 0; a < 3; a++) {
+		if (hi[a] >= lo[a]) nc[a] = std::max(1, std::min(1024, (int)std::floor((hi[a] - lo[a]) / cs) + 1));
+	}
+	Real cellLenY = cs;
+	if (periodic) { // bins tile the period exactly; fewer than 3 would visit a bin twice
+		nc[1]    = (int)std::floor(period / cs);
+		if (nc[1] < 3) nc[1] = 1;
+		cellLenY = period / nc[1];
+		lo[1]    = 0;
+	}
+	auto binOf = [&](const Vector3r& p) -> int {
+		int ix = std::min(nc[0] - 1, std::max(0, (int)std::floor((p[0] - lo[0]) / cs)));
+		int iz = std::min(nc[2] - 1, std::max(0, (int)std::floor((p[2] - lo[2]) / cs)));
+		int iy;
+		if (periodic) {
+			Real y = p[1] - period * std::floor(p[1] / period);
+			iy     = std::min(nc[1] - 1, std::max(0, (int)std::floor(y / cellLenY)));
+		} else {
+			iy = std::min(nc[1] - 1, std::max(0, (int)std::floor((p[1] - lo[1]) / cs)));
+		}
+		return (ix * nc[1] + iy) * nc[2] + iz;
+	};
+	const int nCells = nc[0] * nc[1] * nc[2];
+	cellStart.assign(nCells + 1, 0);
+	cellOf.assign(n, -1);
+	for (int i = 0; i < n; i++) {
+		if (!pos[i].allFinite()) continue;
+		cellOf[i] = binOf(pos[i]);
+		cellStart[cellOf[i] + 1]++;
+	}
+	for (int c = 0; c < nCells; c++)
+		cellStart[c + 1] += cellStart[c];
+	cellNext.assign(std::max(1, cellStart[nCells]), 0); // spheres sorted by cell, in index order within a cell
+	{
+		std::vector<int> fill(cellStart.begin(), cellStart.end() - 1);
+		for (int i = 0; i < n; i++)
+			if (cellOf[i] >= 0) cellNext[fill[cellOf[i]]++] = i;
+	}
+	nbrStart.assign(n + 1, 0);
+	nbr.clear();
+	const int dyLo = nc[1] == 1 ? 0 : -1, dyHi = nc[1] == 1 ? 0 : 1;
+	for (int i = 0; i < n; i++) {
+		nbrStart[i] = (int)nbr.size();
+		if (cellOf[i] < 0) continue;
+		const int c  = cellOf[i];
+		const int ix = c / (nc[1] * nc[2]), iy = (c / nc[2]) % nc[1], iz = c % nc[2];
+		for (int dx = -1; dx <= 1; dx++) {
+			const int jx = ix + dx;
+			if (jx < 0 || jx >= nc[0]) continue;
+			for (int dy = dyLo; dy <= dyHi; dy++) {
+				int jy = iy + dy;
+				if (periodic) jy = (jy + nc[1]) % nc[1];
+				else if (jy < 0 || jy >= nc[1]) continue;
+				for (int dz = -1; dz <= 1; dz++) {
+					const int jz = iz + dz;
+					if (jz < 0 || jz >= nc[2]) continue;
+					const int cell = (jx * nc[1] + jy) * nc[2] + jz;
+					for (int e = cellStart[cell]; e < cellStart[cell + 1]; e++) {
+						const int j = cellNext[e];
+						if (j <= i) continue;
+						Vector3r d = pos[j] - pos[i];
+						if (periodic) d[1] -= period * std::round(d[1] / period);
+						const Real cut = rad[i] + rad[j] + skin;
+						if (d.squaredNorm() < cut * cut) nbr.push_back(j);
+					}
+				}
+			}
+		}
+		std::sort(nbr.begin() + nbrStart[i], nbr.end());
+	}
+	nbrStart[n] = (int)nbr.size();
+	listEntries = (int)nbr.size();
+	// spheres that may reach the shell or an end wall before the next rebuild
+	nearShell.clear();
+	nearEnd.clear();
+	const Real inradius = drumRadius * std::cos(M_PI / std::max(sides, 3));
+	for (int i = 0; i < n; i++) {
+		if (!pos[i].allFinite()) continue;
+		const Vector3r& p = pos[i];
+		if (sides > 0 && std::hypot(p[0], p[2]) > inradius - rad[i] - skin) nearShell.push_back(i);
+		if (endWalls && std::abs(p[1]) > halfLength - rad[i] - skin) nearEnd.push_back(i);
+	}
+	refPos = pos;
+	rebuilds++;
+}
+
+void DrumContactEngine::action()
+{
+	if (rescan || scene->bodies->size() != bodiesSeen) scanBodies();
+	const int n = (int)ids.size();
+	if (n == 0) {
+		rotationSteps++;
+		return;
+	}
+	const int nt = threadCount();
+	if (nt != nThreads) {
+		nThreads = nt;
+		fBuf.assign(nt, {});
+		tBuf.assign(nt, {});
+		eBuf.assign(nt, {});
+	}
+	const bool periodic = scene->isPeriodic;
+	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
+
+	// 1. gather the spheres' state; largest displacement since the last build
+	double clock = now();
+	auto   lap   = [&](int section) {
+                const double t1 = now();
+                sectionTimes[section] += t1 - clock;
+                clock = t1;
+	};
+	Real maxDisp2 = 0;
+	int  bad      = 0;
+#pragma omp parallel for schedule(static) reduction(max : maxDisp2) reduction(+ : bad)
+	for (int i = 0; i < n; i++) {
+		const State& s = *Body::byId(ids[i], scene)->state;
+		pos[i]         = s.pos;
+		vel[i]         = s.vel;
+		angVel[i]      = s.angVel;
+		if (!pos[i].allFinite()) {
+			bad++;
+			continue;
+		}
+		maxDisp2 = std::max(maxDisp2, (pos[i] - refPos[i]).squaredNorm());
+	}
+	lap(0);
+	// 2. rebuild when a sphere may have met a partner outside the list
+	if (rebuilds == 0 || !(maxDisp2 <= 0.25 * skin * skin) || bad != nonFinite) rebuild();
+	nonFinite = bad;
+	lap(1);
+
+	// shell vertices at this step
+	const int             m     = sides;
+	const Real            angle = phase - omega * scene->dt * (Real)rotationSteps;
+	const Real            beta  = m > 0 ? 2 * M_PI / m : 0;
+	std::vector<Vector2r> vert(m + 1), tang(m);
+	for (int k = 0; k <= m; k++)
+		vert[k] = Vector2r(drumRadius * std::cos(angle + k * beta), drumRadius * std::sin(angle + k * beta));
+	const Real side = m > 0 ? (vert[1] - vert[0]).norm() : 0;
+	for (int k = 0; k < m; k++)
+		tang[k] = (vert[k + 1] - vert[k]) / side;
+	// strips on each side of a sphere's sector worth testing: strip k0 + j lies at least
+	// inradius sin((j - 1) beta) from any point of sector k0
+	int reach = m > 0 ? 1 : 0;
+	if (m > 0) {
+		const Real inradius = drumRadius * std::cos(beta / 2);
+		while (reach + 1 <= m / 2 && (reach * beta >= M_PI / 2 || rMax >= inradius * std::sin(reach * beta)))
+			reach++;
+	}
+
+	const Real W           = omega; // the walls' angular velocity (0, W, 0)
+	const Real inradiusNow = m > 0 ? drumRadius * std::cos(beta / 2) : 0;
+
+#pragma omp parallel num_threads(nt)
+	{
+		const int              t = threadId();
+		std::vector<Vector3r>& F = fBuf[t];
+		std::vector<Vector3r>& T = tBuf[t];
+		auto&                  E = eBuf[t];
+		F.assign(n, Vector3r::Zero());
+		T.assign(n, Vector3r::Zero());
+		E.fill(0);
+		// 3. sphere pairs (body 1 = i, body 2 = j > i). The geometry is Ig2_Sphere_Sphere_ScGeom's
+		// written with scalar lever arms: c = x_1 + a_1 n, a_1 = r_1 - overlap/2, a_2 = dist - a_1,
+		// so c - x_1 = a_1 n, c - x_2 = -a_2 n and u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n;
+		// torques (c - x_k) x (-+F) only see F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t.
+		{
+			Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
+			int  cnt[3] = { 0, 0, 0 };
+#pragma omp for schedule(static)
+			for (int i = 0; i < n; i++) {
+				const Vector3r x1 = pos[i];
+				const Vector3r v1 = vel[i];
+				const Vector3r w1 = angVel[i];
+				const Real     r1 = rad[i];
+				Vector3r       Fi = Vector3r::Zero(), Ti = Vector3r::Zero();
+				for (int e = nbrStart[i]; e < nbrStart[i + 1]; e++) {
+					const int j = nbr[e];
+					Vector3r  d = pos[j] - x1;
+					if (periodic) d[1] -= period * std::round(d[1] / period);
+					const Real sumR = r1 + rad[j];
+					const Real d2   = d.squaredNorm();
+					if (!(d2 < sumR * sumR)) continue;
+					const Real     dist    = std::sqrt(d2);
+					const Vector3r normal  = d * (1 / dist);
+					const Real     overlap = sumR - dist;
+					const Real     a1      = r1 - 0.5 * overlap;
+					const Real     a2      = dist - a1;
+					const Vector3r u       = vel[j] - v1 - (a1 * w1 + a2 * angVel[j]).cross(normal);
+					const int      cls     = large[i] + large[j];
+					const Real     etaN    = uniformMass ? etaNPair[cls]
+					                                     : schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
+					const auto     c       = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u);
+					const Vector3r nxFt    = normal.cross(c.F_t);
+					Fi -= c.F;
+					F[j] += c.F;
+					Ti -= a1 * nxFt;
+					T[j] -= a2 * nxFt;
+					eN[cls] += etaN * c.u_n * c.u_n;
+					eT[cls] += c.f_t * c.slip;
+					eEl += overlap * overlap;
+					cnt[cls]++;
+				}
+				F[i] += Fi;
+				T[i] += Ti;
+			}
+			for (int k = 0; k < 3; k++) {
+				E[2 * k] += eN[k];
+				E[2 * k + 1] += eT[k];
+				E[kCounts + k] += cnt[k];
+			}
+			E[schaefer::idElastic] += 0.5 * kn * eEl;
+		}
+#pragma omp master
+		lap(2);
+		// a sphere (body 2) against a wall (body 1) whose velocity at c is (0, W, 0) x (c - axisPoint)
+		auto wallContact = [&](int i, Real overlap, const Vector3r& normal, const Vector3r& cp, const Vector3r& wallArm,
+		                       int wallKind) {
+			const int      sp   = large[i];
+			const Vector3r arm2 = cp - pos[i];
+			const Vector3r u1   = Vector3r(0, W, 0).cross(wallArm);
+			const Vector3r u2   = vel[i] + angVel[i].cross(arm2);
+			const Real     etaN = uniformMass ? etaNWall[sp] : schaefer::normalDamping(kn, restitution, mass[i]);
+			const auto     c    = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u2 - u1);
+			F[i] += c.F;
+			T[i] += arm2.cross(c.F);
+			E[2 * (3 + sp)] += etaN * c.u_n * c.u_n;
+			E[2 * (3 + sp) + 1] += c.f_t * c.slip;
+			E[schaefer::idElastic] += 0.5 * kn * overlap * overlap;
+			E[schaefer::workIndex(wallKind, sp)] += c.F.dot(u1);
+			E[kCounts + 3 + 2 * (wallKind - 1) + sp] += 1;
+		};
+		// 4. the shell: closest point of each rectangular strip
+#pragma omp for schedule(static)
+		for (int q = 0; q < (int)nearShell.size(); q++) {
+			const int       i = nearShell[q];
+			const Vector3r& x = pos[i];
+			const Real      r = rad[i];
+			const Real      rim = inradiusNow - r; // nearer the axis than this: no strip in reach
+			if (x[0] * x[0] + x[2] * x[2] < rim * rim && rim > 0) continue;
+			Real            alpha = std::atan2(x[2], x[0]) - angle;
+			alpha -= 2 * M_PI * std::floor(alpha / (2 * M_PI));
+			const int k0      = std::min(m - 1, (int)std::floor(alpha / beta));
+			bool      touched = false;
+			for (int dk = -reach; dk <= reach; dk++) {
+				int k = k0 + dk;
+				if (k < 0) k += m;
+				else if (k >= m) k -= m;
+				const Vector2r p2(x[0], x[2]);
+				const Real     s  = (p2 - vert[k]).dot(tang[k]);
+				const Real     sc = std::min(side, std::max(Real(0), s));
+				if (s <= 0) { // closest point is this strip's first edge: owned by the previous strip if it ends there too
+					const int kp = k == 0 ? m - 1 : k - 1;
+					if ((p2 - vert[kp]).dot(tang[kp]) >= side) continue;
+				}
+				const Vector2r q2 = vert[k] + sc * tang[k];
+				const Real     qy = endWalls ? std::min(halfLength, std::max(-halfLength, x[1])) : x[1];
+				const Vector3r closest(q2[0], qy, q2[1]);
+				const Vector3r d  = x - closest;
+				const Real     d2 = d.squaredNorm();
+				if (!(d2 < r * r)) continue;
+				const Real     dist   = std::sqrt(d2);
+				const Vector3r normal = dist > 0 ? Vector3r(d / dist) : Vector3r(-tang[k][1], 0, tang[k][0]);
+				const Real     overlap = r - dist;
+				const Vector3r cp      = x - (r - 0.5 * overlap) * normal;
+				wallContact(i, overlap, normal, cp, cp, 1);
+				touched = true;
+			}
+			if (touched) E[kOnWalls + large[i]] += 1;
+		}
+#pragma omp barrier
+#pragma omp master
+		lap(3);
+		// 5. end walls (YADE Wall geometry)
+#pragma omp for schedule(static)
+		for (int q = 0; q < (int)nearEnd.size(); q++) {
+			const int       i       = nearEnd[q];
+			const Vector3r& x       = pos[i];
+			bool            touched = false;
+			for (int w = 0; w < 2; w++) {
+				const Real yw   = w == 0 ? -halfLength : halfLength;
+				const Real dist = x[1] - yw;
+				if (!(std::abs(dist) < rad[i])) continue;
+				Vector3r normal(0, dist > 0 ? 1. : -1., 0);
+				Vector3r cp = x;
+				cp[1]       = yw;
+				const Vector3r wallPos(0, yw, 0);
+				wallContact(i, -(std::abs(dist) - rad[i]), normal, cp, cp - wallPos, 2);
+				touched = true;
+			}
+			if (touched) E[kOnWalls + 2 + large[i]] += 1;
+		}
+		// 6. one addForce/addTorque per sphere, thread buffers summed in thread order
+#pragma omp barrier
+#pragma omp master
+		lap(4);
+#pragma omp for schedule(static)
+		for (int i = 0; i < n; i++) {
+			Vector3r f = fBuf[0][i], tq = tBuf[0][i];
+			for (int k = 1; k < nt; k++) {
+				f += fBuf[k][i];
+				tq += tBuf[k][i];
+			}
+			if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
+			if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
+		}
+	}
+
+	lap(5);
+	std::array<Real, 32> sum = eBuf[0];
+	for (int k = 1; k < nt; k++)
+		for (int a = 0; a < 32; a++)
+			sum[a] += eBuf[k][a];
+	for (int a = 0; a < 7; a++)
+		contactCounts[a] = (int)sum[kCounts + a];
+	for (int a = 0; a < 4; a++)
+		spheresOnWalls[a] = (int)sum[kOnWalls + a];
+	if (bookEnergies || scene->trackEnergy) {
+		EnergyTracker& tracker = *scene->energy;
+		if (energy.tracker != &tracker || energy.size != tracker.names.size()) energy.refresh(tracker);
+		const Real dt = scene->dt;
+		for (int a = 0; a < schaefer::nEnergies; a++) {
+			if (a == schaefer::idElastic) tracker.energies.set(energy.ids[a], sum[a]);
+			else tracker.energies.add(energy.ids[a], sum[a] * dt);
+		}
+	}
+	lap(6);
+	rotationSteps++;
+}
+
+} // namespace yade

@@ -1,0 +1,108 @@
+// drum-segregation: the fused contact engine. One GlobalEngine that computes every contact
+// of the drum with the law of SchaeferLaw.hpp (the same inline functions), instead of
+// YADE's collider + InteractionLoop (Ig2/Ip2/Law2 functors).
+//
+// What it does each step (chain: ForceResetter, DrumContactEngine, RotationEngine, Newton):
+//   1. gathers position, velocity and angular velocity of every sphere (bodies with a
+//      Sphere shape, in body-id order);
+//   2. rebuilds its Verlet list when a sphere has moved more than skin/2 since the last
+//      build: a cell list (cells >= 2 r_max + skin) gives, for every sphere i, the spheres
+//      j > i closer than r_i + r_j + skin, SORTED by j; plus the spheres that may reach the
+//      shell (distance from the axis > inradius - r - skin) or an end wall;
+//   3. sphere pairs: YADE's Ig2_Sphere_Sphere_ScGeom geometry (normal from the lower id to
+//      the higher, overlap r_1 + r_2 - d, contact point in the middle of the overlap);
+//      periodic scenes (O.periodic) use the minimum image along y, period O.cell.hSize[1,1];
+//   4. the shell: the polygon of `sides` RECTANGULAR strips (vertices on the circle of
+//      radius drumRadius, polar angle of vertex k: phase - omega dt rotationSteps + 2 pi k/sides,
+//      x = R cos, z = R sin; strips span y in [-halfLength, halfLength], or all y when
+//      periodic). A sphere touches a strip when the strip's closest point (edges included)
+//      is nearer than its radius: one contact per strip, wherever the sphere sits (no seam
+//      inside a strip, unlike two triangular facets). Each strip's potential
+//      k_n (r - dist)^2 / 2 is a continuous function of position, so the shell conserves
+//      energy across the kinks of the polygon; a sphere in a kink touches both strips, as
+//      it touches both planes of a concave crease. Both strips reach their shared edge
+//      only when the sphere's centre is outside the polygon; that edge then has one owner
+//      (the strip it ends, not the one it starts). Normal from the wall to the sphere;
+//      contact point in the middle of the overlap; the wall's velocity there is
+//      omega y x c (rigid rotation about the axis);
+//   5. end walls (endWalls): planes y = -halfLength, +halfLength turning at omega, with YADE's
+//      Ig2_Wall_Sphere_ScGeom geometry (contact point: the sphere's centre projected on the plane);
+//   6. forces and torques go to YADE's ForceContainer, one addForce/addTorque per sphere;
+//      energies to O.energy under the names of SchaeferLaw.hpp (schaefer::energyNames).
+//
+// Determinism: contacts are summed in a fixed order (sphere index, then sorted neighbours,
+// then shell strips, then end walls), per thread over a static partition of the spheres,
+// and the thread buffers are added in thread order; pairs in the list but not in contact
+// add nothing. The forces therefore do not depend on when the list was last rebuilt, and a
+// run resumed from a checkpoint (positions, velocities, rotationSteps) repeats the
+// uninterrupted run bit for bit at the same thread count.
+//
+// YADE's interaction container is not used for these contacts (O.interactions stays
+// empty); contactCounts / spheresOnWalls give the contact statistics instead.
+#pragma once
+#include "SchaeferLaw.hpp"
+#include <core/GlobalEngine.hpp>
+#include <vector>
+
+namespace yade {
+
+class DrumContactEngine : public GlobalEngine {
+public:
+	void     action() override;
+	py::list energyNamesPy() const;
+	void     requestRebuild() { rescan = true; }
+	// clang-format off
+	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(DrumContactEngine, GlobalEngine,
+		"Fused contact engine of the drum: sphere pairs, the polygonal shell and the end walls with the Arntz et al. law (SchaeferLaw.hpp), a sorted Verlet list, per-thread buffers, energies per class. See DrumContactEngine.hpp.",
+		((Real, kn, NaN, , "Normal spring constant k_n [N/m]."))
+		((Real, restitution, NaN, , "Normal restitution coefficient e."))
+		((Real, etaT, NaN, , "Tangential viscous coefficient eta_t [kg/s]."))
+		((Real, mu, NaN, , "Coulomb friction coefficient."))
+		((int, largeMask, 0, , "A sphere whose groupMask has any of these bits is large; otherwise small."))
+		((Real, drumRadius, 0, , "Radius of the circle through the polygon's vertices [m]."))
+		((int, sides, 0, , "Sides of the polygon (0: no shell)."))
+		((Real, phase, 0, , "Polar angle of vertex 0 when rotationSteps = 0 [rad]."))
+		((Real, omega, 0, , "Angular speed of shell and end walls about +y [rad/s]."))
+		((long, rotationSteps, 0, , "Steps the drum has turned at omega; incremented after every step. The polygon's angle is phase - omega*dt*rotationSteps (an integer, so a checkpoint restores it exactly)."))
+		((bool, endWalls, false, , "Flat end walls at y = -halfLength, +halfLength."))
+		((Real, halfLength, 0, , "Half the drum's length [m]: end walls and the strips' extent along y."))
+		((bool, bookEnergies, true, , "Book the law's energies into O.energy every step, also when O.trackEnergy is False (the fused chain turns it off: NewtonIntegrator's own energy terms are not needed and cost time). The elastic energy is set, not added."))
+		((Real, skin, 1e-3, , "Verlet skin [m]: the list holds pairs closer than r_i + r_j + skin and is rebuilt when a sphere has moved skin/2."))
+		((std::vector<int>, contactCounts, std::vector<int>(7, 0), Attr::readonly, "Contacts at the last step: ss, sl, ll, small-cylinder, large-cylinder, small-end wall, large-end wall."))
+		((std::vector<int>, spheresOnWalls, std::vector<int>(4, 0), Attr::readonly, "Spheres touching, at the last step: the cylinder (small, large), an end wall (small, large)."))
+		((int, nSpheres, 0, Attr::readonly, "Spheres handled."))
+		((long, rebuilds, 0, Attr::readonly, "Verlet list builds so far."))
+		((int, listEntries, 0, Attr::readonly, "Pairs in the Verlet list."))
+		((int, nonFinite, 0, Attr::readonly, "Spheres whose position was NaN or infinite at the last step."))
+		((std::vector<Real>, sectionTimes, std::vector<Real>(7, 0), Attr::readonly, "Wall time [s] spent so far in: gathering the state, list builds, sphere pairs, shell, end walls, adding forces, energies (the per-functor profile of this engine)."))
+		, /*ctor*/
+		, /*py*/ .add_property("energyNames", &DrumContactEngine::energyNamesPy, "Names this engine books into O.energy.")
+		.def("requestRebuild", &DrumContactEngine::requestRebuild, "Scan the bodies and rebuild the list at the next step.")
+	);
+	// clang-format on
+
+private:
+	void scanBodies();
+	void rebuild();
+
+	bool                  rescan = true;
+	size_t                bodiesSeen = 0;
+	std::vector<Body::id_t> ids;
+	std::vector<Real>     rad, mass;
+	std::vector<char>     large;
+	Real                  rMax = 0;
+	bool                  uniformMass = true;
+	Real                  etaNPair[3] = { 0, 0, 0 }, etaNWall[2] = { 0, 0 }, massBySpecies[2] = { 0, 0 };
+	std::vector<Vector3r> pos, vel, angVel, refPos;
+	std::vector<int>      nbrStart, nbr, nearShell, nearEnd;
+	// per thread
+	int                                nThreads = 0;
+	std::vector<std::vector<Vector3r>> fBuf, tBuf;
+	std::vector<std::array<Real, 32>>  eBuf; // energies (schaefer::nEnergies), contact counts, spheres on walls (padded)
+	schaefer::EnergyIds                energy;
+	// cell list scratch
+	std::vector<int> cellStart, cellNext, cellOf;
+};
+REGISTER_SERIALIZABLE(DrumContactEngine);
+
+} // namespace yade
