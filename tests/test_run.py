@@ -81,7 +81,8 @@ def test_same_seed_same_settled_state(smoke_run, tmp_path):
     np.testing.assert_array_equal(a["vel"], b["vel"])
 
 
-def test_resume_after_kill_continues_without_gap_or_duplicate(smoke_run, tmp_path):
+def _kill_after_rows(tmp_path, rows, extra_seconds):
+    """Start the smoke run, SIGKILL it once `rows` rows are checkpointed plus `extra_seconds`."""
     run_dir = tmp_path / "smoke" / "seed0"
     proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
                                     str(tmp_path)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -91,27 +92,36 @@ def test_resume_after_kill_continues_without_gap_or_duplicate(smoke_run, tmp_pat
         while time.time() < deadline:
             try:
                 meta = json.load(open(run_dir / "meta.json"))
-                if meta.get("rows_written", 0) >= 5 and meta["state"] == "rotating":
+                if meta.get("rows_written", 0) >= rows and meta["state"] == "rotating":
                     break
             except (FileNotFoundError, json.JSONDecodeError):
                 pass
-            time.sleep(0.2)
+            time.sleep(0.05)
         else:
             pytest.fail("the run never reached its first rotating checkpoint")
-        time.sleep(1.0)  # let it write a few rows past the checkpoint
+        time.sleep(extra_seconds)  # let it write some rows past the checkpoint
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
+    return run_dir
+
+
+@pytest.mark.parametrize("rows, extra_seconds", [(5, 0.3), (10, 0.0)])
+def test_resume_after_kill_repeats_the_uninterrupted_run_bit_for_bit(smoke_run, tmp_path, rows, extra_seconds):
+    """Killed at some row (SIGKILL), resumed from its checkpoint: the timeseries and every snapshot
+    are identical, byte for byte, to those of the run that was never interrupted (one thread,
+    fused engine: sorted neighbour lists, the drum's angle from an integer step count)."""
+    run_dir = _kill_after_rows(tmp_path, rows, extra_seconds)
     killed = json.load(open(run_dir / "meta.json"))
     assert killed["finished"] is None
     run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
-    resumed = pd.read_csv(run_dir / "timeseries.csv")
-    full = pd.read_csv(os.path.join(smoke_run, "timeseries.csv"))
-    assert len(resumed) == len(full)
-    np.testing.assert_allclose(resumed["t"], full["t"], rtol=1e-12)  # no gap, no duplicate
-    np.testing.assert_allclose(resumed["e_pot"], full["e_pot"], rtol=1e-6)
-    np.testing.assert_allclose(resumed["power_total"], full["power_total"], rtol=1e-3, atol=1e-9)
-    assert len(os.listdir(run_dir / "snapshots")) == len(os.listdir(os.path.join(smoke_run, "snapshots")))
+    assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+    snaps = sorted(os.listdir(run_dir / "snapshots"))
+    assert snaps == sorted(os.listdir(os.path.join(smoke_run, "snapshots")))
+    for name in snaps:
+        a, b = np.load(run_dir / "snapshots" / name), np.load(os.path.join(smoke_run, "snapshots", name))
+        for key in ("pos", "vel", "t"):
+            np.testing.assert_array_equal(a[key], b[key])
     assert json.load(open(run_dir / "meta.json"))["state"] == "finished"
     # a finished run is left alone
     before = (run_dir / "timeseries.csv").read_bytes()
@@ -203,3 +213,52 @@ def test_extending_a_finished_run_on_two_threads(smoke_run, tmp_path):
     meta = json.load(open(run_dir / "meta.json"))
     assert meta["state"] == "finished" and abs(meta["energy_closure"]["relative_error"]) < 0.01
     assert len(meta["sessions"]) == 2
+
+
+def _listening_sockets_of(pid):
+    """Listening TCP/UDP sockets (local address:port) held by a process, from /proc."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = []
+    for table in ("tcp", "tcp6", "udp", "udp6"):
+        try:
+            lines = open(f"/proc/{pid}/net/{table}").read().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            f = line.split()
+            listening = f[3] == "0A" if table.startswith("tcp") else f[3] == "07"
+            if listening and f[9] in inodes:
+                found.append(f"{table} {f[1]}")
+    return found
+
+
+def test_a_running_simulation_listens_on_no_socket(tmp_path):
+    """/usr/bin/yade would open a TCP Python prompt and an XMLRPC server on every interface;
+    the package imports YADE as a library, so a run's process holds no listening socket."""
+    run_dir = tmp_path / "smoke" / "seed0"
+    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
+                                    str(tmp_path), "--revolutions", "1"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline and proc.poll() is None:
+            try:
+                if json.load(open(run_dir / "meta.json"))["state"] in ("settling", "rotating"):
+                    break
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                pass
+            time.sleep(0.1)
+        assert proc.poll() is None, "the run ended before it could be inspected"
+        time.sleep(1.0)  # YADE's launcher starts its servers before the script runs; well past that now
+        assert os.path.basename(os.readlink(f"/proc/{proc.pid}/exe")).startswith("python3")
+        assert _listening_sockets_of(proc.pid) == []
+    finally:
+        proc.kill()
+        proc.wait()

@@ -207,7 +207,7 @@ def drum_scene(p, spheres, engine="fused", steps_turned=0):
     rotation = scene.build(q, steps_turned=steps_turned)
     pos, radius, species, vel, ang_vel = spheres
     ids = scene.add_spheres(pos, np.asarray(radius, float), species, vel, ang_vel)
-    scene.start_rotation(q, rotation)
+    scene.start_rotation(q, rotation, steps_turned=steps_turned)
     return ids
 
 

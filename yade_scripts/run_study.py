@@ -148,7 +148,7 @@ class Run:
             O.energy[str(name)] = float(value)
         self.cum_prev = rec.cumulative_energies()
         self.mech_start = tuple(ck["mech_start"])
-        scene.start_rotation(p, rotation)
+        scene.start_rotation(p, rotation, steps_turned=self.steps)
         rec.Timeseries(os.path.join(self.dir, "timeseries.csv")).truncate(self.rows)
         for f in os.listdir(self.snap_dir):
             if f.startswith("snap_") and int(f[5:11]) >= self.snaps:

@@ -36,8 +36,6 @@ def build(p, steps_turned=0):
     rotation = RotationEngine(ids=facet_ids, rotationAxis=(0, 1, 0), angularVelocity=0.0,
                               rotateAroundZero=True, zeroPoint=(0, 0, 0), label="rotation")
     install_engines(p, rotation, drum_present=True)
-    if p["contact_engine"] == "fused":
-        O.engines[1].rotationSteps = steps_turned
     return rotation
 
 
@@ -75,11 +73,13 @@ def install_engines(p, *kinematic_engines, drum_present=False):
     O.trackEnergy = p["contact_engine"] != "fused"
 
 
-def start_rotation(p, rotation):
-    """Turn the walls at omega; their velocities are set now so the first step already sees them."""
+def start_rotation(p, rotation, steps_turned=0):
+    """Turn the walls at omega, `steps_turned` steps after the onset of rotation; their
+    velocities are set now so the first step already sees them."""
     rotation.angularVelocity = p["omega"]
     if p["contact_engine"] == "fused":
         O.engines[1].omega = p["omega"]
+        O.engines[1].rotationSteps = steps_turned
     q = Quaternion(Vector3(0, 1, 0), p["omega"] * p["dt"])
     for i in rotation.ids:
         s = O.bodies[i].state

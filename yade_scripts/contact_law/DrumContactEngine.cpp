@@ -206,7 +206,7 @@ void DrumContactEngine::action()
 	if (rescan || scene->bodies->size() != bodiesSeen) scanBodies();
 	const int n = (int)ids.size();
 	if (n == 0) {
-		rotationSteps++;
+		if (omega != 0) rotationSteps++;
 		return;
 	}
 	const int nt = threadCount();
@@ -442,7 +442,7 @@ void DrumContactEngine::action()
 		}
 	}
 	lap(6);
-	rotationSteps++;
+	if (omega != 0) rotationSteps++;
 }
 
 } // namespace yade

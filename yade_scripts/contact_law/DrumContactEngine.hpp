@@ -63,7 +63,7 @@ public:
 		((int, sides, 0, , "Sides of the polygon (0: no shell)."))
 		((Real, phase, 0, , "Polar angle of vertex 0 when rotationSteps = 0 [rad]."))
 		((Real, omega, 0, , "Angular speed of shell and end walls about +y [rad/s]."))
-		((long, rotationSteps, 0, , "Steps the drum has turned at omega; incremented after every step. The polygon's angle is phase - omega*dt*rotationSteps (an integer, so a checkpoint restores it exactly)."))
+		((long, rotationSteps, 0, , "Steps the drum has turned at omega; incremented after every step while omega != 0. The polygon's angle is phase - omega*dt*rotationSteps (an integer, so a checkpoint restores it exactly)."))
 		((bool, endWalls, false, , "Flat end walls at y = -halfLength, +halfLength."))
 		((Real, halfLength, 0, , "Half the drum's length [m]: end walls and the strips' extent along y."))
 		((bool, bookEnergies, true, , "Book the law's energies into O.energy every step, also when O.trackEnergy is False (the fused chain turns it off: NewtonIntegrator's own energy terms are not needed and cost time). The elastic energy is set, not added."))
