@@ -161,3 +161,11 @@ def test_frictionless_elastic_gas_conserves_energy_in_the_fused_drum():
     # leapfrog energy (half-step velocities) wobbles by ~3e-4 in collisions; a shell whose force
     # jumped at the kinks or seams drifts by 3e-3 to 2e-2 (measured when edge contacts were dropped)
     assert res["drift_relative"] < 5e-4
+
+
+def test_own_leapfrog_is_newtons():
+    """With integrate=True the engine updates the spheres itself (NewtonIntegrator, masked, moves
+    only the walls): 2000 steps of a turning bed give the trajectory of YADE's Newton, to the bit."""
+    res = case_result("integrator")
+    assert res["vel_scale"] > 0.01 and res["ang_vel_scale"] > 1  # the bed really moves
+    assert res["pos_max_diff_m"] == 0.0 and res["vel_max_diff"] == 0.0 and res["ang_vel_max_diff"] == 0.0

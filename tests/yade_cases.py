@@ -11,6 +11,7 @@ Each case prints one line 'RESULT {json}' with what it measured. Cases:
                      torques, booked energies, contact counts
   seam               a sphere pushed at constant depth across a strip's diagonal, both engines
   kink               a sphere pushed at constant depth across a vertex of the polygon (fused engine)
+  integrator         the fused engine's own leapfrog against NewtonIntegrator's, 2000 steps of a turning bed
 """
 import json
 import math
@@ -159,8 +160,11 @@ def gas(engine="fused", duration=0.1, speed=0.3, seed=3):
 
 
 def one_step_forces(ids):
-    """Forces and torques of the current state: one step with Newton switched off."""
+    """Forces and torques of the current state: one step with Newton switched off (and the
+    fused engine giving its forces to O.forces instead of integrating)."""
     O.engines[-1].dead = True
+    if type(O.engines[1]).__name__ == "DrumContactEngine":
+        O.engines[1].integrate = False
     O.step()
     return np.array([O.forces.f(i) for i in ids]), np.array([O.forces.t(i) for i in ids])
 
@@ -297,8 +301,29 @@ def kink(samples=200, depth=3e-5):
            depth=depth, beta=beta)
 
 
+def integrator(steps=2000):
+    """The fused engine integrating the spheres itself against NewtonIntegrator doing it, from the
+    committed checkpoint of the scaled drum (a turning bed): the same trajectory."""
+    p = study.load("scaled_d100")[1]
+    bed = np.load(os.path.join(ROOT, "results", "scaled_d100", "seed0", "checkpoint.npz"))
+    out = {}
+    for own in (True, False):
+        rotation = scene.build(p, steps_turned=int(bed["steps"]))
+        ids = scene.add_spheres(bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
+        scene.start_rotation(p, rotation, steps_turned=int(bed["steps"]))
+        if not own:
+            O.engines[1].integrate = False
+            O.engines[-1].mask = -1
+        O.run(steps, True)
+        out[own] = recorders.sphere_arrays(ids)
+    a, b = out[True], out[False]
+    result(pos_max_diff_m=float(np.abs(a[0] - b[0]).max()), vel_max_diff=float(np.abs(a[1] - b[1]).max()),
+           ang_vel_max_diff=float(np.abs(a[2] - b[2]).max()), vel_scale=float(np.abs(b[1]).max()),
+           ang_vel_scale=float(np.abs(b[2]).max()), steps=steps)
+
+
 if __name__ == "__main__":
     case = sys.argv[1]
     {"restitution": lambda: restitution(sys.argv[2]), "sliding": sliding,
      "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
-     "shell": shell, "seam": seam, "kink": kink}[case]()
+     "shell": shell, "seam": seam, "kink": kink, "integrator": integrator}[case]()

@@ -2,9 +2,10 @@
 
 Two engine chains compute the same law (study key ``contact_engine``):
 - ``fused``: ForceResetter, DrumContactEngine (contact_law/DrumContactEngine.hpp: sphere
-  pairs, the shell as rectangular strips, the end walls, in one engine), RotationEngine,
-  NewtonIntegrator. The facets and walls are still in the scene (and turned), but the
-  contacts are computed from the drum's geometry; O.interactions stays empty.
+  pairs, the shell as rectangular strips, the end walls, in one engine, which also
+  integrates the spheres), RotationEngine, NewtonIntegrator (masked: it moves only the
+  walls). The facets and walls are still in the scene (and turned), but the contacts are
+  computed from the drum's geometry; O.interactions stays empty.
 - ``interaction_loop``: ForceResetter, InsertionSortCollider, InteractionLoop with YADE's
   Ig2 functors on the facets and walls, Ip2/Law2 of SchaeferLaw.hpp, RotationEngine, Newton.
 """
@@ -46,7 +47,8 @@ def contact_engines(p, drum_present=True):
             kn=p["kn"], restitution=p["restitution"], etaT=p["eta_t"], mu=p["mu"], largeMask=drum.LARGE_MASK,
             drumRadius=p["D"] / 2, sides=p["cylinder_segments"] if drum_present else 0, phase=0.0, omega=0.0,
             endWalls=drum_present and p["boundary"] == "walls", halfLength=p["L"] / 2,
-            skin=VERLET_SKIN_PER_RADIUS * min(p["radius_small"], p["radius_large"]), label="contacts")]
+            skin=VERLET_SKIN_PER_RADIUS * min(p["radius_small"], p["radius_large"]),
+            integrate=True, gravity=(0, 0, -p["gravity"]), label="contacts")]
     return [
         # facets of one wall never pair with each other (same mask, a bit in avoidSelfInteractionMask)
         InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Facet_Aabb(), Bo1_Wall_Aabb()],
@@ -65,8 +67,10 @@ def install_engines(p, *kinematic_engines, drum_present=False):
     """The engine chain of every run and test: contacts, kinematics, Newton (no damping).
     drum_present: the fused engine computes the study's shell and end walls (the
     interaction_loop chain finds whatever facets and walls the scene has)."""
+    # with the fused engine, which integrates the spheres itself, Newton moves only the walls
+    newton_mask = drum.CYLINDER_MASK | drum.END_WALL_MASK if p["contact_engine"] == "fused" else -1
     O.engines = [ForceResetter(), *contact_engines(p, drum_present), *kinematic_engines,
-                 NewtonIntegrator(gravity=(0, 0, -p["gravity"]), damping=0.0, label="newton")]
+                 NewtonIntegrator(gravity=(0, 0, -p["gravity"]), damping=0.0, mask=newton_mask, label="newton")]
     O.dt = p["dt"]
     # the fused engine books the law's energies itself (bookEnergies); YADE's own energy
     # terms (NewtonIntegrator's) are not used and cost time

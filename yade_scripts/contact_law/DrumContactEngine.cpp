@@ -54,6 +54,7 @@ void DrumContactEngine::scanBodies()
 	ids.clear();
 	rad.clear();
 	mass.clear();
+	inertia.clear();
 	large.clear();
 	for (const auto& b : *scene->bodies) {
 		if (!b) continue;
@@ -62,6 +63,7 @@ void DrumContactEngine::scanBodies()
 		ids.push_back(b->id);
 		rad.push_back(s->radius);
 		mass.push_back(b->state->mass);
+		inertia.push_back(b->state->inertia);
 		large.push_back((b->groupMask & largeMask) != 0 ? 1 : 0);
 	}
 	bodiesSeen = scene->bodies->size();
@@ -407,10 +409,12 @@ void DrumContactEngine::action()
 			}
 			if (touched) E[kOnWalls + 2 + large[i]] += 1;
 		}
-		// 6. one addForce/addTorque per sphere, thread buffers summed in thread order
+		// 6. thread buffers summed in thread order; one addForce/addTorque per sphere, or the
+		// leapfrog update of the sphere (integrate)
 #pragma omp barrier
 #pragma omp master
 		lap(4);
+		const Real dt = scene->dt;
 #pragma omp for schedule(static)
 		for (int i = 0; i < n; i++) {
 			Vector3r f = fBuf[0][i], tq = tBuf[0][i];
@@ -418,8 +422,15 @@ void DrumContactEngine::action()
 				f += fBuf[k][i];
 				tq += tBuf[k][i];
 			}
-			if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
-			if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
+			if (integrate) {
+				State& s = *Body::byId(ids[i], scene)->state;
+				s.vel += dt * (f / mass[i] + gravity);
+				s.pos += s.vel * dt;
+				s.angVel += dt * tq.cwiseQuotient(inertia[i]);
+			} else {
+				if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
+				if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
+			}
 		}
 	}
 

@@ -27,8 +27,10 @@
 //      omega y x c (rigid rotation about the axis);
 //   5. end walls (endWalls): planes y = -halfLength, +halfLength turning at omega, with YADE's
 //      Ig2_Wall_Sphere_ScGeom geometry (contact point: the sphere's centre projected on the plane);
-//   6. forces and torques go to YADE's ForceContainer, one addForce/addTorque per sphere;
-//      energies to O.energy under the names of SchaeferLaw.hpp (schaefer::energyNames).
+//   6. forces and torques go to YADE's ForceContainer, one addForce/addTorque per sphere, or
+//      (integrate) straight into the spheres' leapfrog update, which then replaces
+//      NewtonIntegrator for them; energies go to O.energy under the names of SchaeferLaw.hpp
+//      (schaefer::energyNames).
 //
 // Determinism: contacts are summed in a fixed order (sphere index, then sorted neighbours,
 // then shell strips, then end walls), per thread over a static partition of the spheres,
@@ -66,6 +68,8 @@ public:
 		((long, rotationSteps, 0, , "Steps the drum has turned at omega; incremented after every step while omega != 0. The polygon's angle is phase - omega*dt*rotationSteps (an integer, so a checkpoint restores it exactly)."))
 		((bool, endWalls, false, , "Flat end walls at y = -halfLength, +halfLength."))
 		((Real, halfLength, 0, , "Half the drum's length [m]: end walls and the strips' extent along y."))
+		((bool, integrate, false, , "Integrate the spheres here, right after their forces: leapfrog as NewtonIntegrator's for spheres without damping, v += dt (F/m + gravity), x += dt v, w += dt T/I. Their forces then never go through O.forces (give NewtonIntegrator a mask that leaves the spheres out: it still moves the walls). Sphere orientations are not integrated: nothing depends on them."))
+		((Vector3r, gravity, Vector3r::Zero(), , "Gravitational acceleration for integrate [m/s^2]."))
 		((bool, bookEnergies, true, , "Book the law's energies into O.energy every step, also when O.trackEnergy is False (the fused chain turns it off: NewtonIntegrator's own energy terms are not needed and cost time). The elastic energy is set, not added."))
 		((Real, skin, 1e-3, , "Verlet skin [m]: the list holds pairs closer than r_i + r_j + skin and is rebuilt when a sphere has moved skin/2."))
 		((std::vector<int>, contactCounts, std::vector<int>(7, 0), Attr::readonly, "Contacts at the last step: ss, sl, ll, small-cylinder, large-cylinder, small-end wall, large-end wall."))
@@ -89,6 +93,7 @@ private:
 	size_t                bodiesSeen = 0;
 	std::vector<Body::id_t> ids;
 	std::vector<Real>     rad, mass;
+	std::vector<Vector3r> inertia;
 	std::vector<char>     large;
 	Real                  rMax = 0;
 	bool                  uniformMass = true;
