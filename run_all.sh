@@ -9,7 +9,9 @@
 #   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
-#   ./run_all.sh bench STUDY [--revolutions R]        speed of the simulation, µs per particle-step
+#   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile]   speed, µs per particle-step
+#   ./run_all.sh bench STUDY --against liggghts [--threads 1 2] [--repeats K]
+#                                        the same drum in LIGGGHTS, alternating, with the ratio
 #
 # Runs go to results/<study>/seed<k>/ and resume from their checkpoint when re-run.
 set -euo pipefail
@@ -32,9 +34,9 @@ run() {
   if [ "${1:-}" = "--all-seeds" ]; then
     shift
     local seeds; seeds=$(seeds_of "$study")
-    for s in $seeds; do $YADE -n -x yade_scripts/run_study.py "$study" --seed "$s" "$@"; done
+    for s in $seeds; do $YADE yade_scripts/run_study.py "$study" --seed "$s" "$@"; done
   else
-    $YADE -n -x yade_scripts/run_study.py "$study" "$@"
+    exec $YADE yade_scripts/run_study.py "$study" "$@"  # exec: signals reach the simulation
   fi
 }
 
@@ -61,8 +63,15 @@ case "$cmd" in
     $PY -m analysis.compare "$@" ;;
   status) $PY -m analysis.status "$@" ;;
   bench)
-    [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--revolutions R]" >&2; exit 2; }
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--against liggghts] [options]" >&2; exit 2; }
     setup
-    $YADE -n -x yade_scripts/benchmark.py "$@" ;;
+    if [ "${2:-}" = "--against" ]; then
+      [ "${3:-}" = "liggghts" ] || { echo "run_all.sh: bench --against: only 'liggghts' is known (got '${3:-}')" >&2; exit 2; }
+      bash yade_scripts/setup.sh liggghts
+      study=$1; shift 3
+      $PY benchmarks/against_liggghts.py "$study" "$@"
+    else
+      $YADE yade_scripts/benchmark.py "$@"
+    fi ;;
   *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, bench)" >&2; exit 2 ;;
 esac

@@ -262,3 +262,33 @@ def test_a_running_simulation_listens_on_no_socket(tmp_path):
     finally:
         proc.kill()
         proc.wait()
+
+
+def test_a_second_writer_is_refused_at_once_naming_the_first(tmp_path):
+    """Two runs of one study and seed: the second exits 3 within seconds, names the holder's
+    pid, and the first run's rows are untouched by it."""
+    run_dir = tmp_path / "smoke" / "seed0"
+    first = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
+                                     str(tmp_path), "--revolutions", "1"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline:
+            try:
+                if json.load(open(run_dir / "meta.json"))["state"] == "rotating":
+                    break
+            except (FileNotFoundError, json.JSONDecodeError, KeyError):
+                pass
+            time.sleep(0.1)
+        t0 = time.time()
+        second = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, check=False, timeout=60)
+        assert second.returncode == 3
+        assert time.time() - t0 < 30
+        assert f"pid {first.pid}" in second.stderr and "being written by another run" in second.stderr
+        assert first.poll() is None  # the first run goes on
+    finally:
+        first.kill()
+        first.wait()
+    # once the first process is gone (even by SIGKILL) the folder can be resumed
+    out = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", "0.05")
+    assert out.returncode == 0

@@ -9,7 +9,8 @@ checkpoint continues from it; otherwise the bed is placed, settled and rotated.
 --revolutions overrides how far to run (the physics stays the study's); --max-minutes
 stops cleanly at the next output row after that much wall time (state "paused"), and so
 does SIGTERM or SIGINT (e.g. a batch system's warning before the end of a job).
-Exit codes: 0 done or paused, 2 bad input (nothing is written).
+Exit codes: 0 done or paused, 2 bad input (nothing is written), 3 the run folder is being
+written by another run (runlock.py; nothing is written).
 """
 import argparse
 import datetime
@@ -28,6 +29,7 @@ import numpy as np  # noqa: E402
 
 import study  # noqa: E402
 import packing  # noqa: E402
+import runlock  # noqa: E402
 import recorders as rec  # noqa: E402
 
 
@@ -256,6 +258,8 @@ def main(argv):
             diff = ", ".join(f"{k}: {meta['params'].get(k)!r} -> {params.get(k)!r}" for k in changed)
             bad_input(f"{run_dir} was produced by other parameters ({diff}); nothing was changed. "
                       "Use another study name or --results folder.")
+        lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
+        meta = json.load(open(run.meta_path))  # as it is now that this process owns the folder
         if os.path.exists(run.ckpt_path):
             rows_done = int(np.load(run.ckpt_path)["rows"])
             if rows_done >= run.n_rows_target:
@@ -268,9 +272,19 @@ def main(argv):
         else:  # died while settling: start again from scratch
             run.fresh()
     else:
+        lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
         run.fresh()
     run.rotate(args.max_minutes)
     return 0
+
+
+def take_lock(run_dir):
+    """The run folder's exclusive lock, or exit 3 naming the process that holds it."""
+    try:
+        return runlock.acquire(run_dir)
+    except runlock.RunFolderBusy as e:
+        print(f"run_study.py: {e}", file=sys.stderr)
+        sys.exit(3)
 
 
 if __name__ == "__main__":

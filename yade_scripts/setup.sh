@@ -3,8 +3,13 @@
 # Idempotent: when everything is in place it only checks, in a few seconds.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-packages=(yade python3-numpy python3-pandas python3-matplotlib python3-pytest
+# `setup.sh liggghts` installs only LIGGGHTS and MPI's launcher (for the side-by-side benchmark)
+if [ "${1:-}" = "liggghts" ]; then
+  packages=(liggghts openmpi-bin)
+else
+  packages=(yade python3-numpy python3-pandas python3-matplotlib python3-pytest
           g++ libboost-dev python3-dev libeigen3-dev libopenmpi-dev libcgal-dev ca-certificates)
+fi
 missing=()
 while read -r name status; do
   [ "$status" = "installed" ] || missing+=("$name")
@@ -18,4 +23,4 @@ if [ ${#missing[@]} -gt 0 ]; then
   $sudo apt-get update -q
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q "${missing[@]}"
 fi
-/usr/bin/python3 "$here/contact_law/build.py"
+[ "${1:-}" = "liggghts" ] || /usr/bin/python3 "$here/contact_law/build.py"

@@ -92,9 +92,9 @@ void DrumContactEngine::scanBodies()
 		etaNWall[a] = massBySpecies[a] > 0 ? schaefer::normalDamping(kn, restitution, massBySpecies[a]) : 0;
 	}
 	const size_t n = ids.size();
-	pos.assign(n, Vector3r::Zero());
-	vel.assign(n, Vector3r::Zero());
-	angVel.assign(n, Vector3r::Zero());
+	sph.assign(n, SphereState());
+	for (size_t i = 0; i < n; i++)
+		sph[i].r = rad[i];
 	refPos.assign(n, Vector3r::Zero());
 	rescan = false;
 }
@@ -109,12 +109,12 @@ void DrumContactEngine::rebuild()
 	Vector3r lo = Vector3r::Constant(std::numeric_limits<Real>::infinity()), hi = -lo;
 	nonFinite   = 0;
 	for (int i = 0; i < n; i++) {
-		if (!pos[i].allFinite()) {
+		if (!sph[i].x.allFinite()) {
 			nonFinite++;
 			continue;
 		}
-		lo = lo.cwiseMin(pos[i]);
-		hi = hi.cwiseMax(pos[i]);
+		lo = lo.cwiseMin(sph[i].x);
+		hi = hi.cwiseMax(sph[i].x);
 	}
 	int nc[3] = { 1, 1, 1 };
 	for (int a = 0; a < 3; a++) {
@@ -143,8 +143,8 @@ void DrumContactEngine::rebuild()
 	cellStart.assign(nCells + 1, 0);
 	cellOf.assign(n, -1);
 	for (int i = 0; i < n; i++) {
-		if (!pos[i].allFinite()) continue;
-		cellOf[i] = binOf(pos[i]);
+		if (!sph[i].x.allFinite()) continue;
+		cellOf[i] = binOf(sph[i].x);
 		cellStart[cellOf[i] + 1]++;
 	}
 	for (int c = 0; c < nCells; c++)
@@ -176,8 +176,11 @@ void DrumContactEngine::rebuild()
 					const int cell = (jx * nc[1] + jy) * nc[2] + jz;
 					for (int e = cellStart[cell]; e < cellStart[cell + 1]; e++) {
 						const int j = cellNext[e];
-						if (j <= i) continue;
-						Vector3r d = pos[j] - pos[i];
+						// each pair is listed once, under its owner: the lower index when i + j is
+						// even, the higher when odd, so every sphere owns about half its
+						// neighbours and a static split of the spheres balances the threads
+						if (j == i || ((i + j) % 2 == 0) != (i < j)) continue;
+						Vector3r d = sph[j].x - sph[i].x;
 						if (periodic) d[1] -= period * std::round(d[1] / period);
 						const Real cut = rad[i] + rad[j] + skin;
 						if (d.squaredNorm() < cut * cut) nbr.push_back(j);
@@ -194,12 +197,13 @@ void DrumContactEngine::rebuild()
 	nearEnd.clear();
 	const Real inradius = drumRadius * std::cos(M_PI / std::max(sides, 3));
 	for (int i = 0; i < n; i++) {
-		if (!pos[i].allFinite()) continue;
-		const Vector3r& p = pos[i];
+		if (!sph[i].x.allFinite()) continue;
+		const Vector3r& p = sph[i].x;
 		if (sides > 0 && std::hypot(p[0], p[2]) > inradius - rad[i] - skin) nearShell.push_back(i);
 		if (endWalls && std::abs(p[1]) > halfLength - rad[i] - skin) nearEnd.push_back(i);
 	}
-	refPos = pos;
+	for (int i = 0; i < n; i++)
+		refPos[i] = sph[i].x;
 	rebuilds++;
 }
 
@@ -214,8 +218,7 @@ void DrumContactEngine::action()
 	const int nt = threadCount();
 	if (nt != nThreads) {
 		nThreads = nt;
-		fBuf.assign(nt, {});
-		tBuf.assign(nt, {});
+		ftBuf.assign(nt, {});
 		eBuf.assign(nt, {});
 	}
 	const bool periodic = scene->isPeriodic;
@@ -233,14 +236,14 @@ void DrumContactEngine::action()
 #pragma omp parallel for schedule(static) reduction(max : maxDisp2) reduction(+ : bad)
 	for (int i = 0; i < n; i++) {
 		const State& s = *Body::byId(ids[i], scene)->state;
-		pos[i]         = s.pos;
-		vel[i]         = s.vel;
-		angVel[i]      = s.angVel;
-		if (!pos[i].allFinite()) {
+		sph[i].x         = s.pos;
+		sph[i].v         = s.vel;
+		sph[i].w      = s.angVel;
+		if (!sph[i].x.allFinite()) {
 			bad++;
 			continue;
 		}
-		maxDisp2 = std::max(maxDisp2, (pos[i] - refPos[i]).squaredNorm());
+		maxDisp2 = std::max(maxDisp2, (sph[i].x - refPos[i]).squaredNorm());
 	}
 	lap(0);
 	// 2. rebuild when a sphere may have met a partner outside the list
@@ -273,13 +276,11 @@ void DrumContactEngine::action()
 #pragma omp parallel num_threads(nt)
 	{
 		const int              t = threadId();
-		std::vector<Vector3r>& F = fBuf[t];
-		std::vector<Vector3r>& T = tBuf[t];
-		auto&                  E = eBuf[t];
-		F.assign(n, Vector3r::Zero());
-		T.assign(n, Vector3r::Zero());
+		std::vector<ForceTorque>& FT = ftBuf[t];
+		auto&                     E  = eBuf[t];
+		FT.assign(n, ForceTorque());
 		E.fill(0);
-		// 3. sphere pairs (body 1 = i, body 2 = j > i). The geometry is Ig2_Sphere_Sphere_ScGeom's
+		// 3. sphere pairs (body 1 = i, the pair's owner; body 2 = j). The geometry is Ig2_Sphere_Sphere_ScGeom's
 		// written with scalar lever arms: c = x_1 + a_1 n, a_1 = r_1 - overlap/2, a_2 = dist - a_1,
 		// so c - x_1 = a_1 n, c - x_2 = -a_2 n and u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n;
 		// torques (c - x_k) x (-+F) only see F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t.
@@ -288,16 +289,16 @@ void DrumContactEngine::action()
 			int  cnt[3] = { 0, 0, 0 };
 #pragma omp for schedule(static)
 			for (int i = 0; i < n; i++) {
-				const Vector3r x1 = pos[i];
-				const Vector3r v1 = vel[i];
-				const Vector3r w1 = angVel[i];
+				const Vector3r x1 = sph[i].x;
+				const Vector3r v1 = sph[i].v;
+				const Vector3r w1 = sph[i].w;
 				const Real     r1 = rad[i];
 				Vector3r       Fi = Vector3r::Zero(), Ti = Vector3r::Zero();
 				for (int e = nbrStart[i]; e < nbrStart[i + 1]; e++) {
 					const int j = nbr[e];
-					Vector3r  d = pos[j] - x1;
+					Vector3r  d = sph[j].x - x1;
 					if (periodic) d[1] -= period * std::round(d[1] / period);
-					const Real sumR = r1 + rad[j];
+					const Real sumR = r1 + sph[j].r;
 					const Real d2   = d.squaredNorm();
 					if (!(d2 < sumR * sumR)) continue;
 					const Real     dist    = std::sqrt(d2);
@@ -305,23 +306,23 @@ void DrumContactEngine::action()
 					const Real     overlap = sumR - dist;
 					const Real     a1      = r1 - 0.5 * overlap;
 					const Real     a2      = dist - a1;
-					const Vector3r u       = vel[j] - v1 - (a1 * w1 + a2 * angVel[j]).cross(normal);
+					const Vector3r u       = sph[j].v - v1 - (a1 * w1 + a2 * sph[j].w).cross(normal);
 					const int      cls     = large[i] + large[j];
 					const Real     etaN    = uniformMass ? etaNPair[cls]
 					                                     : schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
 					const auto     c       = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u);
 					const Vector3r nxFt    = normal.cross(c.F_t);
 					Fi -= c.F;
-					F[j] += c.F;
+					FT[j].f += c.F;
 					Ti -= a1 * nxFt;
-					T[j] -= a2 * nxFt;
+					FT[j].t -= a2 * nxFt;
 					eN[cls] += etaN * c.u_n * c.u_n;
 					eT[cls] += c.f_t * c.slip;
 					eEl += overlap * overlap;
 					cnt[cls]++;
 				}
-				F[i] += Fi;
-				T[i] += Ti;
+				FT[i].f += Fi;
+				FT[i].t += Ti;
 			}
 			for (int k = 0; k < 3; k++) {
 				E[2 * k] += eN[k];
@@ -336,13 +337,13 @@ void DrumContactEngine::action()
 		auto wallContact = [&](int i, Real overlap, const Vector3r& normal, const Vector3r& cp, const Vector3r& wallArm,
 		                       int wallKind) {
 			const int      sp   = large[i];
-			const Vector3r arm2 = cp - pos[i];
+			const Vector3r arm2 = cp - sph[i].x;
 			const Vector3r u1   = Vector3r(0, W, 0).cross(wallArm);
-			const Vector3r u2   = vel[i] + angVel[i].cross(arm2);
+			const Vector3r u2   = sph[i].v + sph[i].w.cross(arm2);
 			const Real     etaN = uniformMass ? etaNWall[sp] : schaefer::normalDamping(kn, restitution, mass[i]);
 			const auto     c    = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u2 - u1);
-			F[i] += c.F;
-			T[i] += arm2.cross(c.F);
+			FT[i].f += c.F;
+			FT[i].t += arm2.cross(c.F);
 			E[2 * (3 + sp)] += etaN * c.u_n * c.u_n;
 			E[2 * (3 + sp) + 1] += c.f_t * c.slip;
 			E[schaefer::idElastic] += 0.5 * kn * overlap * overlap;
@@ -353,7 +354,7 @@ void DrumContactEngine::action()
 #pragma omp for schedule(static)
 		for (int q = 0; q < (int)nearShell.size(); q++) {
 			const int       i = nearShell[q];
-			const Vector3r& x = pos[i];
+			const Vector3r& x = sph[i].x;
 			const Real      r = rad[i];
 			const Real      rim = inradiusNow - r; // nearer the axis than this: no strip in reach
 			if (x[0] * x[0] + x[2] * x[2] < rim * rim && rim > 0) continue;
@@ -394,7 +395,7 @@ void DrumContactEngine::action()
 #pragma omp for schedule(static)
 		for (int q = 0; q < (int)nearEnd.size(); q++) {
 			const int       i       = nearEnd[q];
-			const Vector3r& x       = pos[i];
+			const Vector3r& x       = sph[i].x;
 			bool            touched = false;
 			for (int w = 0; w < 2; w++) {
 				const Real yw   = w == 0 ? -halfLength : halfLength;
@@ -417,10 +418,10 @@ void DrumContactEngine::action()
 		const Real dt = scene->dt;
 #pragma omp for schedule(static)
 		for (int i = 0; i < n; i++) {
-			Vector3r f = fBuf[0][i], tq = tBuf[0][i];
+			Vector3r f = ftBuf[0][i].f, tq = ftBuf[0][i].t;
 			for (int k = 1; k < nt; k++) {
-				f += fBuf[k][i];
-				tq += tBuf[k][i];
+				f += ftBuf[k][i].f;
+				tq += ftBuf[k][i].t;
 			}
 			if (integrate) {
 				State& s = *Body::byId(ids[i], scene)->state;

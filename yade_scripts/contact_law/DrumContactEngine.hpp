@@ -7,10 +7,12 @@
 //      Sphere shape, in body-id order);
 //   2. rebuilds its Verlet list when a sphere has moved more than skin/2 since the last
 //      build: a cell list (cells >= 2 r_max + skin) gives, for every sphere i, the spheres
-//      j > i closer than r_i + r_j + skin, SORTED by j; plus the spheres that may reach the
-//      shell (distance from the axis > inradius - r - skin) or an end wall;
-//   3. sphere pairs: YADE's Ig2_Sphere_Sphere_ScGeom geometry (normal from the lower id to
-//      the higher, overlap r_1 + r_2 - d, contact point in the middle of the overlap);
+//      j closer than r_i + r_j + skin whose pair i owns (the lower index of the two when
+//      i + j is even, the higher when odd: each pair once, each sphere about half its
+//      neighbours), SORTED by j; plus the spheres that may reach the shell (distance from
+//      the axis > inradius - r - skin) or an end wall;
+//   3. sphere pairs: YADE's Ig2_Sphere_Sphere_ScGeom geometry (normal from the owner to
+//      the other sphere, overlap r_1 + r_2 - d, contact point in the middle of the overlap);
 //      periodic scenes (O.periodic) use the minimum image along y, period O.cell.hSize[1,1];
 //   4. the shell: the polygon of `sides` RECTANGULAR strips (vertices on the circle of
 //      radius drumRadius, polar angle of vertex k: phase - omega dt rotationSteps + 2 pi k/sides,
@@ -98,11 +100,20 @@ private:
 	Real                  rMax = 0;
 	bool                  uniformMass = true;
 	Real                  etaNPair[3] = { 0, 0, 0 }, etaNWall[2] = { 0, 0 }, massBySpecies[2] = { 0, 0 };
-	std::vector<Vector3r> pos, vel, angVel, refPos;
+	struct SphereState { // one cache-friendly record per sphere, gathered every step
+		Vector3r x = Vector3r::Zero();
+		Real     r = 0;
+		Vector3r v = Vector3r::Zero(), w = Vector3r::Zero();
+	};
+	struct ForceTorque {
+		Vector3r f = Vector3r::Zero(), t = Vector3r::Zero();
+	};
+	std::vector<SphereState> sph;
+	std::vector<Vector3r>    refPos;
 	std::vector<int>      nbrStart, nbr, nearShell, nearEnd;
 	// per thread
 	int                                nThreads = 0;
-	std::vector<std::vector<Vector3r>> fBuf, tBuf;
+	std::vector<std::vector<ForceTorque>> ftBuf;
 	std::vector<std::array<Real, 32>>  eBuf; // energies (schaefer::nEnergies), contact counts, spheres on walls (padded)
 	schaefer::EnergyIds                energy;
 	// cell list scratch

@@ -1,0 +1,46 @@
+"""One writer per run folder: an exclusive lock (flock) held for the life of the run.
+
+The lock file ``run.lock`` in the run folder holds who has it (host, pid, since). The
+kernel drops the lock when the process ends, however it ends (kill -9 included), so a
+lock is never stale; a second writer is refused at once and told who holds it. flock is
+local to a machine on some network file systems: on a cluster, one array task per seed
+(as ``./run_all.sh`` and the README's SLURM recipe do) keeps a folder to one node.
+Plain Python (fcntl, json, socket).
+"""
+import datetime
+import fcntl
+import json
+import os
+import socket
+
+LOCK_NAME = "run.lock"
+
+
+class RunFolderBusy(RuntimeError):
+    """Another process writes this run folder; the message names it."""
+
+
+def acquire(run_dir):
+    """Lock run_dir (created if missing) for this process; returns the open lock file, which
+    must stay open (referenced) for as long as the run writes the folder."""
+    os.makedirs(run_dir, exist_ok=True)
+    path = os.path.join(run_dir, LOCK_NAME)
+    f = open(path, "a+")
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        f.seek(0)
+        try:
+            holder = json.loads(f.read() or "{}")
+        except json.JSONDecodeError:
+            holder = {}
+        f.close()
+        raise RunFolderBusy(f"{run_dir} is being written by another run (host {holder.get('host', '?')}, "
+                            f"pid {holder.get('pid', '?')}, since {holder.get('since', '?')}); nothing was changed. "
+                            "Wait for it to end, or stop it (SIGTERM pauses it with a checkpoint).") from None
+    f.seek(0)
+    f.truncate()
+    json.dump({"host": socket.gethostname(), "pid": os.getpid(),
+               "since": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}, f)
+    f.flush()
+    return f
