@@ -292,3 +292,18 @@ def test_a_second_writer_is_refused_at_once_naming_the_first(tmp_path):
     # once the first process is gone (even by SIGKILL) the folder can be resumed
     out = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", "0.05")
     assert out.returncode == 0
+
+
+def test_snapshots_carry_the_wall_contact_statistics(smoke_run):
+    """Contacts per class and the spheres touching the cylinder and the end walls per species:
+    the numbers the paper's explanation of figs. 5-6 needs (large particles leaving the cylinder)."""
+    snaps = sorted(os.listdir(os.path.join(smoke_run, "snapshots")))
+    s = np.load(os.path.join(smoke_run, "snapshots", snaps[-1]))
+    _, n_large = packing.particle_counts(study.load("smoke")[1])
+    contacts, on_cyl, on_end = s["contacts"], s["spheres_on_cylinder"], s["spheres_on_end_walls"]
+    assert contacts.shape == (7,) and on_cyl.shape == (2,) and on_end.shape == (2,)
+    assert contacts[0] > 0 and on_cyl.sum() > 0 and on_end.sum() > 0  # a settled bed touches all walls
+    assert on_cyl[1] <= n_large and on_cyl[0] <= len(s["species"]) - n_large
+    # a sphere touching the cylinder has at least one cylinder contact, at most a few (strips at a kink)
+    assert on_cyl[0] <= contacts[3] <= 3 * on_cyl[0] and on_cyl[1] <= contacts[4] <= 3 * on_cyl[1]
+    assert s["ang_vel"].shape == s["pos"].shape and np.abs(s["ang_vel"]).max() > 0

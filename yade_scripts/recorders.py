@@ -69,6 +69,23 @@ def cumulative_energies():
     return {name: (O.energy[name] if name in keys else 0.0) for name in CUMULATIVE}
 
 
+CONTACT_CLASSES = ("ss", "sl", "ll", "small_cylinder", "large_cylinder", "small_end", "large_end")
+
+
+def contact_statistics(p):
+    """Contacts at the last step, per class (CONTACT_CLASSES), and the spheres touching the
+    cylinder and the end walls per species (small, large): the fused engine's counts; empty
+    for the interaction_loop engine."""
+    from yade import O
+
+    if p["contact_engine"] != "fused":
+        return {}
+    e = O.engines[1]
+    return {"contacts": np.array(e.contactCounts, dtype=np.int32),
+            "spheres_on_cylinder": np.array(e.spheresOnWalls[:2], dtype=np.int32),
+            "spheres_on_end_walls": np.array(e.spheresOnWalls[2:], dtype=np.int32)}
+
+
 def zero_cumulative_energies():
     """Set the law's cumulative energies in O.energy to 0 (the onset of rotation)."""
     from yade import O

@@ -178,13 +178,14 @@ class Run:
                      energy_values=np.array(list(cum.values())), mech_start=np.array(self.mech_start))
 
     def snapshot(self, arrays):
-        pos, vel, _, _ = arrays
+        pos, vel, ang_vel, _ = arrays
         if self.p["boundary"] == "periodic":  # report positions in the drum's span y in [-L/2, L/2)
             pos = pos.copy()
             pos[:, 1] = (pos[:, 1] + self.p["L"] / 2) % self.p["L"] - self.p["L"] / 2
         rec.save_npz(os.path.join(self.snap_dir, f"snap_{self.snaps:06d}.npz"), pos=pos.astype(np.float32),
-                     vel=vel.astype(np.float32), radius=self.radius.astype(np.float32), species=self.species,
-                     t=self.t(), rev=self.rev())
+                     vel=vel.astype(np.float32), ang_vel=ang_vel.astype(np.float32),
+                     radius=self.radius.astype(np.float32), species=self.species, t=self.t(), rev=self.rev(),
+                     **rec.contact_statistics(self.p))
         self.snaps += 1
 
     def checkpoint(self, arrays, state=None, mech=None):
