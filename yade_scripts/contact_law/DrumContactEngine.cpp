@@ -96,6 +96,7 @@ void DrumContactEngine::scanBodies()
 	for (size_t i = 0; i < n; i++)
 		sph[i].r = rad[i];
 	refPos.assign(n, Vector3r::Zero());
+	pairPart.clear(); // recomputed for these spheres at the next step
 	rescan = false;
 }
 
@@ -223,6 +224,18 @@ void DrumContactEngine::action()
 	}
 	const bool periodic = scene->isPeriodic;
 	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
+	if ((int)pairPart.size() != nt + 1 || pairPart[nt] != n) {
+		// the spheres' share of the pair work by thread: contiguous index ranges of equal
+		// expected work (a large sphere owns ~2.5 times the contacts of a small one); a function
+		// of the thread count and the species only, so the sums stay deterministic
+		std::vector<Real> cum(n + 1, 0);
+		for (int i = 0; i < n; i++)
+			cum[i + 1] = cum[i] + (large[i] ? 2.5 : 1.0);
+		pairPart.assign(nt + 1, n);
+		pairPart[0] = 0;
+		for (int k = 1; k < nt; k++)
+			pairPart[k] = (int)(std::lower_bound(cum.begin(), cum.end(), cum[n] * k / nt) - cum.begin());
+	}
 
 	// 1. gather the spheres' state; largest displacement since the last build
 	double clock = now();
@@ -287,8 +300,7 @@ void DrumContactEngine::action()
 		{
 			Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
 			int  cnt[3] = { 0, 0, 0 };
-#pragma omp for schedule(static)
-			for (int i = 0; i < n; i++) {
+			for (int i = pairPart[t]; i < pairPart[t + 1]; i++) {
 				const Vector3r x1 = sph[i].x;
 				const Vector3r v1 = sph[i].v;
 				const Vector3r w1 = sph[i].w;
@@ -331,6 +343,7 @@ void DrumContactEngine::action()
 			}
 			E[schaefer::idElastic] += 0.5 * kn * eEl;
 		}
+#pragma omp barrier
 #pragma omp master
 		lap(2);
 		// a sphere (body 2) against a wall (body 1) whose velocity at c is (0, W, 0) x (c - axisPoint)

@@ -35,7 +35,8 @@
 //      (schaefer::energyNames).
 //
 // Determinism: contacts are summed in a fixed order (sphere index, then sorted neighbours,
-// then shell strips, then end walls), per thread over a static partition of the spheres,
+// then shell strips, then end walls), per thread over a fixed partition of the spheres
+// (index ranges weighted by species for the pairs, equal ranges otherwise),
 // and the thread buffers are added in thread order; pairs in the list but not in contact
 // add nothing. The forces therefore do not depend on when the list was last rebuilt, and a
 // run resumed from a checkpoint (positions, velocities, rotationSteps) repeats the
@@ -110,7 +111,7 @@ private:
 	};
 	std::vector<SphereState> sph;
 	std::vector<Vector3r>    refPos;
-	std::vector<int>      nbrStart, nbr, nearShell, nearEnd;
+	std::vector<int>      nbrStart, nbr, nearShell, nearEnd, pairPart;
 	// per thread
 	int                                nThreads = 0;
 	std::vector<std::vector<ForceTorque>> ftBuf;
