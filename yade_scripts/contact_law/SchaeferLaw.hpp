@@ -25,8 +25,16 @@
 //         F_t = -min(eta_t |u_t|, mu |F_n|) u_t / |u_t|       (0 when u_t = 0)
 //       Because u includes the rotation terms w_k x (c - x_k), with c - x_1 = +r_1 n and
 //       c - x_2 = -r_2 n (r_k the lever arms to the contact point), the slip velocity is
-//       u_t = v_t - (r_1 w_1 + r_2 w_2) x n, the paper's eq. (2) with its sign convention
-//       for n (the lever arms are |c - x_k|, i.e. R_k less half the overlap).
+//       u_t = v_t - (r_1 w_1 + r_2 w_2) x n (the lever arms are |c - x_k|, i.e. R_k less half
+//       the overlap).
+//       THIS CORRECTS A SIGN IN THE PAPER: its eq. (2) prints the rotation term as
+//       (R_i w_i - R_j w_j) x n_ij, with n_ij from i to j. Both spheres' rotations move their
+//       surfaces at the contact point the same way relative to the contact: two equal
+//       spheres side by side spinning the same way (gears that grind) slip at 2 R w, which
+//       the paper's difference would call no slip; two spheres rolling on each other
+//       (opposite spins) do not slip, which it would call 2 R w. The sum above is the
+//       relative velocity of the two material points at c; tests/test_contact_law.py checks
+//       rolling (no force) and spin against a wall.
 //   torques: T_1 = (c - x_1) x (-F), T_2 = (c - x_2) x F, with F = F_n + F_t.
 //
 // Walls (facets) use the same law; the wall's velocity at c is that of its rigid motion
