@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # drum-segregation batch runner: a short dispatcher, meant to be read and edited.
 #
-#   ./run_all.sh                         the default job: setup, run the demo study, analyse it
+#   ./run_all.sh                         the default job: setup, run the demo study afresh (in .build/),
+#                                        analyse it, check its rows against results/demo/seed0
 #   ./run_all.sh setup                   install packages and build the plugin (no-op when done)
 #   ./run_all.sh test                    setup, then the whole test suite
 #   ./run_all.sh run STUDY [--seed K | --all-seeds] [--revolutions R] [--max-minutes M]
@@ -43,10 +44,14 @@ run() {
 cmd=${1:-default}
 [ $# -gt 0 ] && shift
 case "$cmd" in
-  default)
+  default)  # a fresh demo run (never the committed one), analysed, checked against the reference
     setup
-    run demo
-    $PY -m analysis.report demo ;;
+    out=.build/default_job
+    rm -rf "$out"
+    start=$(date +%s)
+    $YADE yade_scripts/run_study.py demo --results "$out"
+    $PY -m analysis.report "$out/demo/seed0"
+    $PY -m analysis.demo_check "$out/demo/seed0" results/demo/seed0 --wall-s $(( $(date +%s) - start )) ;;
   setup) setup ;;
   test)
     setup

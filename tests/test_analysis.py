@@ -128,3 +128,17 @@ def test_status_lists_runs_with_their_progress(tmp_path, capsys):
     assert lines[1].split()[:4] == ["synthetic", "seed0", "rotating", "1.00"]
     assert lines[2].split()[:3] == ["synthetic", "seed1", "finished"]
     assert status.main(["other", "--results", str(tmp_path)]) == 2
+
+
+def test_demo_check_names_the_first_differing_row(tmp_path):
+    from analysis.demo_check import first_difference
+
+    rows = ["t,rev,power_total", "0.1,0.05,1.25", "0.2,0.10,1.5", "0.3,0.15,1.75"]
+    a, b, c = tmp_path / "a.csv", tmp_path / "b.csv", tmp_path / "c.csv"
+    a.write_text("\n".join(rows) + "\n")
+    b.write_text("\n".join(rows) + "\n")
+    c.write_text("\n".join(rows[:2] + ["0.2,0.10,1.5000001"] + rows[3:]) + "\n")
+    assert first_difference(a, b) is None
+    assert first_difference(a, c) == (1, "power_total")
+    b.write_text("\n".join(rows[:3]) + "\n")
+    assert first_difference(a, b)[0] == 2

@@ -207,6 +207,7 @@ class Run:
         self.meta["sessions"].append({"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
                                       "git_commit": git_commit(), "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))})
         wall0 = time.time()
+        progress = Progress(self, wall0)
         stop = []
         for sig in (signal.SIGTERM, signal.SIGINT):
             signal.signal(sig, lambda number, frame: stop.append(number))
@@ -222,8 +223,10 @@ class Run:
             if self.rows % self.rows_per_snap == 0:
                 self.snapshot(arrays)
                 self.checkpoint(arrays, "rotating", mech)
+            progress.row(mech)
             if stop or (max_minutes is not None and time.time() - wall0 > 60 * max_minutes):
                 break
+        progress.close()
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
         arrays = rec.sphere_arrays(self.ids)
         if self.rows >= self.n_rows_target:
@@ -233,6 +236,40 @@ class Run:
         else:
             self.checkpoint(arrays, "paused")
             print(f"{self.name}/seed{self.seed}: paused at rev {self.rev():.3f}", flush=True)
+
+
+class Progress:
+    """Revolutions done / target, simulated revolutions per hour, ETA and the energy closure so
+    far: on a terminal one line updated in place every few seconds, otherwise (a log file) one
+    line per output row."""
+
+    def __init__(self, run, wall0, every_s=3.0):
+        self.run, self.wall0, self.rev0, self.every_s = run, wall0, run.rev(), every_s
+        self.tty = sys.stdout.isatty()
+        self.last = 0.0
+
+    def line(self, mech):
+        r = self.run
+        target = r.n_rows_target * r.dt_row * r.p["omega"] / (2 * math.pi)
+        hours = (time.time() - self.wall0) / 3600
+        rate = (r.rev() - self.rev0) / hours if hours > 0 else float("nan")
+        eta = (target - r.rev()) / rate * 60 if rate > 0 else float("nan")
+        closure = rec.energy_closure(r.cumulative(), mech, r.mech_start)["relative_error"]
+        return (f"{r.name}/seed{r.seed}: rev {r.rev():.3f} / {target:.3f}, {rate:.2f} rev/h, "
+                f"ETA {eta:.1f} min, energy closure {closure:+.1e}")
+
+    def row(self, mech):
+        now_s = time.time()
+        if self.tty:
+            if now_s - self.last >= self.every_s:
+                print("\r" + self.line(mech), end="", flush=True)
+                self.last = now_s
+        else:
+            print(self.line(mech), flush=True)
+
+    def close(self):
+        if self.tty:
+            print(flush=True)
 
 
 def main(argv):
