@@ -5,6 +5,12 @@ A series is detrended by subtracting its centred running mean over window_rev re
 its dominant period comes from the peak of the periodogram (Hann window, zero padding,
 parabolic interpolation of the peak); the phase relation of two series from their
 correlation coefficient and the phase difference of their components at that period.
+
+A period is a measurement only when the periodogram peaks inside the searched range (a peak
+at its edge means "slower" or "faster than the range", so the period is then None with that
+reason) and stands out of noise: its significance is the fraction of AR(1) surrogate series
+(same length, variance and lag-1 autocorrelation, i.e. red noise without any period) whose
+highest in-range periodogram peak reaches the observed one (p-value; significant below 0.05).
 """
 import math
 
@@ -27,28 +33,62 @@ def _uniform(values, rev):
     return np.interp(grid, rev, values), step
 
 
-def dominant_period(values, rev, min_period_rev=0.5, max_period_rev=None):
-    """Period [revolutions] of the strongest oscillation of a (detrended) series."""
+def _periodogram(y, step):
+    n = len(y)
+    pad = 16 * int(2 ** math.ceil(math.log2(n)))
+    power = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(n), pad)) ** 2
+    return power, np.fft.rfftfreq(pad, step)
+
+
+def period_estimate(values, rev, min_period_rev=0.5, max_period_rev=None, surrogates=200, seed=0):
+    """Dominant period [revolutions] of a (detrended) series, with its significance.
+
+    Returns {"period_rev": float or None, "p_value": float or None, "significant": bool,
+    "reason": None or why there is no period}.
+    """
     y, step = _uniform(np.asarray(values, dtype=float), rev)
     n = len(y)
     if n < 8:
-        return float("nan")
+        return {"period_rev": None, "p_value": None, "significant": False, "reason": f"only {n} samples"}
     max_period_rev = max_period_rev or n * step / 2
-    y = (y - y.mean()) * np.hanning(n)
-    pad = 16 * int(2 ** math.ceil(math.log2(n)))
-    power = np.abs(np.fft.rfft(y, pad)) ** 2
-    freq = np.fft.rfftfreq(pad, step)
+    power, freq = _periodogram(y, step)
     ok = (freq >= 1 / max_period_rev) & (freq <= 1 / min_period_rev)
     if not ok.any():
-        return float("nan")
-    k = np.flatnonzero(ok)[np.argmax(power[ok])]
-    if ok[k - 1] and k + 1 < len(power) and ok[k + 1]:  # parabolic interpolation of an inner peak (log power)
-        a, b, c = np.log(power[k - 1: k + 2] + 1e-300)
-        shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c != 0 else 0.0
-        f = freq[k] + shift * (freq[1] - freq[0])
-    else:
-        f = freq[k]
-    return float(1 / f)
+        return {"period_rev": None, "p_value": None, "significant": False,
+                "reason": f"the series ({n * step:.3g} rev) is too short for periods up to {max_period_rev:g} rev"}
+    inside = np.flatnonzero(ok)
+    k = inside[np.argmax(power[ok])]
+    if k == inside[0] or k == inside[-1]:
+        edge = max_period_rev if k == inside[0] else min_period_rev
+        return {"period_rev": None, "p_value": None, "significant": False,
+                "reason": f"the periodogram peaks at the edge of the searched range ({edge:g} rev): "
+                          f"the strongest variation is {'slower' if k == inside[0] else 'faster'} than the range"}
+    a, b, c = np.log(power[k - 1: k + 2] + 1e-300)  # parabolic interpolation of the peak (log power)
+    shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c != 0 else 0.0
+    period = float(1 / (freq[k] + shift * (freq[1] - freq[0])))
+    # significance against red noise: AR(1) surrogates with the series' variance and lag-1 autocorrelation
+    z = y - y.mean()
+    phi = float(np.clip(np.dot(z[:-1], z[1:]) / max(np.dot(z, z), 1e-300), -0.99, 0.99))
+    sigma = float(np.std(z)) * math.sqrt(1 - phi ** 2)
+    rng = np.random.default_rng(seed)
+    exceed = 0
+    for _ in range(surrogates):
+        e = rng.normal(0.0, sigma, n)
+        s = np.empty(n)
+        s[0] = rng.normal(0.0, float(np.std(z)))
+        for i in range(1, n):
+            s[i] = phi * s[i - 1] + e[i]
+        p_s, _ = _periodogram(s, step)
+        exceed += p_s[ok].max() >= power[k]
+    p_value = (exceed + 1) / (surrogates + 1)
+    return {"period_rev": period, "p_value": float(p_value), "significant": bool(p_value < 0.05), "reason": None}
+
+
+def dominant_period(values, rev, min_period_rev=0.5, max_period_rev=None):
+    """Period [revolutions] of the strongest oscillation, NaN when it is not a measurement
+    (peak at the edge of the range, too few samples); see period_estimate for the significance."""
+    est = period_estimate(values, rev, min_period_rev, max_period_rev, surrogates=0)
+    return float("nan") if est["period_rev"] is None else est["period_rev"]
 
 
 def phase_difference(a, b, rev, period):
@@ -68,14 +108,16 @@ def fast_oscillations(op, window_rev=4.0, min_period_rev=0.5, max_period_rev=4.0
     """Summary of the fast oscillations in an order-parameter table (columns rev, phi_o, phi_r, phi_a)."""
     rev = op["rev"].to_numpy()
     if len(rev) < 16:
-        return {"period_rev_a": float("nan"), "period_rev_r": float("nan"), "correlation_a_r": float("nan"),
-                "phase_a_r_deg": float("nan"), "amplitude_o": float("nan"), "amplitude_a": float("nan"),
-                "amplitude_r": float("nan")}
+        return {"period_rev_a": None, "period_rev_r": None, "period_a": None, "period_r": None,
+                "correlation_a_r": float("nan"), "phase_a_r_deg": float("nan"), "amplitude_o": float("nan"),
+                "amplitude_a": float("nan"), "amplitude_r": float("nan")}
     d = {k: detrend(op[f"phi_{k}"].to_numpy(), rev, window_rev) for k in "ora"}
-    period_a = dominant_period(d["a"], rev, min_period_rev, max_period_rev)
-    period_r = dominant_period(d["r"], rev, min_period_rev, max_period_rev)
+    est_a = period_estimate(d["a"], rev, min_period_rev, max_period_rev)
+    est_r = period_estimate(d["r"], rev, min_period_rev, max_period_rev)
+    period_a = est_a["period_rev"] if est_a["period_rev"] is not None else float("nan")
     return {
-        "period_rev_a": period_a, "period_rev_r": period_r,
+        "period_rev_a": est_a["period_rev"], "period_rev_r": est_r["period_rev"],
+        "period_a": est_a, "period_r": est_r,
         "correlation_a_r": float(np.corrcoef(d["a"], d["r"])[0, 1]),
         "phase_a_r_deg": phase_difference(d["a"], d["r"], rev, period_a) if np.isfinite(period_a) else float("nan"),
         "amplitude_o": float(np.std(d["o"])), "amplitude_a": float(np.std(d["a"])), "amplitude_r": float(np.std(d["r"])),

@@ -84,7 +84,7 @@ def clean(obj):
         return {k: clean(v) for k, v in obj.items()}
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
-    if isinstance(obj, (np.floating, np.integer)):
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
         return clean(obj.item())
     return obj
 

@@ -69,11 +69,25 @@ def test_sine_of_known_period_and_opposite_phases():
     assert res["amplitude_o"] < 0.1 * res["amplitude_a"]
 
 
-def test_detected_period_stays_in_the_searched_range():
-    """A slow drift puts the periodogram's peak at the edge of the range; the period stays inside it."""
+def test_a_peak_at_the_edge_of_the_searched_range_is_no_period():
+    """A slow drift (period 7 rev, searched 0.5-4) peaks at the range's edge: no period, and the reason."""
     rev = np.arange(0, 8, 1 / 8)
-    period = oscillations.dominant_period(np.sin(2 * np.pi * rev / 7.0), rev, 0.5, 4.0)
-    assert 0.5 <= period <= 4.0
+    est = oscillations.period_estimate(np.sin(2 * np.pi * rev / 7.0), rev, 0.5, 4.0)
+    assert est["period_rev"] is None and "edge" in est["reason"]
+    assert np.isnan(oscillations.dominant_period(np.sin(2 * np.pi * rev / 7.0), rev, 0.5, 4.0))
+
+
+def test_period_significance_against_red_noise():
+    """A 1.5-rev sine in noise is significant; red noise alone (AR(1)) is not, at the 5 % level."""
+    rng = np.random.default_rng(4)
+    rev = np.arange(0, 40, 1 / 8)
+    noise = np.zeros(len(rev))
+    for i in range(1, len(rev)):
+        noise[i] = 0.7 * noise[i - 1] + rng.normal(0, 0.01)
+    signal = oscillations.period_estimate(noise + 0.03 * np.sin(2 * np.pi * rev / 1.5), rev, 0.5, 4.0)
+    assert signal["period_rev"] == pytest.approx(1.5, rel=0.03) and signal["significant"]
+    alone = oscillations.period_estimate(noise, rev, 0.5, 4.0)
+    assert not alone["significant"]
 
 
 def test_figures_render_with_their_panels():
