@@ -5,8 +5,9 @@
 #                                        analyse it, check its rows against results/demo/seed0
 #   ./run_all.sh setup                   install packages and build the plugin (no-op when done)
 #   ./run_all.sh test                    setup, then the whole test suite
-#   ./run_all.sh run STUDY [--seed K | --all-seeds] [--revolutions R] [--max-minutes M]
-#                                        run (or resume) one seed, or every seed of the study
+#   ./run_all.sh run STUDY [--seed K | --all-seeds [-j N]] [--revolutions R] [--max-minutes M]
+#                                        run (or resume) one seed, or every seed of the study (N at
+#                                        once; a failing seed does not stop the others; summary at the end)
 #   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
@@ -30,15 +31,53 @@ except study.StudyError as e:
     sys.exit(f"run_all.sh: {e}")' "$1"
 }
 
-run() {
+run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any order
   local study=$1; shift
-  if [ "${1:-}" = "--all-seeds" ]; then
+  local all=0 jobs=1 rest=()
+  while [ $# -gt 0 ]; do
+    case "$1" in
+      --all-seeds) all=1 ;;
+      -j|--jobs) jobs=${2:?"run_all.sh: $1 needs a number"}; shift ;;
+      *) rest+=("$1") ;;
+    esac
     shift
-    local seeds; seeds=$(seeds_of "$study")
-    for s in $seeds; do $YADE yade_scripts/run_study.py "$study" --seed "$s" "$@"; done
-  else
-    exec $YADE yade_scripts/run_study.py "$study" "$@"  # exec: signals reach the simulation
+  done
+  if [ "$all" = 0 ]; then
+    exec $YADE yade_scripts/run_study.py "$study" "${rest[@]}"  # exec: signals reach the simulation
   fi
+  [[ "$jobs" =~ ^[1-9][0-9]*$ ]] || { echo "run_all.sh: -j $jobs: must be a whole number >= 1" >&2; exit 2; }
+  local seeds; seeds=$(seeds_of "$study")
+  local name; name=$(basename "$study" .toml)
+  local logs; logs=$(mktemp -d)
+  local pids=() running=0
+  trap 'kill -TERM "${pids[@]}" 2>/dev/null; wait' TERM INT  # pass a stop request on to every seed
+  for s in $seeds; do
+    while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
+    ( rc=0; $YADE yade_scripts/run_study.py "$study" --seed "$s" "${rest[@]}" > "$logs/seed$s.log" 2>&1 || rc=$?
+      echo $rc > "$logs/seed$s.rc" ) &
+    pids+=($!)
+    echo "run_all.sh: $study seed $s started (log: $logs/seed$s.log)"
+  done
+  wait
+  local failed=0
+  echo "run_all.sh: $study, every seed:"
+  for s in $seeds; do
+    local rc; rc=$(cat "$logs/seed$s.rc" 2>/dev/null || echo "?")
+    local state; state=$($PY -c 'import json, sys
+try:
+    print(json.load(open(sys.argv[1]))["state"])
+except Exception:
+    print("no run folder")' "$(results_dir "${rest[@]}")/$name/seed$s/meta.json")
+    [ "$rc" = 0 ] || failed=1
+    echo "  seed $s: exit $rc, $state"
+  done
+  return $failed
+}
+
+results_dir() {  # the --results folder among run_study.py options (default results/)
+  local dir=results
+  while [ $# -gt 0 ]; do [ "$1" = "--results" ] && dir=$2; shift; done
+  echo "$dir"
 }
 
 cmd=${1:-default}

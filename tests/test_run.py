@@ -307,3 +307,20 @@ def test_snapshots_carry_the_wall_contact_statistics(smoke_run):
     # a sphere touching the cylinder has at least one cylinder contact, at most a few (strips at a kink)
     assert on_cyl[0] <= contacts[3] <= 3 * on_cyl[0] and on_cyl[1] <= contacts[4] <= 3 * on_cyl[1]
     assert s["ang_vel"].shape == s["pos"].shape and np.abs(s["ang_vel"]).max() > 0
+
+
+def test_all_seeds_in_parallel_a_failing_seed_does_not_stop_the_others(tmp_path):
+    """./run_all.sh run STUDY --all-seeds -j 2: seed 0's folder was made by other physics (refused,
+    exit 2), seed 1 runs to the end; the summary names both and the exit code says one failed."""
+    study_file = tmp_path / "two.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\nseeds = [0, 1]\nrevolutions = 0.02\n')
+    results = tmp_path / "results"
+    (results / "two" / "seed0").mkdir(parents=True)
+    meta = {"params": dict(study.load(str(study_file))[1], kn=1.0), "state": "paused"}
+    (results / "two" / "seed0" / "meta.json").write_text(json.dumps(meta))
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "run", str(study_file), "--results", str(results),
+                           "--all-seeds", "-j", "2"], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode != 0
+    assert "seed 0: exit 2" in proc.stdout and "seed 1: exit 0, finished" in proc.stdout
+    assert json.load(open(results / "two" / "seed1" / "meta.json"))["state"] == "finished"
+    assert json.load(open(results / "two" / "seed0" / "meta.json")) == meta  # untouched

@@ -42,6 +42,16 @@ def write(tmp_path, text, name="bad.toml"):
     ("dt = 1e-4", ["dt", "0.0001", "stability"]),
     ("seeds = [1, -2]", ["seeds"]),
     ("boundary = 'open'", ["boundary", "'open'"]),
+    ("seeds = [0, 0]", ["seeds", "[0, 0]", "distinct"]),
+    ("density = inf", ["density", "inf", "finite"]),
+    ("mu = inf", ["mu", "inf", "finite"]),
+    ("gravity = inf", ["gravity", "inf", "finite"]),
+    ("D = inf", ["D", "inf", "finite"]),
+    ("revolutions = inf", ["revolutions", "inf", "finite"]),
+    ("D = nan", ["D", "nan", "finite"]),
+    ("snapshots_per_rev = 300", ["snapshots_per_rev", "300", "divide", "200"]),
+    ("snapshots_per_rev = 16", ["snapshots_per_rev", "16", "divide"]),
+    ("omega = 30.0", ["omega", "30.0", "centrifuge"]),
 ])
 def test_validation_names_key_and_value(tmp_path, line, words):
     path = write(tmp_path, f'extends = "{ROOT}/studies/smoke.toml"\n{line}\n')
@@ -78,3 +88,28 @@ def test_periodic_study_needs_axial_rings(tmp_path):
     path = write(tmp_path, f'extends = "{ROOT}/studies/smoke.toml"\nboundary = "periodic"\naxial_segments = 2\n')
     with pytest.raises(study.StudyError, match="axial_segments = 2"):
         study.load(path)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--revolutions", "inf"], ["--revolutions", "inf", "finite"]),
+    (["--revolutions", "0"], ["--revolutions", "0"]),
+])
+def test_bad_command_line_exits_2_and_writes_nothing(tmp_path, args, words):
+    results = tmp_path / "results"
+    proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", results, *args, check=False)
+    assert proc.returncode == 2, proc.stderr
+    for w in words:
+        assert w in proc.stderr
+    assert not results.exists()
+
+
+def test_a_huge_drum_is_refused_with_its_cost(tmp_path):
+    """D = 5 m would be millions of particles: refused before placing anything, saying how many,
+    how much memory and how many CPU-hours per revolution, and how to allow it."""
+    path = write(tmp_path, f'extends = "{ROOT}/studies/paper.toml"\nD = 5.0\nL = 3.6\nomega = 0.38\n')
+    results = tmp_path / "results"
+    proc = run_yade("yade_scripts/run_study.py", path, "--results", results, check=False, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    for w in ("particles", "GiB", "CPU-hours per revolution", "--max-particles"):
+        assert w in proc.stderr
+    assert not results.exists()

@@ -10,7 +10,8 @@ checkpoint continues from it; otherwise the bed is placed, settled and rotated.
 stops cleanly at the next output row after that much wall time (state "paused"), and so
 does SIGTERM or SIGINT (e.g. a batch system's warning before the end of a job).
 Exit codes: 0 done or paused, 2 bad input (nothing is written), 3 the run folder is being
-written by another run (runlock.py; nothing is written).
+written by another run (runlock.py; nothing is written), 4 the state turned NaN or infinite
+(state "failed" in meta.json, the last good checkpoint kept).
 """
 import argparse
 import datetime
@@ -54,7 +55,15 @@ def parse_args(argv):
     ap.add_argument("--results", default=os.path.join(ROOT, "results"))
     ap.add_argument("--revolutions", type=float, default=None, help="run up to this many revolutions")
     ap.add_argument("--max-minutes", type=float, default=None, help="pause after this much wall time")
+    ap.add_argument("--max-particles", type=int, default=100_000,
+                    help="refuse studies with more particles (the paper's drum has 41,769)")
     return ap.parse_args(argv)
+
+
+# for the size estimate of --max-particles (BENCHMARKS.md: paper scale, one thread; YADE's
+# bodies, the engine's arrays and placement, measured ~2.5 KiB per particle at 42k)
+US_PER_PARTICLE_STEP = 0.37
+BYTES_PER_PARTICLE = 2500
 
 
 def bad_input(msg):
@@ -217,6 +226,9 @@ class Run:
             self.rows += 1
             cum = self.cumulative()
             arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
+            if not all(np.isfinite(a).all() for a in arrays):
+                return self.fail(f"the state is not finite (NaN or inf) at t = {self.t():.6g} s, rev "
+                                 f"{self.rev():.4f} (row {self.rows}); the last good checkpoint is kept")
             mech = rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
             series.append(rec.make_row(self.t(), self.p["omega"], self.dt_row, cum, self.cum_prev, mech))
             self.cum_prev = cum
@@ -236,6 +248,15 @@ class Run:
         else:
             self.checkpoint(arrays, "paused")
             print(f"{self.name}/seed{self.seed}: paused at rev {self.rev():.3f}", flush=True)
+        return 0
+
+    def fail(self, why):
+        """Stop as failed: meta.json says when and why; the checkpoint and data stay as they were."""
+        self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), failed=why)
+        self.meta.update(state="failed", failure=why, updated=now())
+        rec.write_json(self.meta_path, self.meta)
+        print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
+        return 4
 
 
 class Progress:
@@ -282,8 +303,15 @@ def main(argv):
     if seed < 0:
         bad_input(f"--seed = {seed}: must be >= 0")
     target = params["revolutions"] if args.revolutions is None else args.revolutions
-    if not target > 0:
-        bad_input(f"--revolutions = {target}: must be > 0")
+    if not (target > 0 and math.isfinite(target)):
+        bad_input(f"--revolutions = {target}: must be a finite number > 0")
+    n_particles = sum(packing.particle_counts(params))
+    if n_particles > args.max_particles:
+        steps_per_rev = study.revolution_period(params) / params["dt"]
+        cpu_h = n_particles * steps_per_rev * US_PER_PARTICLE_STEP * 1e-6 / 3600
+        bad_input(f"{name}: {n_particles:,} particles (D = {params['D']!r}, L = {params['L']!r}): about "
+                  f"{n_particles * BYTES_PER_PARTICLE / 2 ** 30:.1f} GiB of memory and {cpu_h:.3g} CPU-hours per "
+                  f"revolution; above --max-particles = {args.max_particles:,} (raise it to run this)")
     if args.max_minutes is not None and not args.max_minutes > 0:
         bad_input(f"--max-minutes = {args.max_minutes}: must be > 0")
     run_dir = os.path.join(args.results, name, f"seed{seed}")
@@ -311,9 +339,11 @@ def main(argv):
             run.fresh()
     else:
         lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
-        run.fresh()
-    run.rotate(args.max_minutes)
-    return 0
+        try:
+            run.fresh()
+        except study.StudyError as e:  # e.g. the placement cannot fit the bed
+            bad_input(str(e))
+    return run.rotate(args.max_minutes)
 
 
 def take_lock(run_dir):

@@ -58,8 +58,8 @@ SCHEMA = {
     "dt": (float, _positive, "> 0", "time step [s]"),
     "gravity": (float, lambda v: v >= 0, ">= 0", "gravitational acceleration along -z [m/s^2]"),
     "revolutions": (float, _positive, "> 0", "revolutions to simulate after the onset of rotation"),
-    "seeds": (list, lambda v: len(v) > 0 and all(type(s) is int and s >= 0 for s in v),
-              "a non-empty list of integers >= 0", "random seeds, one run each"),
+    "seeds": (list, lambda v: len(v) > 0 and all(type(s) is int and s >= 0 for s in v) and len(set(v)) == len(v),
+              "a non-empty list of distinct integers >= 0", "random seeds, one run each"),
     "placement_solid_fraction": (float, lambda v: 0 < v <= 0.35, "in (0, 0.35]",
                                  "solid fraction of the region where particles are first placed at random"),
     "settle_speed": (float, _positive, "> 0", "settling ends when no particle is faster [m/s]"),
@@ -133,6 +133,8 @@ def validate(params, where="study"):
             value = params[key] = float(value)
         if type(value) is not typ:
             raise StudyError(f"{where}: {key} = {value!r}: must be of type {typ.__name__}")
+        if typ is float and not math.isfinite(value):
+            raise StudyError(f"{where}: {key} = {value!r}: must be a finite number")
         if check is not None and not check(value):
             raise StudyError(f"{where}: {key} = {value!r}: must be {meaning}")
     missing = [k for k in SCHEMA if k not in params and k != "description"]
@@ -153,6 +155,13 @@ def validate(params, where="study"):
         raise StudyError(f"{where}: fill_fraction = {p['fill_fraction']!r}: the bed does not fit; its solid volume "
                          f"{solid:.4g} m^3 is {solid / room:.3f} of the drum's room for particle centres "
                          f"{room:.4g} m^3, above placement_solid_fraction = {p['placement_solid_fraction']!r}")
+    if p["timeseries_per_rev"] % p["snapshots_per_rev"] != 0:
+        raise StudyError(f"{where}: snapshots_per_rev = {p['snapshots_per_rev']!r}: must divide timeseries_per_rev = "
+                         f"{p['timeseries_per_rev']!r} (a snapshot is taken at the end of an output row)")
+    froude = p["omega"] ** 2 * (p["D"] / 2) / p["gravity"] if p["gravity"] > 0 else 0.0
+    if froude >= 1:
+        raise StudyError(f"{where}: omega = {p['omega']!r}: the bed would centrifuge (omega^2 R / g = {froude:.3g} >= 1 "
+                         f"for D = {p['D']!r}, gravity = {p['gravity']!r})")
     dt_max = stable_dt(p)
     if p["dt"] > dt_max:
         raise StudyError(f"{where}: dt = {p['dt']!r}: above the stability estimate {dt_max:.3g} s "
