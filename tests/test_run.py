@@ -324,3 +324,87 @@ def test_all_seeds_in_parallel_a_failing_seed_does_not_stop_the_others(tmp_path)
     assert "seed 0: exit 2" in proc.stdout and "seed 1: exit 0, finished" in proc.stdout
     assert json.load(open(results / "two" / "seed1" / "meta.json"))["state"] == "finished"
     assert json.load(open(results / "two" / "seed0" / "meta.json")) == meta  # untouched
+
+
+def _wait_for_state(run_dir, states, proc, timeout=300):
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if json.load(open(run_dir / "meta.json"))["state"] in states:
+                return
+        except (FileNotFoundError, json.JSONDecodeError, KeyError):
+            pass
+        time.sleep(0.05)
+    pytest.fail(f"the run never reached {states}")
+
+
+def _start(study_arg, results, *extra):
+    return subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), study_arg, "--results",
+                                    str(results), *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def test_sigterm_while_settling_pauses_within_seconds_and_resumes_to_the_same_bed(tmp_path):
+    """SIGTERM during settling: exit 0 within a few seconds, state 'paused while settling' with the
+    bed kept (settling.npz); the resumed run settles to exactly the bed of an uninterrupted run."""
+    ref = tmp_path / "ref"
+    run_yade("yade_scripts/run_study.py", "demo", "--results", ref, "--revolutions", 0.01)
+    results = tmp_path / "cut"
+    run_dir = results / "demo" / "seed0"
+    proc = _start("demo", results, "--revolutions", "0.01")
+    _wait_for_state(run_dir, ("settling",), proc)
+    time.sleep(1.0)
+    t0 = time.time()
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 0
+    assert time.time() - t0 < 10
+    meta = json.load(open(run_dir / "meta.json"))
+    assert meta["state"] == "paused while settling" and (run_dir / "settling.npz").exists()
+    run_yade("yade_scripts/run_study.py", "demo", "--results", results, "--revolutions", 0.01)
+    a, b = np.load(run_dir / "settled.npz"), np.load(ref / "demo" / "seed0" / "settled.npz")
+    np.testing.assert_array_equal(a["pos"], b["pos"])
+    np.testing.assert_array_equal(a["vel"], b["vel"])
+    assert not (run_dir / "settling.npz").exists()
+    assert (run_dir / "timeseries.csv").read_bytes() == (ref / "demo" / "seed0" / "timeseries.csv").read_bytes()
+
+
+def test_sigterm_inside_a_long_row_checkpoints_there_and_resumes_bit_for_bit(tmp_path):
+    """Rows of ~a quarter revolution (seconds of wall time each): SIGTERM in the middle of one
+    stops within seconds with a checkpoint inside the row; the resumed run writes the same rows."""
+    study_file = tmp_path / "slow_rows.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\ntimeseries_per_rev = 4\nsnapshots_per_rev = 4\n'
+                          'revolutions = 0.75\n')
+    ref = tmp_path / "ref"
+    run_yade("yade_scripts/run_study.py", study_file, "--results", ref)
+    results = tmp_path / "cut"
+    run_dir = results / "slow_rows" / "seed0"
+    proc = _start(str(study_file), results)
+    _wait_for_state(run_dir, ("rotating",), proc)
+    time.sleep(1.5)
+    t0 = time.time()
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 0
+    assert time.time() - t0 < 10
+    ck = np.load(run_dir / "checkpoint.npz")
+    iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / 4 / 5e-6))
+    assert int(ck["steps"]) % iter_per_row != 0  # the checkpoint is inside a row
+    assert json.load(open(run_dir / "meta.json"))["state"] == "paused"
+    run_yade("yade_scripts/run_study.py", study_file, "--results", results)
+    assert (run_dir / "timeseries.csv").read_bytes() == (ref / "slow_rows" / "seed0" / "timeseries.csv").read_bytes()
+
+
+def test_a_folder_whose_checkpoint_is_missing_is_refused_untouched(smoke_run, tmp_path):
+    """Rows and snapshots without checkpoint.npz: refused (exit 2) with what is wrong and how to
+    recover, nothing appended or deleted."""
+    import shutil
+
+    results = tmp_path / "results"
+    run_dir = results / "smoke" / "seed0"
+    shutil.copytree(smoke_run, run_dir)
+    os.remove(run_dir / "checkpoint.npz")
+    before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file() and p.name != "run.lock"}
+    proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", results, "--revolutions", 0.2, check=False)
+    assert proc.returncode == 2
+    assert "checkpoint.npz is missing" in proc.stderr
+    after = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file() and p.name != "run.lock"}
+    assert after == before

@@ -7,8 +7,11 @@ STUDY is a name in studies/ or a path to a .toml file. The run folder is
 DIR/<study>/seed<K> (DIR defaults to results/). A finished run is left alone; a run with a
 checkpoint continues from it; otherwise the bed is placed, settled and rotated.
 --revolutions overrides how far to run (the physics stays the study's); --max-minutes
-stops cleanly at the next output row after that much wall time (state "paused"), and so
-does SIGTERM or SIGINT (e.g. a batch system's warning before the end of a job).
+stops cleanly after that much wall time (state "paused", or "paused while settling"), and
+so do SIGTERM and SIGINT (e.g. a batch system's warning before the end of a job): within
+about a second of wall time, at any phase and scale, with a checkpoint (inside an output
+row if need be; the resumed run is the same to the bit). --checkpoint-minutes adds
+checkpoints on a wall-clock interval.
 Exit codes: 0 done or paused, 2 bad input (nothing is written), 3 the run folder is being
 written by another run (runlock.py; nothing is written), 4 the state turned NaN or infinite
 (state "failed" in meta.json, the last good checkpoint kept).
@@ -55,6 +58,8 @@ def parse_args(argv):
     ap.add_argument("--results", default=os.path.join(ROOT, "results"))
     ap.add_argument("--revolutions", type=float, default=None, help="run up to this many revolutions")
     ap.add_argument("--max-minutes", type=float, default=None, help="pause after this much wall time")
+    ap.add_argument("--checkpoint-minutes", type=float, default=30.0,
+                    help="also checkpoint after this much wall time without one (inside a row if need be)")
     ap.add_argument("--max-particles", type=int, default=100_000,
                     help="refuse studies with more particles (the paper's drum has 41,769)")
     return ap.parse_args(argv)
@@ -83,6 +88,7 @@ class Run:
         self.n_rows_target = int(math.ceil(target_rev * self.period / self.dt_row - 1e-9))
         self.meta_path = os.path.join(run_dir, "meta.json")
         self.ckpt_path = os.path.join(run_dir, "checkpoint.npz")
+        self.settling_path = os.path.join(run_dir, "settling.npz")
         self.snap_dir = os.path.join(run_dir, "snapshots")
 
     # -- state ---------------------------------------------------------------------------------
@@ -109,7 +115,31 @@ class Run:
         rotation = scene.build(p)
         self.ids = scene.add_spheres(pos, radius, species)
         self.radius, self.species = radius, species
-        t_settle, speed = self.settle()
+        return self.finish_settling(rotation, settle_steps=0)
+
+    def resume_settling(self):
+        """Continue a settling that was paused (settling.npz: the bed and the steps settled so far)."""
+        import scene
+
+        s = np.load(self.settling_path)
+        rotation = scene.build(self.p)
+        self.radius, self.species = s["radius"], s["species"].astype(np.int8)
+        self.ids = scene.add_spheres(s["pos"], self.radius, self.species, s["vel"], s["ang_vel"])
+        print(f"{self.name}/seed{self.seed}: settling resumed at t = {int(s['settle_steps']) * self.p['dt']:.4f} s",
+              flush=True)
+        return self.finish_settling(rotation, settle_steps=int(s["settle_steps"]))
+
+    def finish_settling(self, rotation, settle_steps):
+        """Settle (pausable), then start the rotation: t = 0. Returns False when paused."""
+        import scene
+
+        p = self.p
+        settled = self.settle(settle_steps)
+        if settled is None:
+            return False
+        t_settle, speed = settled
+        n_small, n_large = self.meta["n_small"], self.meta["n_large"]
+        radius = self.radius
         self.meta.update(state="settled", settle_time_s=t_settle, settle_max_speed=speed)
         # onset of rotation: t = 0, revolution 0; the law's cumulative energies start from 0
         # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
@@ -123,25 +153,40 @@ class Run:
         self.save_state(os.path.join(self.dir, "settled.npz"), arrays)
         self.snapshot(arrays)
         self.checkpoint(arrays)
+        if os.path.exists(self.settling_path):
+            os.remove(self.settling_path)
         print(f"{self.name}/seed{self.seed}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
               flush=True)
+        return True
 
-    def settle(self):
-        """Drop the placed bed with the drum at rest until no particle is faster than settle_speed."""
-        from yade import O
-
+    def settle(self, steps_done=0):
+        """Drop the placed bed with the drum at rest until no particle is faster than settle_speed
+        (looked at every 0.01 s of simulated time). A stop request pauses it within about a second
+        of wall time: settling.npz keeps the bed and the steps done, and None is returned."""
         p = self.p
         _, _, z_top = packing.placement_region(p)
         t_min = 2 * math.sqrt(2 * (z_top + p["D"] / 2) / p["gravity"]) if p["gravity"] > 0 else 0.0
         chunk = max(1, int(round(0.01 / p["dt"])))
         speed = float("inf")
-        while O.time < p["settle_max_time"]:
-            O.run(chunk, True)
-            _, vel, _, _ = rec.sphere_arrays(self.ids)
-            speed = float(np.sqrt((vel ** 2).sum(axis=1)).max())
-            if O.time >= t_min and speed < p["settle_speed"]:
+        while True:
+            if steps_done > 0 and steps_done % chunk == 0:  # at the end of a chunk: look at the speeds
+                _, vel, _, _ = rec.sphere_arrays(self.ids)
+                speed = float(np.sqrt((vel ** 2).sum(axis=1)).max())
+                if steps_done * p["dt"] >= t_min and speed < p["settle_speed"]:
+                    break
+            if steps_done * p["dt"] >= p["settle_max_time"]:
                 break
-        return float(O.time), speed
+            steps_done += self.stopper.run(chunk - steps_done % chunk)
+            if self.stopper.requested():
+                arrays = rec.sphere_arrays(self.ids)
+                rec.save_npz(self.settling_path, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
+                             species=self.species, settle_steps=steps_done)
+                self.meta.update(state="paused while settling", settle_time_s=steps_done * p["dt"], updated=now())
+                rec.write_json(self.meta_path, self.meta)
+                print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s",
+                      flush=True)
+                return None
+        return steps_done * p["dt"], speed
 
     def resume(self):
         import scene
@@ -158,6 +203,8 @@ class Run:
         for name, value in zip(ck["energy_names"], ck["energy_values"]):
             O.energy[str(name)] = float(value)
         self.cum_prev = rec.cumulative_energies()
+        if "row_start_energy_values" in ck.files:  # a checkpoint inside a row
+            self.cum_prev = {str(k): float(v) for k, v in zip(ck["energy_names"], ck["row_start_energy_values"])}
         self.mech_start = tuple(ck["mech_start"])
         scene.start_rotation(p, rotation, steps_turned=self.steps)
         rec.Timeseries(os.path.join(self.dir, "timeseries.csv")).truncate(self.rows)
@@ -166,6 +213,11 @@ class Run:
                 os.remove(os.path.join(self.snap_dir, f))
         print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {p['omega'] * t / 2 / math.pi:.3f})",
               flush=True)
+
+    def has_trajectory_data(self):
+        """Rows or snapshots on disk (they belong to a trajectory that only its checkpoint continues)."""
+        snaps = os.listdir(self.snap_dir) if os.path.isdir(self.snap_dir) else []
+        return os.path.exists(os.path.join(self.dir, "timeseries.csv")) or any(f.startswith("snap_") for f in snaps)
 
     # -- outputs -------------------------------------------------------------------------------
     def t(self):
@@ -184,7 +236,8 @@ class Run:
         rec.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
                      steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
                      drum_angle=self.p["omega"] * self.t(), energy_names=np.array(list(cum)),
-                     energy_values=np.array(list(cum.values())), mech_start=np.array(self.mech_start))
+                     energy_values=np.array(list(cum.values())), mech_start=np.array(self.mech_start),
+                     row_start_energy_values=np.array([self.cum_prev[k] for k in cum]))
 
     def snapshot(self, arrays):
         pos, vel, ang_vel, _ = arrays
@@ -217,27 +270,29 @@ class Run:
                                       "git_commit": git_commit(), "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))})
         wall0 = time.time()
         progress = Progress(self, wall0)
-        stop = []
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, lambda number, frame: stop.append(number))
+        last_checkpoint = time.time()
         while self.rows < self.n_rows_target:
-            O.run(self.iter_per_row, True)
-            self.steps += self.iter_per_row
-            self.rows += 1
-            cum = self.cumulative()
-            arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
-            if not all(np.isfinite(a).all() for a in arrays):
-                return self.fail(f"the state is not finite (NaN or inf) at t = {self.t():.6g} s, rev "
-                                 f"{self.rev():.4f} (row {self.rows}); the last good checkpoint is kept")
-            mech = rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
-            series.append(rec.make_row(self.t(), self.p["omega"], self.dt_row, cum, self.cum_prev, mech))
-            self.cum_prev = cum
-            if self.rows % self.rows_per_snap == 0:
-                self.snapshot(arrays)
-                self.checkpoint(arrays, "rotating", mech)
-            progress.row(mech)
-            if stop or (max_minutes is not None and time.time() - wall0 > 60 * max_minutes):
+            self.steps += self.stopper.run(self.iter_per_row - self.steps % self.iter_per_row)
+            if self.steps % self.iter_per_row == 0:  # a row is complete
+                self.rows += 1
+                cum = self.cumulative()
+                arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
+                if not all(np.isfinite(a).all() for a in arrays):
+                    return self.fail(f"the state is not finite (NaN or inf) at t = {self.t():.6g} s, rev "
+                                     f"{self.rev():.4f} (row {self.rows}); the last good checkpoint is kept")
+                mech = rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
+                series.append(rec.make_row(self.t(), self.p["omega"], self.dt_row, cum, self.cum_prev, mech))
+                self.cum_prev = cum
+                if self.rows % self.rows_per_snap == 0:
+                    self.snapshot(arrays)
+                    self.checkpoint(arrays, "rotating", mech)
+                    last_checkpoint = time.time()
+                progress.row(mech)
+            if self.stopper.requested():
                 break
+            if time.time() - last_checkpoint > 60 * self.checkpoint_minutes:  # also inside a row
+                self.checkpoint(rec.sphere_arrays(self.ids), "rotating")
+                last_checkpoint = time.time()
         progress.close()
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
         arrays = rec.sphere_arrays(self.ids)
@@ -257,6 +312,40 @@ class Run:
         rec.write_json(self.meta_path, self.meta)
         print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
         return 4
+
+
+class Stopper:
+    """Stop requests: SIGTERM/SIGINT (a batch system's warning before the end of a job) and the
+    --max-minutes wall-clock limit. Steps run in chunks of about `chunk_s` seconds of wall time
+    (the chunk size adapts to the measured speed), and the requests are looked at between
+    chunks, so a run stops within a few seconds at any phase and any scale. The chunking
+    changes nothing in the trajectory."""
+
+    def __init__(self, max_minutes, chunk_s=1.0):
+        self.wall0 = time.time()
+        self.max_s = None if max_minutes is None else 60 * max_minutes
+        self.chunk_s, self.chunk = chunk_s, 10
+        self.signals = []
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda number, frame: self.signals.append(number))
+
+    def requested(self):
+        return bool(self.signals) or (self.max_s is not None and time.time() - self.wall0 > self.max_s)
+
+    def run(self, n):
+        """Run up to n steps; fewer when a stop is requested. Returns the steps done."""
+        from yade import O
+
+        done = 0
+        while done < n and not self.requested():
+            k = min(n - done, self.chunk)
+            t0 = time.time()
+            O.run(k, True)
+            done += k
+            spent = time.time() - t0
+            if k == self.chunk:  # aim at chunk_s per chunk
+                self.chunk = max(1, min(10 * self.chunk, int(self.chunk * self.chunk_s / max(spent, 1e-3))))
+        return done
 
 
 class Progress:
@@ -316,6 +405,8 @@ def main(argv):
         bad_input(f"--max-minutes = {args.max_minutes}: must be > 0")
     run_dir = os.path.join(args.results, name, f"seed{seed}")
     run = Run(name, params, chain, seed, run_dir, target)
+    run.stopper = Stopper(args.max_minutes)
+    run.checkpoint_minutes = args.checkpoint_minutes
     if os.path.exists(run.meta_path):
         import json
         meta = json.load(open(run.meta_path))
@@ -335,12 +426,22 @@ def main(argv):
             run.meta["params"] = params  # non-physics keys (engine, revolutions, ...) as now
             run.meta["finished"] = None
             run.resume()
-        else:  # died while settling: start again from scratch
-            run.fresh()
+        elif os.path.exists(run.settling_path):  # paused while settling
+            run.meta = meta
+            if not run.resume_settling():
+                return 0
+        elif run.has_trajectory_data():
+            bad_input(f"{run_dir}: meta.json, rows or snapshots exist but checkpoint.npz is missing: this folder "
+                      "holds a trajectory that cannot be continued; nothing was changed. Move it aside to start "
+                      "afresh, or restore its checkpoint.npz.")
+        else:  # died while placing or settling before its first settling checkpoint: start again
+            if not run.fresh():
+                return 0
     else:
         lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
         try:
-            run.fresh()
+            if not run.fresh():
+                return 0  # paused while settling
         except study.StudyError as e:  # e.g. the placement cannot fit the bed
             bad_input(str(e))
     return run.rotate(args.max_minutes)
