@@ -17,6 +17,34 @@ CONTRACT_COLUMNS = ["t", "rev", "diss_ss", "diss_sl", "diss_ll", "diss_sw", "dis
                     "power_cyl_large", "power_end_small", "power_end_large", "e_kin", "e_pot", "e_elastic"]
 
 
+def _wait_for_state(run_dir, states, proc, timeout=300):
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if json.load(open(run_dir / "meta.json"))["state"] in states:
+                return
+        except (FileNotFoundError, json.JSONDecodeError, KeyError):
+            pass
+        time.sleep(0.05)
+    pytest.fail(f"the run never reached {states}")
+
+
+def _sigterm_after(proc, run_dir, state, seconds):
+    """Wait for `state`, then `seconds`, send SIGTERM: the run must exit 0 within 10 s."""
+    _wait_for_state(run_dir, (state,), proc)
+    time.sleep(seconds)
+    t0 = time.time()
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=60) == 0
+    assert time.time() - t0 < 10
+
+
+def _start(study_arg, results, *extra):
+    return subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), study_arg, "--results",
+                                    str(results), *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
 def test_meta_follows_the_contract(smoke_run):
     meta = json.load(open(os.path.join(smoke_run, "meta.json")))
     _, p, _ = study.load("smoke")
@@ -132,16 +160,8 @@ def test_resume_after_kill_repeats_the_uninterrupted_run_bit_for_bit(smoke_run, 
 
 def test_sigterm_pauses_at_the_next_row(tmp_path):
     run_dir = tmp_path / "smoke" / "seed0"
-    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
-                                    str(tmp_path)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 600
-    while time.time() < deadline:
-        try:
-            if json.load(open(run_dir / "meta.json"))["state"] == "rotating":
-                break
-        except (FileNotFoundError, json.JSONDecodeError, KeyError):
-            pass
-        time.sleep(0.2)
+    proc = _start("smoke", tmp_path)
+    _wait_for_state(run_dir, ("rotating",), proc)
     proc.send_signal(signal.SIGTERM)
     assert proc.wait(timeout=120) == 0
     meta = json.load(open(run_dir / "meta.json"))
@@ -243,18 +263,9 @@ def test_a_running_simulation_listens_on_no_socket(tmp_path):
     """/usr/bin/yade would open a TCP Python prompt and an XMLRPC server on every interface;
     the package imports YADE as a library, so a run's process holds no listening socket."""
     run_dir = tmp_path / "smoke" / "seed0"
-    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
-                                    str(tmp_path), "--revolutions", "1"], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = _start("smoke", tmp_path, "--revolutions", "1")
     try:
-        deadline = time.time() + 300
-        while time.time() < deadline and proc.poll() is None:
-            try:
-                if json.load(open(run_dir / "meta.json"))["state"] in ("settling", "rotating"):
-                    break
-            except (FileNotFoundError, json.JSONDecodeError, KeyError):
-                pass
-            time.sleep(0.1)
+        _wait_for_state(run_dir, ("settling", "rotating"), proc)
         assert proc.poll() is None, "the run ended before it could be inspected"
         time.sleep(1.0)  # YADE's launcher starts its servers before the script runs; well past that now
         assert os.path.basename(os.readlink(f"/proc/{proc.pid}/exe")).startswith("python3")
@@ -268,18 +279,9 @@ def test_a_second_writer_is_refused_at_once_naming_the_first(tmp_path):
     """Two runs of one study and seed: the second exits 3 within seconds, names the holder's
     pid, and the first run's rows are untouched by it."""
     run_dir = tmp_path / "smoke" / "seed0"
-    first = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
-                                     str(tmp_path), "--revolutions", "1"], cwd=ROOT, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
+    first = _start("smoke", tmp_path, "--revolutions", "1")
     try:
-        deadline = time.time() + 300
-        while time.time() < deadline:
-            try:
-                if json.load(open(run_dir / "meta.json"))["state"] == "rotating":
-                    break
-            except (FileNotFoundError, json.JSONDecodeError, KeyError):
-                pass
-            time.sleep(0.1)
+        _wait_for_state(run_dir, ("rotating",), first)
         t0 = time.time()
         second = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, check=False, timeout=60)
         assert second.returncode == 3
@@ -326,24 +328,6 @@ def test_all_seeds_in_parallel_a_failing_seed_does_not_stop_the_others(tmp_path)
     assert json.load(open(results / "two" / "seed0" / "meta.json")) == meta  # untouched
 
 
-def _wait_for_state(run_dir, states, proc, timeout=300):
-    deadline = time.time() + timeout
-    while time.time() < deadline and proc.poll() is None:
-        try:
-            if json.load(open(run_dir / "meta.json"))["state"] in states:
-                return
-        except (FileNotFoundError, json.JSONDecodeError, KeyError):
-            pass
-        time.sleep(0.05)
-    pytest.fail(f"the run never reached {states}")
-
-
-def _start(study_arg, results, *extra):
-    return subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), study_arg, "--results",
-                                    str(results), *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-
-
 def test_sigterm_while_settling_pauses_within_seconds_and_resumes_to_the_same_bed(tmp_path):
     """SIGTERM during settling: exit 0 within a few seconds, state 'paused while settling' with the
     bed kept (settling.npz); the resumed run settles to exactly the bed of an uninterrupted run."""
@@ -351,13 +335,7 @@ def test_sigterm_while_settling_pauses_within_seconds_and_resumes_to_the_same_be
     run_yade("yade_scripts/run_study.py", "demo", "--results", ref, "--revolutions", 0.01)
     results = tmp_path / "cut"
     run_dir = results / "demo" / "seed0"
-    proc = _start("demo", results, "--revolutions", "0.01")
-    _wait_for_state(run_dir, ("settling",), proc)
-    time.sleep(1.0)
-    t0 = time.time()
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=60) == 0
-    assert time.time() - t0 < 10
+    _sigterm_after(_start("demo", results, "--revolutions", "0.01"), run_dir, "settling", 1.0)
     meta = json.load(open(run_dir / "meta.json"))
     assert meta["state"] == "paused while settling" and (run_dir / "settling.npz").exists()
     run_yade("yade_scripts/run_study.py", "demo", "--results", results, "--revolutions", 0.01)
@@ -378,13 +356,7 @@ def test_sigterm_inside_a_long_row_checkpoints_there_and_resumes_bit_for_bit(tmp
     run_yade("yade_scripts/run_study.py", study_file, "--results", ref)
     results = tmp_path / "cut"
     run_dir = results / "slow_rows" / "seed0"
-    proc = _start(str(study_file), results)
-    _wait_for_state(run_dir, ("rotating",), proc)
-    time.sleep(1.5)
-    t0 = time.time()
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=60) == 0
-    assert time.time() - t0 < 10
+    _sigterm_after(_start(str(study_file), results), run_dir, "rotating", 1.5)
     ck = np.load(run_dir / "checkpoint.npz")
     iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / 4 / 5e-6))
     assert int(ck["steps"]) % iter_per_row != 0  # the checkpoint is inside a row
