@@ -31,12 +31,17 @@ def _wait_for_state(run_dir, states, proc, timeout=300):
 
 def _sigterm_after(proc, run_dir, state, seconds):
     """Wait for `state`, then `seconds`, send SIGTERM: the run must exit 0 within 10 s."""
-    _wait_for_state(run_dir, (state,), proc)
-    time.sleep(seconds)
-    t0 = time.time()
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=60) == 0
-    assert time.time() - t0 < 10
+    try:
+        _wait_for_state(run_dir, (state,), proc)
+        time.sleep(seconds)
+        t0 = time.time()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 0
+        assert time.time() - t0 < 10
+    finally:  # never leave a simulation running behind a failed test
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 
 
 def _start(study_arg, results, *extra):
