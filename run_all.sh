@@ -11,6 +11,7 @@
 #   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
+#   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
 #   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile]   speed, µs per particle-step
 #   ./run_all.sh bench STUDY --against liggghts [--threads 1 2] [--repeats K]
 #                                        the same drum in LIGGGHTS, alternating, with the ratio
@@ -106,6 +107,7 @@ case "$cmd" in
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh compare STUDY..." >&2; exit 2; }
     $PY -m analysis.compare "$@" ;;
   status) $PY -m analysis.status "$@" ;;
+  report) $PY -m analysis.reproduction "$@" ;;
   bench)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--against liggghts] [options]" >&2; exit 2; }
     setup
@@ -117,5 +119,5 @@ case "$cmd" in
     else
       $YADE yade_scripts/benchmark.py "$@"
     fi ;;
-  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, bench)" >&2; exit 2 ;;
+  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, report, bench)" >&2; exit 2 ;;
 esac

@@ -1,0 +1,228 @@
+"""The reproduction report: every run's analysis brought up to date, REPRODUCTION.md and its
+figures under results/reproduction/ (first version: the claims the committed runs can speak to).
+
+    /usr/bin/python3 -m analysis.reproduction [--results DIR] [--out FILE]    (./run_all.sh report)
+
+Claim by claim: the paper's statement, what the runs show (a number with its uncertainty),
+and a verdict that follows from the numbers (verdict()): "reproduced", "partly", "not", or
+"not yet" with what is missing. Plain numpy/pandas/matplotlib.
+"""
+import argparse
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from analysis import compare, energy, report, runs  # noqa: E402
+
+STUDIES = ("scaled_d100", "scaled_d150", "seeds_d100", "periodic", "mono_small", "mono_large", "paper")
+
+
+def seed_band(tables, column, step_rev=0.125):
+    """Mean and standard deviation over runs of `column` on a common revolution grid (each run
+    interpolated, only where every run has data): DataFrame(rev, mean, std, runs)."""
+    tables = [t for t in tables if len(t) and t[column].notna().any()]
+    if not tables:
+        return pd.DataFrame(columns=["rev", "mean", "std", "runs"])
+    top = min(float(t["rev"].max()) for t in tables)
+    grid = np.arange(0.0, top + 1e-9, step_rev)
+    values = np.array([np.interp(grid, t["rev"].to_numpy(), t[column].to_numpy()) for t in tables])
+    std = values.std(axis=0, ddof=1) if len(tables) > 1 else np.zeros(len(grid))
+    return pd.DataFrame({"rev": grid, "mean": values.mean(axis=0), "std": std, "runs": len(tables)})
+
+
+def verdict(value, uncertainty, threshold, larger_is_reproduced=True, needed=None):
+    """The verdict a number gives on a claim 'value beyond threshold': reproduced when it is
+    beyond by more than two uncertainties, not when short of it by more than two, partly in
+    between; 'not yet' (with what is needed) when there is no number."""
+    if value is None or not np.isfinite(value):
+        return "not yet" + (f" ({needed})" if needed else "")
+    margin = (value - threshold) if larger_is_reproduced else (threshold - value)
+    u = 0.0 if uncertainty is None or not np.isfinite(uncertainty) else float(uncertainty)
+    if margin > 2 * u:
+        return "reproduced"
+    if margin < -2 * u:
+        return "not"
+    return "partly"
+
+
+def large_fraction_by_eighth(snapshot, L):
+    """Fraction of large particles in each eighth of the drum's length (y from -L/2 to L/2)."""
+    y, large = snapshot["pos"][:, 1], snapshot["species"] == 1
+    edges = np.linspace(-L / 2, L / 2, 9)
+    idx = np.clip(np.digitize(y, edges) - 1, 0, 7)
+    return np.array([large[idx == k].mean() if (idx == k).any() else np.nan for k in range(8)])
+
+
+def fig1_seed_band(ops, title):
+    """Fig. 1 over seeds: each run thin, the mean thick, +- one standard deviation shaded."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for column, color, label in (("phi_o", "C0", r"$\phi_o$"), ("phi_r", "C1", r"$\phi_r$"), ("phi_a", "C2", r"$\phi_a$")):
+        smooth = [pd.DataFrame({"rev": op["rev"], column: energy.running_mean(op, [column], 0.25)[column]})
+                  for op in ops if len(op)]
+        for s in smooth:
+            if len(s):
+                ax.plot(s["rev"], s[column], color=color, lw=0.5, alpha=0.5)
+        band = seed_band(smooth, column)
+        if len(band):
+            ax.plot(band["rev"], band["mean"], color=color, lw=2, label=f"{label} (mean of {int(band['runs'].iloc[0])})")
+            ax.fill_between(band["rev"], band["mean"] - band["std"], band["mean"] + band["std"], color=color, alpha=0.2)
+    ax.set_xlabel("revolutions after onset of rotation")
+    ax.set_ylabel("order parameter (quarter-rev mean)")
+    ax.set_ylim(0, 1.05)
+    ax.set_title(title)
+    ax.legend(loc="lower left")
+    fig.tight_layout()
+    return fig
+
+
+def fig_repose_side_by_side(profiles):
+    """Angle of repose along the axis for several studies (y / L so drums of any length compare)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, (profile, L) in profiles.items():
+        ax.errorbar(profile["y"] / L, profile["angle_deg"], yerr=profile["angle_se_deg"], marker="o", capsize=3,
+                    label=label)
+    ax.set_xlabel("y / L")
+    ax.set_ylabel("angle of repose [deg]")
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def collect(results):
+    out = {}
+    for name in STUDIES:
+        for run_dir in runs.run_dirs(name, results):
+            summary = report.analyse_run(run_dir)
+            out.setdefault(name, []).append((run_dir, summary, compare.run_row(run_dir, summary)))
+    return out
+
+
+def claims(data, results):
+    rows = []
+
+    def first(name):
+        return data.get(name, [None])[0]
+
+    main = first("scaled_d100")
+    # radial segregation first: phi_r minimum by ~2.5 rev
+    value = unc = None
+    if main:
+        op = pd.read_csv(os.path.join(main[0], "order_parameters.csv"))
+        early = op[op["rev"] <= 5]
+        if len(early) > 4:
+            k = early["phi_r_smooth"].idxmin()
+            value, unc = float(early.loc[k, "rev"]), 0.25
+    rows.append({"claim": "radial segregation first: phi_r has its minimum by ~2.5 revolutions",
+                 "shows": f"scaled_d100 seed0: first-5-rev minimum of phi_r at rev {value:.2f} (+- 0.25)" if value is not None else "no run",
+                 "verdict": verdict(value, unc, 2.5, larger_is_reproduced=False, needed="scaled_d100")})
+    # axial segregation with large particles at the end walls
+    value = unc = None
+    if main:
+        snaps = runs.snapshot_paths(main[0])
+        L = runs.load_meta(main[0])["params"]["L"]
+        fr = np.array([large_fraction_by_eighth(runs.load_snapshot(p), L) for p in snaps[-16:]])
+        ends, middle = fr[:, [0, 7]].mean(axis=1), fr[:, [3, 4]].mean(axis=1)
+        diff = ends - middle
+        value, unc = float(diff.mean()), float(diff.std(ddof=1) / np.sqrt(len(diff)))
+    rows.append({"claim": "axial segregation: large particles gather at the end walls",
+                 "shows": f"scaled_d100 seed0, last 2 rev: large fraction in the end eighths minus the middle "
+                          f"= {value:+.3f} +- {unc:.3f}" if value is not None else "no run",
+                 "verdict": verdict(value, unc, 0.0, needed="scaled_d100")})
+    # end-wall angle of repose above the middle, bidisperse and monodisperse; none when periodic
+    for name, expect in (("scaled_d100", True), ("mono_small", True), ("mono_large", True), ("periodic", False)):
+        run = first(name)
+        rep = (run[1].get("repose") or {}) if run else {}
+        value, unc = rep.get("end_minus_middle_deg"), rep.get("uncertainty_deg")
+        if expect:
+            v = verdict(value, unc, 0.0, needed=f"a {name} run")
+            claim = f"{name}: angle of repose at the end walls above the middle"
+        else:  # reproduced when the difference is within two uncertainties of zero
+            v = "not yet (a periodic run)" if value is None else ("reproduced" if abs(value) <= 2 * (unc or 0) else "not")
+            claim = "periodic: no end-wall increase of the angle of repose"
+        rows.append({"claim": claim, "shows": f"end - middle = {value:+.2f} +- {unc:.2f} deg "
+                     f"(rev {rep.get('from_rev', float('nan')):.1f}-{rep.get('to_rev', float('nan')):.1f})"
+                     if value is not None else "no run", "verdict": v})
+    # periodic: no axial segregation
+    run = first("periodic")
+    value = run[2].get("phi_a_last") if run else None
+    rows.append({"claim": "periodic boundaries: no axial segregation (phi_a stays near its mixed value)",
+                 "shows": f"periodic seed0: phi_a over the last 2 rev = {value:.3f}" if value is not None else "no run",
+                 "verdict": verdict(value, 0.01, 0.95, needed="a periodic run")})
+    # dissipation ~25 % lower in the final state
+    value = main[2].get("diss_drop") if main else None
+    rows.append({"claim": "total dissipation ~25 % lower in the final state than in the mixed start",
+                 "shows": f"scaled_d100 seed0: last 2 rev vs first 2 rev: {100 * value:+.1f} %" if value is not None else "no run",
+                 "verdict": verdict(-value if value is not None else None, 0.02, 0.20,
+                                    needed="scaled_d100") + " (at 25 of the paper's 80-100 revolutions)"})
+    # fast oscillations
+    osc = (main[1].get("fast_oscillations") or {}) if main else {}
+    pa = osc.get("period_a") or {}
+    rows.append({"claim": "fast oscillations of phi_a and phi_r in anti-phase (~1.5 rev)",
+                 "shows": (f"phi_a period {pa['period_rev']:.2f} rev (p = {pa['p_value']:.3f}), a-r phase "
+                           f"{osc.get('phase_a_r_deg', float('nan')):.0f} deg, correlation "
+                           f"{osc.get('correlation_a_r', float('nan')):+.2f}") if pa.get("period_rev") else
+                          f"no period: {pa.get('reason', 'no run')}",
+                 "verdict": ("partly" if pa.get("significant") else "not yet (more revolutions and seeds)")})
+    return rows
+
+
+def write(results, out):
+    data = collect(results)
+    fig_dir = os.path.join(results, "reproduction")
+    os.makedirs(fig_dir, exist_ok=True)
+    figures = []
+    for name in ("scaled_d100", "scaled_d150", "seeds_d100"):
+        ops = [pd.read_csv(os.path.join(d, "order_parameters.csv")) for d, _, _ in data.get(name, [])
+               if os.path.exists(os.path.join(d, "order_parameters.csv"))]
+        if ops:
+            path = os.path.join(fig_dir, f"fig1_{name}.png")
+            fig1_seed_band(ops, f"{name}: order parameters, {len(ops)} run(s)").savefig(path, dpi=110)
+            plt.close("all")
+            figures.append(path)
+    profiles = {}
+    for name in ("scaled_d100", "mono_small", "mono_large", "periodic"):
+        for d, _, _ in data.get(name, [])[:1]:
+            p = os.path.join(d, "repose_profile.csv")
+            if os.path.exists(p):
+                profiles[name] = (pd.read_csv(p), runs.load_meta(d)["params"]["L"])
+    if profiles:
+        path = os.path.join(fig_dir, "repose_profiles.png")
+        fig_repose_side_by_side(profiles).savefig(path, dpi=110)
+        plt.close("all")
+        figures.append(path)
+    table = pd.DataFrame([r for name in data for _, _, r in data[name]])
+    lines = ["# Reproduction of Arntz et al.: claim by claim", "",
+             "Written by `./run_all.sh report` (analysis/reproduction.py) from the committed runs; "
+             "rerun it when runs have gone on. Scaled drums (D/d ≈ 25 at D = 0.10 m instead of 75) may "
+             "change the time scale of segregation and its outcome; the paper runs 80–100 revolutions. "
+             "A paper-scale seed costs ~3.4 CPU-hours per revolution on one thread (BENCHMARKS.md).", "",
+             "| claim | what the runs show | verdict |", "|---|---|---|"]
+    lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} |" for c in claims(data, results)]
+    lines += ["", "## Runs", "", "| study | seed | state | revolutions | energy closure |", "|---|---|---|---|---|"]
+    for _, r in table.iterrows():
+        lines.append(f"| {r['study']} | {r['seed']} | {r['state']} | {r['revolutions_done']:.2f} | "
+                     f"{r.get('energy_balance_error', float('nan')):+.1e} |")
+    lines += ["", "## Figures", ""] + [f"- `{os.path.relpath(f, os.path.dirname(out))}`" for f in figures]
+    with open(out + ".part", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(out + ".part", out)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="reproduction", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--results", default=runs.RESULTS)
+    ap.add_argument("--out", default=os.path.join(runs.ROOT, "REPRODUCTION.md"))
+    args = ap.parse_args(argv)
+    print(f"wrote {write(args.results, args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
