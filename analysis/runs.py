@@ -52,3 +52,27 @@ def figures_dir(run_dir):
     d = os.path.join(run_dir, "figures")
     os.makedirs(d, exist_ok=True)
     return d
+
+
+class Run:
+    """One run folder as pandas objects: .meta (dict), .timeseries, .order_parameters
+    (DataFrames; empty when not written yet), .snapshots (paths), .path."""
+
+    def __init__(self, run_dir):
+        if not os.path.exists(os.path.join(run_dir, "meta.json")):
+            raise FileNotFoundError(f"{run_dir}: not a run folder (no meta.json)")
+        self.path = run_dir
+        self.meta = load_meta(run_dir)
+        self.timeseries = load_timeseries(run_dir)
+        ops = os.path.join(run_dir, "order_parameters.csv")
+        self.order_parameters = pd.read_csv(ops) if os.path.exists(ops) else pd.DataFrame()
+        self.snapshots = snapshot_paths(run_dir)
+
+    def __repr__(self):
+        return (f"Run({self.path!r}: {self.meta.get('study')} seed {self.meta.get('seed')}, "
+                f"{self.meta.get('state')} at rev {self.meta.get('revolutions_done', 0):.2f})")
+
+
+def load_run(run_dir):
+    """A run's meta, timeseries and order parameters in one call (see Run)."""
+    return Run(run_dir)

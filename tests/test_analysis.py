@@ -156,3 +156,17 @@ def test_demo_check_names_the_first_differing_row(tmp_path):
     assert first_difference(a, c) == (1, "power_total")
     b.write_text("\n".join(rows[:3]) + "\n")
     assert first_difference(a, b)[0] == 2
+
+
+def test_load_run_gives_pandas_objects(tmp_path):
+    from analysis.runs import load_run
+
+    run = tmp_path / "s" / "seed0"
+    run.mkdir(parents=True)
+    (run / "meta.json").write_text('{"study": "s", "seed": 0, "state": "paused", "revolutions_done": 1.5}')
+    (run / "timeseries.csv").write_text("t,rev,diss_total\n0.1,0.5,2.0\n0.2,1.0,3.0\n")
+    r = load_run(str(run))
+    assert r.meta["state"] == "paused" and list(r.timeseries["diss_total"]) == [2.0, 3.0]
+    assert r.order_parameters.empty and r.snapshots == []
+    with pytest.raises(FileNotFoundError, match="not a run folder"):
+        load_run(str(tmp_path))

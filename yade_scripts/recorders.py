@@ -26,9 +26,21 @@ COLUMNS = (["t", "rev"] + [f"diss_{c}" for c in CLASSES] + list(WALL_WORK) + ["e
 
 
 def atomic_write(path, write):
+    """write(tmp) then rename over path; the file and its folder are fsynced, so after a crash of
+    the node the path holds the old or the new content, complete."""
     tmp = path + ".part"
     write(tmp)
+    fd = os.open(tmp, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
     os.replace(tmp, path)
+    fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def write_json(path, data):

@@ -41,6 +41,18 @@ def now():
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
+def law_sources_sha256():
+    """Hash of the contact-law sources (SchaeferLaw and DrumContactEngine, .hpp and .cpp)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    folder = os.path.join(HERE, "contact_law")
+    for name in sorted(f for f in os.listdir(folder) if f.endswith((".hpp", ".cpp"))):
+        with open(os.path.join(folder, name), "rb") as f:
+            h.update(name.encode() + b"\0" + f.read())
+    return h.hexdigest()
+
+
 def git_commit():
     try:
         head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
@@ -266,8 +278,17 @@ class Run:
 
         series = rec.Timeseries(os.path.join(self.dir, "timeseries.csv"))
         self.meta["state"] = "rotating"
-        self.meta["sessions"].append({"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
-                                      "git_commit": git_commit(), "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))})
+        session = {"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
+                   "git_commit": git_commit(), "law_sha256": law_sources_sha256(),
+                   "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))}
+        previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
+        if previous and any(previous.get(k) != session[k] for k in ("contact_engine", "law_sha256")):
+            changed = [k for k in ("contact_engine", "law_sha256") if previous.get(k) != session[k]]
+            print(f"{self.name}/seed{self.seed}: NOTE: {', '.join(changed)} changed since the last session "
+                  f"({previous.get('git_commit')} -> {session['git_commit']}); recorded in meta.json's sessions",
+                  flush=True)
+            session["changed"] = changed
+        self.meta["sessions"].append(session)
         wall0 = time.time()
         progress = Progress(self, wall0)
         last_checkpoint = time.time()
