@@ -3,11 +3,32 @@
     /usr/bin/python3 -m analysis.status [STUDY ...] [--results DIR]
 """
 import argparse
+import datetime
 import glob
 import os
 import sys
 
 from analysis import runs
+
+
+def speed_and_eta(meta):
+    """(simulated revolutions per hour of wall time, hours left to the target) from the last
+    session in meta.json (a running one measured up to its last checkpoint); None when unknown."""
+    sessions = meta.get("sessions") or []
+    if not sessions:
+        return None, None
+    s = sessions[-1]
+    start = datetime.datetime.fromisoformat(s["started"])
+    if "ended" in s:
+        hours, revs = s.get("wall_s", 0) / 3600, s.get("to_rev", 0) - s.get("from_rev", 0)
+    else:
+        hours = (datetime.datetime.fromisoformat(meta.get("updated", s["started"])) - start).total_seconds() / 3600
+        revs = meta.get("revolutions_done", 0) - s.get("from_rev", 0)
+    rate = revs / hours if hours > 0 and revs > 0 else None
+    target = s.get("target_rev", meta["params"].get("revolutions"))
+    if rate is None or meta.get("state") == "finished":
+        return rate, 0.0 if meta.get("state") == "finished" else None
+    return rate, max(0.0, target - meta.get("revolutions_done", 0)) / rate
 
 
 def main(argv=None):
@@ -23,12 +44,16 @@ def main(argv=None):
             m = runs.load_meta(d)
             target = m["params"].get("revolutions", float("nan"))
             closure = (m.get("energy_closure") or {}).get("relative_error")
+            sessions = m.get("sessions") or [{}]
+            target = sessions[-1].get("target_rev", target)
+            rate, eta = speed_and_eta(m)
             rows.append((m["study"], f"seed{m['seed']}", m.get("state", "?"), f"{m.get('revolutions_done', 0):.2f}",
-                         f"{target:g}", m["n_small"] + m["n_large"], "" if closure is None else f"{closure:+.1e}"))
+                         f"{target:.4g}", m["n_small"] + m["n_large"], "" if closure is None else f"{closure:+.1e}",
+                         "" if rate is None else f"{rate:.2f}", "" if eta is None else f"{60 * eta:.0f} min"))
     if not rows:
         print("status: no runs" + (f" of {', '.join(args.studies)}" if args.studies else ""), file=sys.stderr)
         return 2
-    head = ("study", "run", "state", "rev done", "rev target", "particles", "energy balance")
+    head = ("study", "run", "state", "rev done", "rev target", "particles", "energy balance", "rev/h", "ETA")
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
     for r in [head] + rows:
         print("  ".join(str(v).ljust(w) for v, w in zip(r, widths)))

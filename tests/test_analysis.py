@@ -170,3 +170,16 @@ def test_load_run_gives_pandas_objects(tmp_path):
     assert r.order_parameters.empty and r.snapshots == []
     with pytest.raises(FileNotFoundError, match="not a run folder"):
         load_run(str(tmp_path))
+
+
+def test_status_speed_and_eta_from_the_sessions():
+    from analysis.status import speed_and_eta
+
+    meta = {"params": {"revolutions": 60}, "state": "rotating", "revolutions_done": 12.0,
+            "updated": "2026-01-01T02:00:00+00:00",
+            "sessions": [{"started": "2026-01-01T00:00:00+00:00", "from_rev": 2.0, "target_rev": 25.0}]}
+    rate, eta = speed_and_eta(meta)
+    assert rate == pytest.approx(5.0) and eta == pytest.approx(13.0 / 5.0)
+    meta["sessions"][-1].update(ended="x", wall_s=3600.0, to_rev=12.0)
+    meta["state"] = "paused"
+    assert speed_and_eta(meta) == (pytest.approx(10.0), pytest.approx(1.3))

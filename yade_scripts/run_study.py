@@ -279,6 +279,7 @@ class Run:
         series = rec.Timeseries(os.path.join(self.dir, "timeseries.csv"))
         self.meta["state"] = "rotating"
         session = {"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
+                   "target_rev": self.n_rows_target * self.dt_row * self.p["omega"] / (2 * math.pi),
                    "git_commit": git_commit(), "law_sha256": law_sources_sha256(),
                    "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))}
         previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
