@@ -23,8 +23,12 @@ SPECIES_NAMES = {0: "small", 1: "large"}
 def fig1_order_parameters(op, smooth_rev=0.25, title=None):
     fig, ax = plt.subplots(figsize=(8, 4))
     smooth = energy.running_mean(op, ["phi_o", "phi_r", "phi_a"], smooth_rev)
-    for col, label in (("phi_o", r"$\phi_o$ overall"), ("phi_r", r"$\phi_r$ radial"), ("phi_a", r"$\phi_a$ axial")):
+    for col, label in (("phi_o", r"$\phi_o$ overall"), ("phi_r", r"$\phi_r$ radial"),
+                       ("phi_a", r"$\phi_a$ axial (end-wall layers merged)")):
         ax.plot(op["rev"], smooth[col], label=label)
+    if "phi_a_literal" in op.columns and (op["phi_a_literal"] != op["phi_a"]).any():
+        literal = energy.running_mean(op, ["phi_a_literal"], smooth_rev)["phi_a_literal"]
+        ax.plot(op["rev"], literal, color="C2", ls=":", lw=1, label=r"$\phi_a$, literal grid from the walls")
     ax.set_xlabel("revolutions after onset of rotation")
     ax.set_ylabel("order parameter")
     ax.set_ylim(0, 1.05)

@@ -11,6 +11,20 @@ Three grids, all aligned with the drum (x and z from -D/2, y from -L/2):
 - phi_r: bars along the axis, square a_r x a_r in x-z  (low for radial segregation)
 - phi_a: discs (slabs) across the axis, thickness a_a  (low for axial segregation)
 
+Excluded volume at the end walls (phi_a): no particle centre comes nearer an end wall than
+its radius, so a slab thinner than R_large next to a wall holds only small particles even in
+a perfectly mixed bed (at D = 0.10 m the literal grid reads 0.947 on a settled random bed
+whose finite-cell expectation is 0.980). With end walls the discs therefore tile the span
+the centres of the largest particles can reach, [-L/2 + R_max, L/2 - R_max], in n slabs,
+and the two wall layers of thickness R_max join their adjacent slab (a particle's slab is
+clipped to the first or last). This keeps n slabs of about `target` particles, needs no
+particle volumes, and gives a random bed its random value (tests/test_order_parameters.py,
+on the committed settled beds). The literal grid (slabs from -L/2) is kept as phi_a_literal
+for comparison with the paper's fig. 1. Periodic runs have no walls: n slabs tile L exactly.
+Cubes and bars keep the literal grid: on the committed settled beds phi_r reads within 0.01
+of its expectation, phi_o 0.011 (walls) and 0.029 (periodic) below it (cubes that do not tile
+the drum, and the shell's excluded layer; not corrected yet).
+
 Cell sizes: chosen so that the filled (non-empty) cells hold `target` particles on
 average (75 in the paper). Discs: n = round(N / target) slabs of thickness L / n. Bars and
 cubes: the mean occupancy of filled cells grows as a^2 and a^3, so starting from the
@@ -81,23 +95,42 @@ def cell_sizes(pos, D, L, target=75, iterations=6):
     return sizes["o"], sizes["r"], a_a
 
 
-def order_parameters(pos, species, D, L, target=75, sizes=None):
-    """{"phi_o", "phi_r", "phi_a"} (NaN for one species) and the cell sizes and occupancies used."""
+def disc_index(y, L, n_slabs, wall_layer=0.0):
+    """Slab of each particle: n_slabs slabs tiling [-L/2 + wall_layer, L/2 - wall_layer], the
+    wall layers joining the first and the last slab (wall_layer = 0: the literal grid)."""
+    lo, width = -L / 2 + wall_layer, (L - 2 * wall_layer) / n_slabs
+    return np.clip(np.floor((np.asarray(y, dtype=float) - lo) / width), 0, n_slabs - 1).astype(np.int64)
+
+
+def order_parameters(pos, species, D, L, target=75, sizes=None, wall_layer=None):
+    """{"phi_o", "phi_r", "phi_a", "phi_a_literal"} (NaN for one species) and the cell sizes and
+    occupancies used. wall_layer: the end walls' excluded layer for the discs (the largest
+    radius for a drum with end walls, 0 for a periodic one); None: estimated as 0 (literal)."""
     pos = np.asarray(pos, dtype=float)
     species = np.asarray(species, dtype=np.int64)
     if sizes is None:
         sizes = cell_sizes(pos, D, L, target)
     a_o, a_r, a_a = sizes
+    n_slabs = max(1, int(round(L / a_a)))
     origin = np.array([-D / 2, -L / 2, -D / 2])
     s_mix = mixed_entropy(species)
-    out = {"a_o": a_o, "a_r": a_r, "a_a": a_a}
-    for name, axes, a in (("o", [0, 1, 2], a_o), ("r", [0, 2], a_r), ("a", [1], a_a)):
-        cell = _cells(pos, origin, a, axes)
+    out = {"a_o": a_o, "a_r": a_r, "a_a": a_a, "wall_layer": float(wall_layer or 0.0)}
+    cells = {"o": _cells(pos, origin, a_o, [0, 1, 2]), "r": _cells(pos, origin, a_r, [0, 2]),
+             "a": disc_index(pos[:, 1], L, n_slabs, wall_layer or 0.0),
+             "a_literal": disc_index(pos[:, 1], L, n_slabs, 0.0)}
+    for name, cell in cells.items():
         s, counts = mixing_entropy(cell, species, n_species=species.max() + 1)
         out[f"phi_{name}"] = s / s_mix if s_mix < 0 else float("nan")
         out[f"filled_{name}"] = int(len(counts))
         out[f"mean_per_cell_{name}"] = float(counts.sum() / len(counts))
     return out
+
+
+def wall_layer_of(params):
+    """The end walls' excluded layer for a study: its largest radius with walls, 0 when periodic."""
+    if params["boundary"] != "walls":
+        return 0.0
+    return params["radius_small"] if params["species"] == "small" else params["radius_large"]
 
 
 def expected_random_phi(cell_counts, fractions):

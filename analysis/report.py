@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import energy, figures, oscillations, repose, runs
-from analysis.order_parameters import cell_sizes, order_parameters
+from analysis.order_parameters import cell_sizes, order_parameters, wall_layer_of
 
 FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
            "fig_repose_profile.png")
@@ -38,8 +38,8 @@ def update_order_parameters(run_dir, params):
     path = os.path.join(run_dir, "order_parameters.csv")
     snaps = runs.snapshot_paths(run_dir)
     old = pd.read_csv(path) if os.path.exists(path) else pd.DataFrame()
-    if len(old) and len(old) > len(snaps):
-        old = pd.DataFrame()  # the run was cut back to a checkpoint: rebuild
+    if len(old) and (len(old) > len(snaps) or "phi_a_literal" not in old.columns):
+        old = pd.DataFrame()  # cut back to a checkpoint, or made before the wall-layer discs: rebuild
     if len(old):
         sizes = tuple(old.loc[0, ["a_o", "a_r", "a_a"]])
     elif snaps:
@@ -48,9 +48,11 @@ def update_order_parameters(run_dir, params):
     rows = []
     for i, sp in enumerate(snaps[len(old):], start=len(old)):
         s = runs.load_snapshot(sp)
-        res = order_parameters(s["pos"], s["species"], params["D"], params["L"], sizes=sizes)
+        res = order_parameters(s["pos"], s["species"], params["D"], params["L"], sizes=sizes,
+                               wall_layer=wall_layer_of(params))
         rows.append({"snapshot": i, "t": float(s["t"]), "rev": float(s["rev"]), "phi_o": res["phi_o"],
-                     "phi_r": res["phi_r"], "phi_a": res["phi_a"], "a_o": sizes[0], "a_r": sizes[1],
+                     "phi_r": res["phi_r"], "phi_a": res["phi_a"], "phi_a_literal": res["phi_a_literal"],
+                     "a_o": sizes[0], "a_r": sizes[1],
                      "a_a": sizes[2], "per_cell_o": res["mean_per_cell_o"], "per_cell_r": res["mean_per_cell_r"],
                      "per_cell_a": res["mean_per_cell_a"]})
     table = pd.concat([old.drop(columns=[c for c in old.columns if c.endswith("_smooth")]), pd.DataFrame(rows)],

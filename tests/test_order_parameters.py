@@ -79,3 +79,28 @@ def test_command_line_prints_one_json_object(tmp_path):
                          capture_output=True, text=True, cwd=ROOT, check=True)
     res = json.loads(out.stdout)
     assert res["phi_o"] is None and "undefined" in res
+
+
+@pytest.mark.parametrize("name", ["scaled_d100", "periodic"])
+def test_settled_random_bed_reads_its_random_phi_a(name):
+    """A settled, randomly mixed bed of a real run (end walls, and periodic): phi_a within 0.01 of
+    the finite-cell expectation of a random bed with these slabs. With end walls the literal
+    grid (slabs from the wall) reads far below it: no large centre fits within R_large of a wall."""
+    import json
+
+    s = np.load(os.path.join(ROOT, "results", name, "seed0", "settled.npz"))
+    p = json.load(open(os.path.join(ROOT, "results", name, "seed0", "meta.json")))["params"]
+    pos, species = s["pos"].copy(), s["species"].astype(int)
+    if p["boundary"] == "periodic":
+        pos[:, 1] = (pos[:, 1] + p["L"] / 2) % p["L"] - p["L"] / 2
+    layer = op.wall_layer_of(p)
+    res = op.order_parameters(pos, species, p["D"], p["L"], 75, wall_layer=layer)
+    slabs = op.disc_index(pos[:, 1], p["L"], round(p["L"] / res["a_a"]), layer)
+    fractions = [np.mean(species == 0), np.mean(species == 1)]
+    expected = op.expected_random_phi(np.bincount(slabs), fractions)
+    assert abs(res["phi_a"] - expected) < 0.01
+    if p["boundary"] == "walls":
+        assert layer == p["radius_large"]
+        assert res["phi_a_literal"] < expected - 0.02
+    else:
+        assert layer == 0.0 and res["phi_a_literal"] == res["phi_a"]
