@@ -12,6 +12,7 @@
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
 #   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
+#   ./run_all.sh vtk RUN_DIR [--every K] snapshots and the turning drum as VTK + run.pvd (ParaView)
 #   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile]   speed, µs per particle-step
 #   ./run_all.sh bench STUDY --against liggghts [--threads 1 2] [--repeats K]
 #                                        the same drum in LIGGGHTS, alternating, with the ratio
@@ -108,6 +109,9 @@ case "$cmd" in
     $PY -m analysis.compare "$@" ;;
   status) $PY -m analysis.status "$@" ;;
   report) $PY -m analysis.reproduction "$@" ;;
+  vtk)
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh vtk RUN_DIR [--every K]" >&2; exit 2; }
+    $PY -m analysis.vtk_export "$@" ;;
   bench)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--against liggghts] [options]" >&2; exit 2; }
     setup
@@ -119,5 +123,5 @@ case "$cmd" in
     else
       $YADE yade_scripts/benchmark.py "$@"
     fi ;;
-  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, report, bench)" >&2; exit 2 ;;
+  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, report, vtk, bench)" >&2; exit 2 ;;
 esac

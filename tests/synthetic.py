@@ -27,7 +27,7 @@ def write_run(run_dir, n_snapshots=40, n=2000, snapshots_per_rev=8, rows_per_rev
     omega = np.pi / 2
     params = {"D": D, "L": L, "omega": omega, "dt": 5e-6, "cell_target": 75, "timeseries_per_rev": rows_per_rev,
               "snapshots_per_rev": snapshots_per_rev, "boundary": "walls", "species": "bidisperse",
-              "radius_small": 0.002, "radius_large": 0.004}
+              "radius_small": 0.002, "radius_large": 0.004, "cylinder_segments": 16}
     pos, radius, species = half_drum_bed(n, seed)
     for k in range(n_snapshots):
         rev = k / snapshots_per_rev

@@ -183,3 +183,32 @@ def test_status_speed_and_eta_from_the_sessions():
     meta["sessions"][-1].update(ended="x", wall_s=3600.0, to_rev=12.0)
     meta["state"] = "paused"
     assert speed_and_eta(meta) == (pytest.approx(10.0), pytest.approx(1.3))
+
+
+def test_vtk_export_reads_back_in_vtk(tmp_path):
+    """Snapshots as .vtp for ParaView: read back with VTK's own reader, the spheres have their
+    count, radii and species, and the drum's vertices lie on the circle of radius D/2."""
+    vtk = pytest.importorskip("vtk", reason="VTK's Python module (python3-paraview / python3-vtk9) is not installed")
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from analysis import vtk_export
+
+    run = tmp_path / "run"
+    write_run(str(run), n_snapshots=6, n=500)
+    out, written = vtk_export.export(str(run), every=2)
+    assert written == 3
+    pvd = open(os.path.join(out, "run.pvd")).read()
+    assert pvd.count("<DataSet") == 6 and 'file="spheres_000004.vtp"' in pvd
+    snap = np.load(run / "snapshots" / "snap_000004.npz")
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(os.path.join(out, "spheres_000004.vtp"))
+    reader.Update()
+    poly = reader.GetOutput()
+    assert poly.GetNumberOfPoints() == len(snap["radius"])
+    np.testing.assert_allclose(vtk_to_numpy(poly.GetPointData().GetArray("radius")), snap["radius"], rtol=1e-6)
+    np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("species")), snap["species"])
+    np.testing.assert_allclose(vtk_to_numpy(poly.GetPoints().GetData()), snap["pos"], rtol=1e-6, atol=1e-9)
+    reader.SetFileName(os.path.join(out, "drum_000004.vtp"))
+    reader.Update()
+    pts = vtk_to_numpy(reader.GetOutput().GetPoints().GetData())
+    np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 2]), D / 2, rtol=1e-6)
+    assert reader.GetOutput().GetNumberOfPolys() == 16 + 2  # strips and the two end discs
