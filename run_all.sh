@@ -13,6 +13,8 @@
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
 #   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
 #   ./run_all.sh vtk RUN_DIR [--every K] snapshots and the turning drum as VTK + run.pvd (ParaView)
+#   ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--dry-run]   an sbatch array (one task per seed,
+#                                        checkpoint before the limit, requeue until finished)
 #   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile]   speed, µs per particle-step
 #   ./run_all.sh bench STUDY --against liggghts [--threads 1 2] [--repeats K]
 #                                        the same drum in LIGGGHTS, alternating, with the ratio
@@ -109,6 +111,17 @@ case "$cmd" in
     $PY -m analysis.compare "$@" ;;
   status) $PY -m analysis.status "$@" ;;
   report) $PY -m analysis.reproduction "$@" ;;
+  slurm)
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [--dry-run]" >&2; exit 2; }
+    dry=0; args=()
+    for a in "$@"; do if [ "$a" = "--dry-run" ]; then dry=1; else args+=("$a"); fi; done
+    script=$($PY yade_scripts/slurm_array.py "${args[@]}") || exit 2
+    if [ "$dry" = 1 ]; then printf '%s\n' "$script"; exit 0; fi
+    command -v sbatch >/dev/null || { echo "run_all.sh slurm: sbatch not found (use --dry-run to see the script)" >&2; exit 2; }
+    setup
+    logs=$(printf '%s\n' "$script" | sed -n 's/^#SBATCH --output=\(.*\)\/[^/]*$/\1/p')
+    mkdir -p "$logs"
+    printf '%s\n' "$script" | sbatch ;;
   vtk)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh vtk RUN_DIR [--every K]" >&2; exit 2; }
     $PY -m analysis.vtk_export "$@" ;;
@@ -123,5 +136,5 @@ case "$cmd" in
     else
       $YADE yade_scripts/benchmark.py "$@"
     fi ;;
-  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, report, vtk, bench)" >&2; exit 2 ;;
+  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, report, vtk, slurm, bench)" >&2; exit 2 ;;
 esac

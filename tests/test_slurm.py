@@ -1,0 +1,72 @@
+"""./run_all.sh slurm against a real single-node SLURM started here (tests/local_slurm.py): an
+array of two seeds whose time limit is hit, so each task checkpoints on SLURM's warning, is
+requeued and resumes; both finish and pass the data contract with no duplicated or missing row."""
+import json
+import os
+import subprocess
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import local_slurm  # noqa: E402
+import study
+from conftest import ROOT
+
+
+def test_dry_run_prints_the_array_script():
+    out = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", "smoke", "--seeds", "3", "5", "--time", "2:00:00",
+                          "--grace-seconds", "120", "--dry-run"], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    s = out.stdout
+    for line in ("#SBATCH --array=0-1", "#SBATCH --cpus-per-task=1", "#SBATCH --time=2:00:00",
+                 "#SBATCH --signal=B:TERM@120", "#SBATCH --requeue", "seeds=(3 5)", "scontrol requeue"):
+        assert line in s, line
+    bad = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", "smoke", "--seeds", "1", "1", "--dry-run"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "--seeds" in bad.stderr
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory):
+    if os.geteuid() != 0 or not local_slurm.install():
+        pytest.skip("slurm-wlm and munge could not be installed here (apt-get as root needed)")
+    s = local_slurm.LocalSlurm(tmp_path_factory.mktemp("slurm")).start()
+    yield s
+    s.stop()
+
+
+def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_path):
+    study_file = tmp_path / "arr.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/demo.toml"\nseeds = [0, 1]\nrevolutions = 1.0\n')
+    results = tmp_path / "results"
+    env = dict(slurm.env)
+    sub = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", str(study_file), "--time", "1",
+                          "--grace-seconds", "30", "--results", str(results)], capture_output=True, text=True,
+                         cwd=ROOT, env=env, timeout=600)
+    assert sub.returncode == 0 and "Submitted batch job" in sub.stdout, sub.stdout + sub.stderr
+    job = sub.stdout.split()[-1]
+    deadline = time.time() + 900
+    while time.time() < deadline:
+        q = subprocess.run(["squeue", "-h", "-j", job], capture_output=True, text=True, env=env).stdout.strip()
+        if not q:
+            break
+        time.sleep(3)
+    else:
+        pytest.fail(f"the array {job} did not end: {q}")
+    p = study.load(str(study_file))[1]
+    logs = sorted((results / "slurm-logs").glob("*.log"))
+    text = "".join(open(f).read() for f in logs)
+    for seed in (0, 1):
+        run_dir = results / "arr" / f"seed{seed}"
+        meta = json.load(open(run_dir / "meta.json"))
+        assert meta["state"] == "finished", text[-3000:]
+        assert len(meta["sessions"]) >= 2, "the time limit was not hit: no requeue"
+        assert any(s.get("to_rev", 0) < 1.0 for s in meta["sessions"][:-1])
+        ts = pd.read_csv(run_dir / "timeseries.csv")
+        dt_row = np.diff(ts["t"].to_numpy())
+        assert (dt_row > 0).all() and np.allclose(dt_row, dt_row[0], rtol=1e-9)  # no duplicate, no gap
+        assert len(ts) == int(np.ceil(1.0 * p["timeseries_per_rev"] - 1e-6)) or abs(ts["rev"].iloc[-1] - 1.0) < 0.03
+        assert len(os.listdir(run_dir / "snapshots")) == len(ts) // (p["timeseries_per_rev"] // p["snapshots_per_rev"]) + 1
+    assert "restart 1" in text  # requeued tasks ran again

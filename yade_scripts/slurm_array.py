@@ -1,0 +1,96 @@
+"""An sbatch array script for a study: one task per seed, one core each, checkpoint before the
+time limit, requeue until the run is finished.
+
+    /usr/bin/python3 yade_scripts/slurm_array.py STUDY [--seeds 0 1 ...] [--time 48:00:00]
+           [--grace-seconds 300] [--revolutions R] [--results DIR] [--partition P]
+    (./run_all.sh slurm STUDY [...] [--dry-run] prints it or submits it with sbatch)
+
+SLURM sends SIGTERM to the batch shell `--grace-seconds` before the limit (`--signal=B:TERM@`);
+the shell passes it to the run, which checkpoints within seconds and exits (state "paused");
+the shell then requeues its own array task unless the run is finished or failed, and the
+requeued task resumes from the checkpoint. Plain Python (study.py only).
+"""
+import argparse
+import os
+import re
+import shlex
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+
+import study  # noqa: E402
+
+TEMPLATE = """#!/bin/bash
+#SBATCH --job-name=drum-{name}
+#SBATCH --array=0-{last}
+#SBATCH --cpus-per-task=1
+#SBATCH --ntasks=1
+#SBATCH --time={time}
+#SBATCH --signal=B:TERM@{grace}
+#SBATCH --requeue
+#SBATCH --open-mode=append
+#SBATCH --output={logs}/{name}_%A_%a.log
+{partition}# written by yade_scripts/slurm_array.py for study {name}: one task per seed
+seeds=({seeds})
+seed=${{seeds[$SLURM_ARRAY_TASK_ID]}}
+cd {root}
+echo "task $SLURM_ARRAY_TASK_ID (seed $seed) on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}"
+./run_all.sh run {study} --seed "$seed" --results {results}{revolutions} &
+pid=$!
+trap 'kill -TERM $pid' TERM INT   # SLURM's warning before the limit: the run checkpoints and pauses
+rc=0
+wait $pid || rc=$?
+if kill -0 $pid 2>/dev/null; then rc=0; wait $pid || rc=$?; fi   # woken by the trap: wait for the pause
+state=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["state"])' \\
+        {results}/{name}/seed$seed/meta.json 2>/dev/null || echo unknown)
+echo "seed $seed: exit $rc, state $state"
+case "$state" in
+  finished|failed) exit $rc ;;
+  *) scontrol requeue "${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"; exit 0 ;;
+esac
+"""
+
+
+def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolutions=None, results=None,
+           partition=None, logs=None):
+    name, p, _ = study.load(study_arg)
+    seeds = list(p["seeds"] if seeds is None else seeds)
+    if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        raise study.StudyError(f"--seeds = {seeds!r}: must be distinct integers >= 0")
+    if not re.fullmatch(r"(\d+-)?\d{1,3}(:\d{2}){0,2}", time):
+        raise study.StudyError(f"--time = {time!r}: not a SLURM time (e.g. 48:00:00, 2-00:00:00, 90)")
+    if grace_seconds < 10:
+        raise study.StudyError(f"--grace-seconds = {grace_seconds!r}: must be >= 10")
+    results = os.path.abspath(results or os.path.join(ROOT, "results"))
+    return TEMPLATE.format(
+        name=name, last=len(seeds) - 1, time=time, grace=grace_seconds, root=shlex.quote(ROOT),
+        study=shlex.quote(os.path.abspath(study.study_path(study_arg))), seeds=" ".join(map(str, seeds)),
+        results=shlex.quote(results), logs=shlex.quote(os.path.abspath(logs or os.path.join(results, "slurm-logs"))),
+        revolutions=f" --revolutions {revolutions}" if revolutions is not None else "",
+        partition=f"#SBATCH --partition={partition}\n" if partition else "")
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(prog="slurm_array.py", description=__doc__.split("\n\n")[0])
+    ap.add_argument("study")
+    ap.add_argument("--seeds", type=int, nargs="+", default=None)
+    ap.add_argument("--time", default="48:00:00")
+    ap.add_argument("--grace-seconds", type=int, default=300)
+    ap.add_argument("--revolutions", type=float, default=None)
+    ap.add_argument("--results", default=None)
+    ap.add_argument("--partition", default=None)
+    args = ap.parse_args(argv)
+    try:
+        text = script(args.study, args.seeds, args.time, args.grace_seconds, args.revolutions, args.results,
+                      args.partition)
+    except study.StudyError as e:
+        print(f"slurm_array.py: {e}", file=sys.stderr)
+        return 2
+    sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
