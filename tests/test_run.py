@@ -385,3 +385,33 @@ def test_a_folder_whose_checkpoint_is_missing_is_refused_untouched(smoke_run, tm
     assert "checkpoint.npz is missing" in proc.stderr
     after = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file() and p.name != "run.lock"}
     assert after == before
+
+
+def test_a_damaged_checkpoint_falls_back_to_the_previous_one_and_repeats_the_run(smoke_run, tmp_path):
+    """checkpoint.npz garbled (as by a crash of the node): the run resumes from
+    checkpoint.prev.npz, cuts rows and snapshots back to it and ends with exactly the rows of the
+    uninterrupted run. With both damaged it is refused (exit 2) and nothing is changed."""
+    run_dir = tmp_path / "smoke" / "seed0"
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.05)
+    assert (run_dir / "checkpoint.prev.npz").exists()
+    (run_dir / "checkpoint.npz").write_bytes(b"PK\x03\x04 garbled")
+    out = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
+    assert "resuming from checkpoint.prev.npz" in out.stdout
+    assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+    # both damaged: refused, untouched
+    (run_dir / "checkpoint.npz").write_bytes(b"")
+    (run_dir / "checkpoint.prev.npz").write_bytes(b"junk")
+    before = (run_dir / "timeseries.csv").read_bytes()
+    proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.2, check=False)
+    assert proc.returncode == 2 and "no readable checkpoint" in proc.stderr
+    assert (run_dir / "timeseries.csv").read_bytes() == before
+
+
+@pytest.mark.parametrize("content", ["", "{not json", "[]"])
+def test_a_damaged_meta_json_is_refused_with_a_clear_message(tmp_path, content):
+    run_dir = tmp_path / "smoke" / "seed0"
+    run_dir.mkdir(parents=True)
+    (run_dir / "meta.json").write_text(content)
+    proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, check=False)
+    assert proc.returncode == 2 and "meta.json is damaged" in proc.stderr and "Traceback" not in proc.stderr
+    assert (run_dir / "meta.json").read_text() == content

@@ -24,6 +24,7 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 
 HERE = os.path.dirname(os.path.abspath(sys.argv[0]))  # under "yade -x", __file__ is the launcher
 sys.path.insert(0, HERE)
@@ -100,6 +101,7 @@ class Run:
         self.n_rows_target = int(math.ceil(target_rev * self.period / self.dt_row - 1e-9))
         self.meta_path = os.path.join(run_dir, "meta.json")
         self.ckpt_path = os.path.join(run_dir, "checkpoint.npz")
+        self.prev_ckpt_path = os.path.join(run_dir, "checkpoint.prev.npz")
         self.settling_path = os.path.join(run_dir, "settling.npz")
         self.snap_dir = os.path.join(run_dir, "snapshots")
 
@@ -205,7 +207,7 @@ class Run:
         from yade import O
 
         p = self.p
-        ck = np.load(self.ckpt_path)
+        ck = self.load_checkpoint()
         self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
         t = self.steps * p["dt"]
         rotation = scene.build(p, steps_turned=self.steps)
@@ -215,7 +217,7 @@ class Run:
         for name, value in zip(ck["energy_names"], ck["energy_values"]):
             O.energy[str(name)] = float(value)
         self.cum_prev = rec.cumulative_energies()
-        if "row_start_energy_values" in ck.files:  # a checkpoint inside a row
+        if "row_start_energy_values" in ck:  # a checkpoint inside a row
             self.cum_prev = {str(k): float(v) for k, v in zip(ck["energy_names"], ck["row_start_energy_values"])}
         self.mech_start = tuple(ck["mech_start"])
         scene.start_rotation(p, rotation, steps_turned=self.steps)
@@ -225,6 +227,36 @@ class Run:
                 os.remove(os.path.join(self.snap_dir, f))
         print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {p['omega'] * t / 2 / math.pi:.3f})",
               flush=True)
+
+    CHECKPOINT_KEYS = ("pos", "vel", "ang_vel", "radius", "species", "steps", "rows", "snaps", "energy_names",
+                       "energy_values", "mech_start")
+
+    def load_checkpoint(self):
+        """The latest readable checkpoint: checkpoint.npz, or, when it is missing or damaged,
+        checkpoint.prev.npz (the one before; rows and snapshots after it are cut on resume).
+        Raises RunFolderDamaged when neither can be read."""
+        problems = []
+        for path in (self.ckpt_path, self.prev_ckpt_path):
+            if not os.path.exists(path):
+                problems.append(f"{os.path.basename(path)} missing")
+                continue
+            try:
+                with np.load(path) as f:
+                    ck = {k: f[k] for k in f.files}
+                missing = [k for k in self.CHECKPOINT_KEYS if k not in ck]
+                if missing:
+                    raise ValueError(f"no {', '.join(missing)}")
+                if not all(np.isfinite(ck[k]).all() for k in ("pos", "vel", "ang_vel")):
+                    raise ValueError("non-finite state")
+            except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+                problems.append(f"{os.path.basename(path)} unreadable ({type(e).__name__}: {e})")
+                continue
+            if problems:
+                print(f"{self.name}/seed{self.seed}: WARNING: {'; '.join(problems)}: resuming from "
+                      f"{os.path.basename(path)} (row {int(ck['rows'])})", flush=True)
+            return ck
+        raise RunFolderDamaged(f"{self.dir}: no readable checkpoint ({'; '.join(problems)}); nothing was changed. "
+                               "Move the folder aside to start afresh.")
 
     def has_trajectory_data(self):
         """Rows or snapshots on disk (they belong to a trajectory that only its checkpoint continues)."""
@@ -264,6 +296,8 @@ class Run:
 
     def checkpoint(self, arrays, state=None, mech=None):
         """Save the state, and in meta.json the progress and the energy balance since t = 0."""
+        if os.path.exists(self.ckpt_path):  # the previous one stays as a fallback
+            os.replace(self.ckpt_path, self.prev_ckpt_path)
         self.save_state(self.ckpt_path, arrays)
         mech = mech or rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
         self.meta.update(revolutions_done=self.rev(), energy_closure=rec.energy_closure(self.cumulative(), mech,
@@ -334,6 +368,10 @@ class Run:
         rec.write_json(self.meta_path, self.meta)
         print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
         return 4
+
+
+class RunFolderDamaged(RuntimeError):
+    """A run folder that cannot be continued; the message says what is wrong and how to recover."""
 
 
 class Stopper:
@@ -431,7 +469,12 @@ def main(argv):
     run.checkpoint_minutes = args.checkpoint_minutes
     if os.path.exists(run.meta_path):
         import json
-        meta = json.load(open(run.meta_path))
+        try:
+            meta = json.load(open(run.meta_path))
+            meta["params"]
+        except (ValueError, KeyError, TypeError) as e:
+            bad_input(f"{run.meta_path} is damaged ({type(e).__name__}: {e}); nothing was changed. Restore it, or "
+                      "move the folder aside to start afresh.")
         changed = study.physics_changes(meta["params"], params)
         if changed:
             diff = ", ".join(f"{k}: {meta['params'].get(k)!r} -> {params.get(k)!r}" for k in changed)
@@ -439,8 +482,11 @@ def main(argv):
                       "Use another study name or --results folder.")
         lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
         meta = json.load(open(run.meta_path))  # as it is now that this process owns the folder
-        if os.path.exists(run.ckpt_path):
-            rows_done = int(np.load(run.ckpt_path)["rows"])
+        if os.path.exists(run.ckpt_path) or os.path.exists(run.prev_ckpt_path):
+            try:
+                rows_done = int(run.load_checkpoint()["rows"])
+            except RunFolderDamaged as e:
+                bad_input(str(e))
             if rows_done >= run.n_rows_target:
                 print(f"{name}/seed{seed}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
                 return 0
