@@ -371,7 +371,7 @@ def test_sigterm_inside_a_long_row_checkpoints_there_and_resumes_bit_for_bit(tmp
 
 
 def test_a_folder_whose_checkpoint_is_missing_is_refused_untouched(smoke_run, tmp_path):
-    """Rows and snapshots without checkpoint.npz: refused (exit 2) with what is wrong and how to
+    """Rows and snapshots without any checkpoint: refused (exit 2) with what is wrong and how to
     recover, nothing appended or deleted."""
     import shutil
 
@@ -379,6 +379,7 @@ def test_a_folder_whose_checkpoint_is_missing_is_refused_untouched(smoke_run, tm
     run_dir = results / "smoke" / "seed0"
     shutil.copytree(smoke_run, run_dir)
     os.remove(run_dir / "checkpoint.npz")
+    os.remove(run_dir / "checkpoint.prev.npz")  # (with the previous one there, the run resumes from it)
     before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file() and p.name != "run.lock"}
     proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", results, "--revolutions", 0.2, check=False)
     assert proc.returncode == 2
