@@ -174,11 +174,25 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.target < 2:
         ap.error(f"--target = {args.target}: must be >= 2")
+    import zipfile
+
     try:
-        snap = np.load(args.snapshot)
-        pos, species = snap["pos"], snap["species"]
-    except (OSError, KeyError, ValueError) as e:
-        print(f"order_parameters: cannot read {args.snapshot}: {e}", file=sys.stderr)
+        with np.load(args.snapshot) as snap:
+            pos, species = np.asarray(snap["pos"], dtype=float), np.asarray(snap["species"])
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        print(f"order_parameters: cannot read {args.snapshot}: {type(e).__name__}: {e}", file=sys.stderr)
+        return 2
+    problem = None
+    if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) == 0:
+        problem = f"pos has shape {pos.shape}: needs (N, 3) with N >= 1"
+    elif species.shape != (len(pos),):
+        problem = f"species has shape {species.shape}: needs ({len(pos)},)"
+    elif not np.isfinite(pos).all():
+        problem = f"{int((~np.isfinite(pos)).any(axis=1).sum())} particle(s) with NaN or infinite positions"
+    elif not np.isin(species, (0, 1)).all():
+        problem = f"species values {sorted(set(np.unique(species).tolist()) - {0, 1})}: only 0 (small) and 1 (large)"
+    if problem:
+        print(f"order_parameters: {args.snapshot}: {problem}", file=sys.stderr)
         return 2
     D, L = read_geometry(args.snapshot, pos)
     res = order_parameters(pos, species, D, L, args.target)

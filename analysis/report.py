@@ -14,6 +14,7 @@ Works on a run that is still going (partial data) and on finished runs.
 """
 import argparse
 import datetime
+import hashlib
 import json
 import math
 import os
@@ -33,13 +34,24 @@ def _mtime(path):
     return os.path.getmtime(path) if os.path.exists(path) else 0.0
 
 
-def update_order_parameters(run_dir, params):
-    """Append the order parameters of new snapshots to order_parameters.csv; returns the table."""
+def update_order_parameters(run_dir, params, rebuild=False):
+    """Order parameters of the snapshots in order_parameters.csv, keyed by snapshot (index and
+    time): rows whose snapshot is gone or has another time (regenerated after a resume) and
+    everything after them are recomputed; rebuild=True recomputes all. Returns the table."""
     path = os.path.join(run_dir, "order_parameters.csv")
     snaps = runs.snapshot_paths(run_dir)
-    old = pd.read_csv(path) if os.path.exists(path) else pd.DataFrame()
-    if len(old) and (len(old) > len(snaps) or "phi_a_literal" not in old.columns):
-        old = pd.DataFrame()  # cut back to a checkpoint, or made before the wall-layer discs: rebuild
+    old = pd.read_csv(path) if os.path.exists(path) and not rebuild else pd.DataFrame()
+    if len(old) and "phi_a_literal" not in old.columns:
+        old = pd.DataFrame()  # made before the wall-layer discs: rebuild
+    keep = 0
+    for i in range(min(len(old), len(snaps))):
+        with np.load(snaps[i]) as s:
+            t_row, t_snap = float(old.loc[i, "t"]), float(s["t"])
+            same = int(old.loc[i, "snapshot"]) == i and abs(t_row - t_snap) <= 1e-12 * max(1.0, abs(t_snap))
+        if not same:
+            break
+        keep += 1
+    old = old.iloc[:keep]
     if len(old):
         sizes = tuple(old.loc[0, ["a_o", "a_r", "a_a"]])
     elif snaps:
@@ -91,6 +103,16 @@ def clean(obj):
     return obj
 
 
+def analysis_version():
+    """Hash of the analysis code (every analysis/*.py): analyses made by other code are redone."""
+    h = hashlib.sha256()
+    folder = os.path.dirname(os.path.abspath(__file__))
+    for name in sorted(f for f in os.listdir(folder) if f.endswith(".py")):
+        with open(os.path.join(folder, name), "rb") as f:
+            h.update(name.encode() + b"\0" + f.read())
+    return h.hexdigest()[:16]
+
+
 def analyse_run(run_dir, force=False):
     meta = runs.load_meta(run_dir)
     params = meta["params"]
@@ -98,12 +120,19 @@ def analyse_run(run_dir, force=False):
                  max([_mtime(p) for p in runs.snapshot_paths(run_dir)] or [0.0]))
     out_json = os.path.join(run_dir, "analysis.json")
     fig_dir = os.path.join(run_dir, "figures")
-    if not force and _mtime(out_json) >= inputs:
-        previous = json.load(open(out_json))
+    version = analysis_version()
+    previous = None
+    if os.path.exists(out_json):
+        try:
+            previous = json.load(open(out_json))
+        except ValueError:
+            previous = None
+    same_code = previous is not None and previous.get("analysis_version") == version
+    if not force and same_code and _mtime(out_json) >= inputs:
         if all(os.path.exists(os.path.join(fig_dir, f)) for f in previous.get("figures", FIGURES)):
             print(f"{run_dir}: up to date")
             return previous
-    op = update_order_parameters(run_dir, params)
+    op = update_order_parameters(run_dir, params, rebuild=force or not same_code)
     ts = runs.load_timeseries(run_dir)
     profile, repose_info = repose_summary(run_dir, params)
     bidisperse = meta.get("n_small", 1) > 0 and meta.get("n_large", 1) > 0
@@ -119,7 +148,7 @@ def analyse_run(run_dir, force=False):
         "order_parameters": ("undefined: one species" if not bidisperse else
                              (op[["phi_o", "phi_r", "phi_a"]].iloc[-1].to_dict() if len(op) else None)),
         "fast_oscillations": oscillations.fast_oscillations(op) if bidisperse and len(op) else None,
-        "produced_by": "analysis/report.py",
+        "produced_by": "analysis/report.py", "analysis_version": version,
         "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
     os.makedirs(fig_dir, exist_ok=True)

@@ -212,3 +212,31 @@ def test_vtk_export_reads_back_in_vtk(tmp_path):
     pts = vtk_to_numpy(reader.GetOutput().GetPoints().GetData())
     np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 2]), D / 2, rtol=1e-6)
     assert reader.GetOutput().GetNumberOfPolys() == 16 + 2  # strips and the two end discs
+
+
+def test_analysis_rows_are_keyed_by_snapshot_and_code_version(tmp_path, monkeypatch):
+    """A snapshot regenerated with another time (a resume that cut the run back) has its row
+    and the rows after it recomputed; an analysis made by other code is redone."""
+    run = str(tmp_path / "synthetic" / "seed0")
+    write_run(run, n_snapshots=12, finished=False)
+    report.analyse_run(run)
+    op = pd.read_csv(os.path.join(run, "order_parameters.csv"))
+    # snapshot 7 regenerated: other time, all particles of one kind in one half (segregated)
+    path = os.path.join(run, "snapshots", "snap_000007.npz")
+    s = dict(np.load(path))
+    s["t"] = np.float64(s["t"] + 1e-3)
+    s["species"] = (s["pos"][:, 1] > 0).astype(np.int8)
+    np.savez(path, **s)
+    report.analyse_run(run)
+    op2 = pd.read_csv(os.path.join(run, "order_parameters.csv"))
+    assert op2.loc[7, "t"] == pytest.approx(float(s["t"]), abs=1e-12)
+    assert op2.loc[7, "phi_a"] < 0.5 < op.loc[7, "phi_a"]
+    pd.testing.assert_frame_equal(op2.iloc[:7][["phi_o", "phi_a"]], op.iloc[:7][["phi_o", "phi_a"]])
+    # other analysis code: redone even though nothing in the run changed
+    stamp = os.path.getmtime(os.path.join(run, "analysis.json"))
+    report.analyse_run(run)
+    assert os.path.getmtime(os.path.join(run, "analysis.json")) == stamp
+    monkeypatch.setattr(report, "analysis_version", lambda: "another")
+    summary = report.analyse_run(run)
+    assert summary["analysis_version"] == "another"
+    assert os.path.getmtime(os.path.join(run, "analysis.json")) > stamp

@@ -104,3 +104,32 @@ def test_settled_random_bed_reads_its_random_phi_a(name):
         assert res["phi_a_literal"] < expected - 0.02
     else:
         assert layer == 0.0 and res["phi_a_literal"] == res["phi_a"]
+
+
+@pytest.mark.parametrize("case, words", [
+    ("nan", ["NaN or infinite"]), ("inf", ["NaN or infinite"]), ("species", ["species values", "[2]"]),
+    ("empty", ["(0, 3)"]), ("truncated", ["cannot read"]), ("nokey", ["cannot read", "species"]),
+])
+def test_command_line_refuses_bad_snapshots(tmp_path, case, words):
+    path = tmp_path / "snap.npz"
+    pos = np.random.default_rng(0).uniform(-0.02, 0.02, (50, 3))
+    species = np.r_[np.zeros(45, int), np.ones(5, int)]
+    if case == "nan":
+        pos[3, 1] = np.nan
+    if case == "inf":
+        pos[7, 0] = np.inf
+    if case == "species":
+        species[0] = 2
+    if case == "empty":
+        pos, species = np.zeros((0, 3)), np.zeros(0, int)
+    if case == "nokey":
+        np.savez(path, pos=pos)
+    else:
+        np.savez(path, pos=pos, species=species)
+    if case == "truncated":
+        path.write_bytes(path.read_bytes()[:100])
+    proc = subprocess.run(["/usr/bin/python3", "-m", "analysis.order_parameters", str(path)], cwd=ROOT,
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    for w in words:
+        assert w in proc.stderr

@@ -416,3 +416,36 @@ def test_a_damaged_meta_json_is_refused_with_a_clear_message(tmp_path, content):
     proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, check=False)
     assert proc.returncode == 2 and "meta.json is damaged" in proc.stderr and "Traceback" not in proc.stderr
     assert (run_dir / "meta.json").read_text() == content
+
+
+def test_editing_what_is_not_physics_does_not_block_resuming(tmp_path):
+    """description, seeds, revolutions, cell_target and contact_engine may change between the
+    segments of a run; a physics key (kn) may not. The resumed sessions record the code."""
+    study_file = tmp_path / "s.toml"
+    base = f'extends = "{ROOT}/studies/smoke.toml"\n'
+    study_file.write_text(base + "revolutions = 0.02\n")
+    results = tmp_path / "results"
+    run_yade("yade_scripts/run_study.py", study_file, "--results", results)
+    study_file.write_text(base + 'description = "edited"\nseeds = [0, 4]\nrevolutions = 0.04\ncell_target = 30\n'
+                          'contact_engine = "interaction_loop"\n')
+    run_yade("yade_scripts/run_study.py", study_file, "--results", results)
+    meta = json.load(open(results / "s" / "seed0" / "meta.json"))
+    assert meta["state"] == "finished" and meta["revolutions_done"] == pytest.approx(0.04, abs=0.006)
+    assert [s["contact_engine"] for s in meta["sessions"]] == ["fused", "interaction_loop"]
+    assert meta["sessions"][-1]["changed"] == ["contact_engine"]
+    assert all(len(s["law_sha256"]) == 64 and s["git_commit"] for s in meta["sessions"])
+    study_file.write_text(base + "revolutions = 0.06\nkn = 130.0\n")
+    proc = run_yade("yade_scripts/run_study.py", study_file, "--results", results, check=False)
+    assert proc.returncode == 2 and "kn: 125.0 -> 130.0" in proc.stderr
+
+
+def test_sigterm_to_run_all_reaches_the_simulation(tmp_path):
+    """./run_all.sh run execs the simulation: SIGTERM to the command pauses the run, and no
+    process of it is left behind."""
+    run_dir = tmp_path / "smoke" / "seed0"
+    proc = subprocess.Popen([os.path.join(ROOT, "run_all.sh"), "run", "smoke", "--results", str(tmp_path),
+                             "--revolutions", "1"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _sigterm_after(proc, run_dir, "rotating", 0.5)
+    assert json.load(open(run_dir / "meta.json"))["state"] == "paused"
+    left = subprocess.run(["pgrep", "-f", f"run_study.py smoke --results {tmp_path}"], capture_output=True, text=True)
+    assert left.stdout.strip() == ""
