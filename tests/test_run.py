@@ -449,3 +449,35 @@ def test_sigterm_to_run_all_reaches_the_simulation(tmp_path):
     assert json.load(open(run_dir / "meta.json"))["state"] == "paused"
     left = subprocess.run(["pgrep", "-f", f"run_study.py smoke --results {tmp_path}"], capture_output=True, text=True)
     assert left.stdout.strip() == ""
+
+
+def test_wall_clock_checkpoints_inside_a_row_survive_a_kill(tmp_path):
+    """--checkpoint-minutes: checkpoints also inside a long row; SIGKILL before the row ends, and
+    the resumed run continues from the last of them, to the same rows."""
+    study_file = tmp_path / "slow_rows.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\ntimeseries_per_rev = 4\nsnapshots_per_rev = 4\n'
+                          'revolutions = 0.5\n')
+    ref = tmp_path / "ref"
+    run_yade("yade_scripts/run_study.py", study_file, "--results", ref)
+    results = tmp_path / "cut"
+    run_dir = results / "slow_rows" / "seed0"
+    proc = _start(str(study_file), results, "--checkpoint-minutes", "0.004")  # every ~0.25 s
+    try:
+        _wait_for_state(run_dir, ("rotating",), proc)
+        iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / 4 / 5e-6))
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            try:
+                steps = int(np.load(run_dir / "checkpoint.npz")["steps"])
+            except (OSError, ValueError, KeyError, EOFError):
+                steps = 0
+            if steps % iter_per_row:
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail("no checkpoint inside a row")
+    finally:
+        proc.kill()
+        proc.wait()
+    run_yade("yade_scripts/run_study.py", study_file, "--results", results)
+    assert (run_dir / "timeseries.csv").read_bytes() == (ref / "slow_rows" / "seed0" / "timeseries.csv").read_bytes()

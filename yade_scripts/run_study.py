@@ -328,7 +328,9 @@ class Run:
         progress = Progress(self, wall0)
         last_checkpoint = time.time()
         while self.rows < self.n_rows_target:
-            self.steps += self.stopper.run(self.iter_per_row - self.steps % self.iter_per_row)
+            # back here at least every few seconds, for the wall-clock checkpoints
+            self.steps += self.stopper.run(self.iter_per_row - self.steps % self.iter_per_row,
+                                           budget_s=min(5.0, 60 * self.checkpoint_minutes))
             if self.steps % self.iter_per_row == 0:  # a row is complete
                 self.rows += 1
                 cum = self.cumulative()
@@ -392,12 +394,13 @@ class Stopper:
     def requested(self):
         return bool(self.signals) or (self.max_s is not None and time.time() - self.wall0 > self.max_s)
 
-    def run(self, n):
-        """Run up to n steps; fewer when a stop is requested. Returns the steps done."""
+    def run(self, n, budget_s=None):
+        """Run up to n steps; fewer when a stop is requested or (budget_s) after that much wall
+        time. Returns the steps done."""
         from yade import O
 
-        done = 0
-        while done < n and not self.requested():
+        done, start = 0, time.time()
+        while done < n and not self.requested() and (budget_s is None or time.time() - start < budget_s):
             k = min(n - done, self.chunk)
             t0 = time.time()
             O.run(k, True)
