@@ -481,3 +481,17 @@ def test_wall_clock_checkpoints_inside_a_row_survive_a_kill(tmp_path):
         proc.wait()
     run_yade("yade_scripts/run_study.py", study_file, "--results", results)
     assert (run_dir / "timeseries.csv").read_bytes() == (ref / "slow_rows" / "seed0" / "timeseries.csv").read_bytes()
+
+
+def test_a_run_whose_state_blows_up_stops_as_failed(tmp_path):
+    """An absurd but finite gravity (1e300 m/s^2) sends the energies to infinity within a row: the
+    run stops as 'failed' (exit 4), meta.json says when, no row with inf/NaN is written."""
+    study_file = tmp_path / "blowup.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\ngravity = 1e300\nrevolutions = 0.02\n')
+    proc = run_yade("yade_scripts/run_study.py", study_file, "--results", tmp_path, check=False)
+    assert proc.returncode == 4 and "FAILED" in proc.stderr
+    run_dir = tmp_path / "blowup" / "seed0"
+    meta = json.load(open(run_dir / "meta.json"))
+    assert meta["state"] == "failed" and "not finite" in meta["failure"] and "t = " in meta["failure"]
+    ts = pd.read_csv(run_dir / "timeseries.csv")
+    assert np.isfinite(ts.to_numpy()).all()

@@ -339,6 +339,10 @@ class Run:
                     return self.fail(f"the state is not finite (NaN or inf) at t = {self.t():.6g} s, rev "
                                      f"{self.rev():.4f} (row {self.rows}); the last good checkpoint is kept")
                 mech = rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
+                if not (np.isfinite(mech).all() and np.isfinite(list(cum.values())).all()):
+                    return self.fail(f"the energies are not finite at t = {self.t():.6g} s, rev {self.rev():.4f} "
+                                     f"(row {self.rows}: kinetic, potential, elastic = {mech}); the last good "
+                                     "checkpoint is kept")
                 series.append(rec.make_row(self.t(), self.p["omega"], self.dt_row, cum, self.cum_prev, mech))
                 self.cum_prev = cum
                 if self.rows % self.rows_per_snap == 0:
