@@ -494,4 +494,4 @@ def test_a_run_whose_state_blows_up_stops_as_failed(tmp_path):
     meta = json.load(open(run_dir / "meta.json"))
     assert meta["state"] == "failed" and "not finite" in meta["failure"] and "t = " in meta["failure"]
     ts = pd.read_csv(run_dir / "timeseries.csv")
-    assert np.isfinite(ts.to_numpy()).all()
+    assert len(ts) == 0 or np.isfinite(ts.to_numpy(dtype=float)).all()
