@@ -36,11 +36,9 @@ def main(argv):
     ap.add_argument("reference")
     ap.add_argument("--wall-s", type=float, default=None)
     args = ap.parse_args(argv)
-    meta = runs.load_meta(args.new)
-    ops = os.path.join(args.new, "order_parameters.csv")
-    last = open(ops).read().splitlines()[-1].split(",") if os.path.exists(ops) else None
-    header = open(ops).readline().strip().split(",") if last else []
-    phi = {k: float(last[header.index(k)]) for k in ("phi_o", "phi_r", "phi_a")} if last else {}
+    run = runs.load_run(args.new)
+    meta, ops = run.meta, run.order_parameters
+    phi = {k: float(ops[k].iloc[-1]) for k in ("phi_o", "phi_r", "phi_a")} if len(ops) else {}
     diff = first_difference(os.path.join(args.new, "timeseries.csv"), os.path.join(args.reference, "timeseries.csv"))
     summary = {"run": args.new, "figures": runs.figures_dir(args.new), "revolutions": meta["revolutions_done"],
                "order_parameters_at_end": phi, "energy_closure": meta["energy_closure"]["relative_error"],

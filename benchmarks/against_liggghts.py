@@ -148,7 +148,7 @@ def main(argv):
     bed = start_bed(name, args.seed, args.drop_seconds)
     folder = tempfile.mkdtemp(prefix="liggghts_")
     write_liggghts_case(p, bed, folder)
-    skin = 0.5 * min(p["radius_small"], p["radius_large"])  # the fused engine's skin (scene.VERLET_SKIN_PER_RADIUS)
+    skin = study.verlet_skin(p)  # the fused engine's
     rows = []
     for threads in args.threads:
         for _ in range(args.repeats):

@@ -351,23 +351,31 @@ def test_sigterm_while_settling_pauses_within_seconds_and_resumes_to_the_same_be
     assert (run_dir / "timeseries.csv").read_bytes() == (ref / "demo" / "seed0" / "timeseries.csv").read_bytes()
 
 
-def test_sigterm_inside_a_long_row_checkpoints_there_and_resumes_bit_for_bit(tmp_path):
-    """Rows of ~a quarter revolution (seconds of wall time each): SIGTERM in the middle of one
-    stops within seconds with a checkpoint inside the row; the resumed run writes the same rows."""
+def _slow_rows(tmp_path, revolutions):
+    """A smoke study with 4 rows per revolution (seconds of wall time per row) and its
+    uninterrupted reference run: (study file, reference timeseries, results folder of the run to
+    interrupt, its run folder, steps per row)."""
     study_file = tmp_path / "slow_rows.toml"
     study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\ntimeseries_per_rev = 4\nsnapshots_per_rev = 4\n'
-                          'revolutions = 0.75\n')
+                          f'revolutions = {revolutions}\n')
     ref = tmp_path / "ref"
     run_yade("yade_scripts/run_study.py", study_file, "--results", ref)
     results = tmp_path / "cut"
-    run_dir = results / "slow_rows" / "seed0"
+    iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / 4 / 5e-6))
+    return study_file, ref / "slow_rows" / "seed0" / "timeseries.csv", results, results / "slow_rows" / "seed0", \
+        iter_per_row
+
+
+def test_sigterm_inside_a_long_row_checkpoints_there_and_resumes_bit_for_bit(tmp_path):
+    """Rows of ~a quarter revolution (seconds of wall time each): SIGTERM in the middle of one
+    stops within seconds with a checkpoint inside the row; the resumed run writes the same rows."""
+    study_file, ref_rows, results, run_dir, iter_per_row = _slow_rows(tmp_path, 0.75)
     _sigterm_after(_start(str(study_file), results), run_dir, "rotating", 1.5)
     ck = np.load(run_dir / "checkpoint.npz")
-    iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / 4 / 5e-6))
     assert int(ck["steps"]) % iter_per_row != 0  # the checkpoint is inside a row
     assert json.load(open(run_dir / "meta.json"))["state"] == "paused"
     run_yade("yade_scripts/run_study.py", study_file, "--results", results)
-    assert (run_dir / "timeseries.csv").read_bytes() == (ref / "slow_rows" / "seed0" / "timeseries.csv").read_bytes()
+    assert (run_dir / "timeseries.csv").read_bytes() == ref_rows.read_bytes()
 
 
 def test_a_folder_whose_checkpoint_is_missing_is_refused_untouched(smoke_run, tmp_path):
@@ -454,17 +462,10 @@ def test_sigterm_to_run_all_reaches_the_simulation(tmp_path):
 def test_wall_clock_checkpoints_inside_a_row_survive_a_kill(tmp_path):
     """--checkpoint-minutes: checkpoints also inside a long row; SIGKILL before the row ends, and
     the resumed run continues from the last of them, to the same rows."""
-    study_file = tmp_path / "slow_rows.toml"
-    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\ntimeseries_per_rev = 4\nsnapshots_per_rev = 4\n'
-                          'revolutions = 0.5\n')
-    ref = tmp_path / "ref"
-    run_yade("yade_scripts/run_study.py", study_file, "--results", ref)
-    results = tmp_path / "cut"
-    run_dir = results / "slow_rows" / "seed0"
+    study_file, ref_rows, results, run_dir, iter_per_row = _slow_rows(tmp_path, 0.5)
     proc = _start(str(study_file), results, "--checkpoint-minutes", "0.004")  # every ~0.25 s
     try:
         _wait_for_state(run_dir, ("rotating",), proc)
-        iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / 4 / 5e-6))
         deadline = time.time() + 120
         while time.time() < deadline:
             try:
@@ -480,7 +481,7 @@ def test_wall_clock_checkpoints_inside_a_row_survive_a_kill(tmp_path):
         proc.kill()
         proc.wait()
     run_yade("yade_scripts/run_study.py", study_file, "--results", results)
-    assert (run_dir / "timeseries.csv").read_bytes() == (ref / "slow_rows" / "seed0" / "timeseries.csv").read_bytes()
+    assert (run_dir / "timeseries.csv").read_bytes() == ref_rows.read_bytes()
 
 
 def test_a_run_whose_state_blows_up_stops_as_failed(tmp_path):

@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 
 import drum  # noqa: E402
 import packing  # noqa: E402
+import recorders  # noqa: E402
 import scene  # noqa: E402
 import study  # noqa: E402
 
@@ -32,8 +33,8 @@ def contacts(p):
 
     if p["contact_engine"] == "fused":
         e = O.engines[1]
-        return {"per_class": dict(zip(("ss", "sl", "ll", "small_cyl", "large_cyl", "small_end", "large_end"),
-                                      e.contactCounts)), "list_builds": e.rebuilds, "list_entries": e.listEntries}
+        return {"per_class": dict(zip(recorders.CONTACT_CLASSES, e.contactCounts)), "list_builds": e.rebuilds,
+                "list_entries": e.listEntries}
     return {"interactions": O.interactions.countReal()}
 
 
@@ -77,7 +78,6 @@ def main(argv):
         O.run(max(1, int(round(args.drop_seconds / p["dt"]))), True)
         origin = f"placed and dropped for {args.drop_seconds:g} s"
     if args.save_start:
-        import recorders
         pos, vel, ang_vel, _ = recorders.sphere_arrays(ids)
         species = np.array([1 if O.bodies[i].mask & drum.LARGE_MASK else 0 for i in ids], dtype=np.int8)
         radius = np.array([O.bodies[i].shape.radius for i in ids])

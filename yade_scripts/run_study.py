@@ -202,12 +202,12 @@ class Run:
                 return None
         return steps_done * p["dt"], speed
 
-    def resume(self):
+    def resume(self, ck):
+        """Continue from a checkpoint (load_checkpoint())."""
         import scene
         from yade import O
 
         p = self.p
-        ck = self.load_checkpoint()
         self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
         t = self.steps * p["dt"]
         rotation = scene.build(p, steps_turned=self.steps)
@@ -270,6 +270,10 @@ class Run:
     def rev(self):
         return self.p["omega"] * self.t() / (2 * math.pi)
 
+    def target_rev(self):
+        """The revolution this session runs to (the end of its last output row)."""
+        return self.p["omega"] * self.n_rows_target * self.dt_row / (2 * math.pi)
+
     def cumulative(self):
         raw = rec.cumulative_energies()
         return {k: raw[k] - self.cum_base[k] for k in rec.CUMULATIVE}
@@ -307,18 +311,18 @@ class Run:
             self.meta["state"] = state
         rec.write_json(self.meta_path, self.meta)
 
-    def rotate(self, max_minutes):
+    def rotate(self):
         from yade import O
 
         series = rec.Timeseries(os.path.join(self.dir, "timeseries.csv"))
         self.meta["state"] = "rotating"
         session = {"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
-                   "target_rev": self.n_rows_target * self.dt_row * self.p["omega"] / (2 * math.pi),
+                   "target_rev": self.target_rev(),
                    "git_commit": git_commit(), "law_sha256": law_sources_sha256(),
                    "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))}
         previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
-        if previous and any(previous.get(k) != session[k] for k in ("contact_engine", "law_sha256")):
-            changed = [k for k in ("contact_engine", "law_sha256") if previous.get(k) != session[k]]
+        changed = [k for k in ("contact_engine", "law_sha256") if previous and previous.get(k) != session[k]]
+        if changed:
             print(f"{self.name}/seed{self.seed}: NOTE: {', '.join(changed)} changed since the last session "
                   f"({previous.get('git_commit')} -> {session['git_commit']}); recorded in meta.json's sessions",
                   flush=True)
@@ -427,7 +431,7 @@ class Progress:
 
     def line(self, mech):
         r = self.run
-        target = r.n_rows_target * r.dt_row * r.p["omega"] / (2 * math.pi)
+        target = r.target_rev()
         hours = (time.time() - self.wall0) / 3600
         rate = (r.rev() - self.rev0) / hours if hours > 0 else float("nan")
         eta = (target - r.rev()) / rate * 60 if rate > 0 else float("nan")
@@ -491,16 +495,16 @@ def main(argv):
         meta = json.load(open(run.meta_path))  # as it is now that this process owns the folder
         if os.path.exists(run.ckpt_path) or os.path.exists(run.prev_ckpt_path):
             try:
-                rows_done = int(run.load_checkpoint()["rows"])
+                ck = run.load_checkpoint()
             except RunFolderDamaged as e:
                 bad_input(str(e))
-            if rows_done >= run.n_rows_target:
+            if int(ck["rows"]) >= run.n_rows_target:
                 print(f"{name}/seed{seed}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
                 return 0
             run.meta = meta
             run.meta["params"] = params  # non-physics keys (engine, revolutions, ...) as now
             run.meta["finished"] = None
-            run.resume()
+            run.resume(ck)
         elif os.path.exists(run.settling_path):  # paused while settling
             run.meta = meta
             if not run.resume_settling():
@@ -509,17 +513,22 @@ def main(argv):
             bad_input(f"{run_dir}: meta.json, rows or snapshots exist but checkpoint.npz is missing: this folder "
                       "holds a trajectory that cannot be continued; nothing was changed. Move it aside to start "
                       "afresh, or restore its checkpoint.npz.")
-        else:  # died while placing or settling before its first settling checkpoint: start again
-            if not run.fresh():
-                return 0
+        elif not start_fresh(run):  # died while placing or settling before its first settling checkpoint
+            return 0
     else:
         lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
-        try:
-            if not run.fresh():
-                return 0  # paused while settling
-        except study.StudyError as e:  # e.g. the placement cannot fit the bed
-            bad_input(str(e))
-    return run.rotate(args.max_minutes)
+        if not start_fresh(run):
+            return 0
+    return run.rotate()
+
+
+def start_fresh(run):
+    """Place, settle and start rotating; False when paused while settling; exit 2 when the
+    placement fails (e.g. the bed cannot be fitted)."""
+    try:
+        return run.fresh()
+    except study.StudyError as e:
+        bad_input(str(e))
 
 
 def take_lock(run_dir):

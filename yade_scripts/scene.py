@@ -18,12 +18,8 @@ from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Fac
                   Law2_ScGeom_SchaeferPhys_Basic, RotationEngine, NewtonIntegrator, FrictMat)
 
 import drum
+import study
 from packing import LARGE
-
-# Verlet skin of the fused engine, in units of the small radius (1 mm for R = 2 mm: ~30
-# list builds per 20,000 steps in the settled scaled drum).
-VERLET_SKIN_PER_RADIUS = 0.5
-
 
 def build(p, steps_turned=0):
     """Empty scene with the drum and engines, the drum at rest after having turned
@@ -47,7 +43,7 @@ def contact_engines(p, drum_present=True):
             kn=p["kn"], restitution=p["restitution"], etaT=p["eta_t"], mu=p["mu"], largeMask=drum.LARGE_MASK,
             drumRadius=p["D"] / 2, sides=p["cylinder_segments"] if drum_present else 0, phase=0.0, omega=0.0,
             endWalls=drum_present and p["boundary"] == "walls", halfLength=p["L"] / 2,
-            skin=VERLET_SKIN_PER_RADIUS * min(p["radius_small"], p["radius_large"]),
+            skin=study.verlet_skin(p),
             integrate=True, gravity=(0, 0, -p["gravity"]), label="contacts")]
     return [
         # facets of one wall never pair with each other (same mask, a bit in avoidSelfInteractionMask)

@@ -210,6 +210,13 @@ def stable_dt(p):
     return min(limits)
 
 
+def verlet_skin(p):
+    """Verlet skin of the fused contact engine [m]: half the smallest radius (1 mm for R = 2 mm:
+    ~30 list builds per 20,000 steps in the settled scaled drum). A numerical setting, not physics;
+    the LIGGGHTS benchmark uses the same skin."""
+    return 0.5 * min(p["radius_small"], p["radius_large"])
+
+
 def revolution_period(p):
     return 2 * math.pi / p["omega"]
 

@@ -196,7 +196,7 @@ void DrumContactEngine::rebuild()
 	// spheres that may reach the shell or an end wall before the next rebuild
 	nearShell.clear();
 	nearEnd.clear();
-	const Real inradius = drumRadius * std::cos(M_PI / std::max(sides, 3));
+	const Real inradius = inradiusOfShell();
 	for (int i = 0; i < n; i++) {
 		if (!sph[i].x.allFinite()) continue;
 		const Vector3r& p = sph[i].x;
@@ -276,15 +276,12 @@ void DrumContactEngine::action()
 		tang[k] = (vert[k + 1] - vert[k]) / side;
 	// strips on each side of a sphere's sector worth testing: strip k0 + j lies at least
 	// inradius sin((j - 1) beta) from any point of sector k0
-	int reach = m > 0 ? 1 : 0;
-	if (m > 0) {
-		const Real inradius = drumRadius * std::cos(beta / 2);
-		while (reach + 1 <= m / 2 && (reach * beta >= M_PI / 2 || rMax >= inradius * std::sin(reach * beta)))
-			reach++;
-	}
+	const Real inradius = inradiusOfShell();
+	int        reach    = m > 0 ? 1 : 0;
+	while (m > 0 && reach + 1 <= m / 2 && (reach * beta >= M_PI / 2 || rMax >= inradius * std::sin(reach * beta)))
+		reach++;
 
-	const Real W           = omega; // the walls' angular velocity (0, W, 0)
-	const Real inradiusNow = m > 0 ? drumRadius * std::cos(beta / 2) : 0;
+	const Real W = omega; // the walls' angular velocity (0, W, 0)
 
 #pragma omp parallel num_threads(nt)
 	{
@@ -369,17 +366,17 @@ void DrumContactEngine::action()
 			const int       i = nearShell[q];
 			const Vector3r& x = sph[i].x;
 			const Real      r = rad[i];
-			const Real      rim = inradiusNow - r; // nearer the axis than this: no strip in reach
+			const Real      rim = inradius - r; // nearer the axis than this: no strip in reach
 			if (x[0] * x[0] + x[2] * x[2] < rim * rim && rim > 0) continue;
 			Real            alpha = std::atan2(x[2], x[0]) - angle;
 			alpha -= 2 * M_PI * std::floor(alpha / (2 * M_PI));
 			const int k0      = std::min(m - 1, (int)std::floor(alpha / beta));
-			bool      touched = false;
+			bool           touched = false;
+			const Vector2r p2(x[0], x[2]);
 			for (int dk = -reach; dk <= reach; dk++) {
 				int k = k0 + dk;
 				if (k < 0) k += m;
 				else if (k >= m) k -= m;
-				const Vector2r p2(x[0], x[2]);
 				const Real     s  = (p2 - vert[k]).dot(tang[k]);
 				const Real     sc = std::min(side, std::max(Real(0), s));
 				if (s <= 0) { // closest point is this strip's first edge: owned by the previous strip if it ends there too

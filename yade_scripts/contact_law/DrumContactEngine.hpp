@@ -90,6 +90,8 @@ public:
 
 private:
 	void scanBodies();
+	// distance from the axis to the middle of each strip (0 without a shell)
+	Real inradiusOfShell() const { return sides > 0 ? drumRadius * std::cos(M_PI / sides) : 0; }
 	void rebuild();
 
 	bool                  rescan = true;
