@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
 from analysis import energy  # noqa: E402
 
@@ -21,18 +22,25 @@ SPECIES_NAMES = {0: "small", 1: "large"}
 
 
 def fig1_order_parameters(op, smooth_rev=0.25, title=None):
+    """phi_o, phi_r, phi_a with wall layers merged (solid), the literal grid's phi_a (dotted,
+    where it differs) and the random-mixing baseline of each (thin dashed, where recorded)."""
     fig, ax = plt.subplots(figsize=(8, 4))
     smooth = energy.running_mean(op, ["phi_o", "phi_r", "phi_a"], smooth_rev)
-    for col, label in (("phi_o", r"$\phi_o$ overall"), ("phi_r", r"$\phi_r$ radial"),
-                       ("phi_a", r"$\phi_a$ axial (end-wall layers merged)")):
-        ax.plot(op["rev"], smooth[col], label=label)
+    for col, color, label in (("phi_o", "C0", r"$\phi_o$ overall"), ("phi_r", "C1", r"$\phi_r$ radial"),
+                              ("phi_a", "C2", r"$\phi_a$ axial")):
+        ax.plot(op["rev"], smooth[col], color=color, label=label)
+        if f"{col}_random" in op.columns:
+            ax.plot(op["rev"], op[f"{col}_random"], color=color, ls="--", lw=0.6)
     if "phi_a_literal" in op.columns and (op["phi_a_literal"] != op["phi_a"]).any():
         literal = energy.running_mean(op, ["phi_a_literal"], smooth_rev)["phi_a_literal"]
         ax.plot(op["rev"], literal, color="C2", ls=":", lw=1, label=r"$\phi_a$, literal grid from the walls")
+    handles = ax.get_legend_handles_labels()[0]
+    if any(f"{c}_random" in op.columns for c in ("phi_o", "phi_r", "phi_a")):
+        handles.append(Line2D([], [], color="k", ls="--", lw=0.6, label="random mixing (same cells)"))
     ax.set_xlabel("revolutions after onset of rotation")
-    ax.set_ylabel("order parameter")
+    ax.set_ylabel("order parameter (wall layers merged)")
     ax.set_ylim(0, 1.05)
-    ax.legend(loc="lower left")
+    ax.legend(handles=handles, loc="lower left", fontsize=8)
     ax.set_title(title or f"Order parameters (running mean over {smooth_rev:g} rev)")
     fig.tight_layout()
     return fig

@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import energy, figures, oscillations, repose, runs
-from analysis.order_parameters import cell_sizes, order_parameters, wall_layer_of
+from analysis.order_parameters import geometry_of, last_revolution_summary, order_parameters
 
 FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
            "fig_repose_profile.png")
@@ -41,8 +41,8 @@ def update_order_parameters(run_dir, params, rebuild=False):
     path = os.path.join(run_dir, "order_parameters.csv")
     snaps = runs.snapshot_paths(run_dir)
     old = pd.read_csv(path) if os.path.exists(path) and not rebuild else pd.DataFrame()
-    if len(old) and "phi_a_literal" not in old.columns:
-        old = pd.DataFrame()  # made before the wall-layer discs: rebuild
+    if len(old) and "phi_o_random" not in old.columns:
+        old = pd.DataFrame()  # made before the per-snapshot grids with wall layers: rebuild
     keep = 0
     for i in range(min(len(old), len(snaps))):
         with np.load(snaps[i]) as s:
@@ -52,21 +52,12 @@ def update_order_parameters(run_dir, params, rebuild=False):
             break
         keep += 1
     old = old.iloc[:keep]
-    if len(old):
-        sizes = tuple(old.loc[0, ["a_o", "a_r", "a_a"]])
-    elif snaps:
-        s0 = runs.load_snapshot(snaps[0])
-        sizes = cell_sizes(s0["pos"], params["D"], params["L"], params["cell_target"])
+    geo = geometry_of(params)
     rows = []
     for i, sp in enumerate(snaps[len(old):], start=len(old)):
         s = runs.load_snapshot(sp)
-        res = order_parameters(s["pos"], s["species"], params["D"], params["L"], sizes=sizes,
-                               wall_layer=wall_layer_of(params))
-        rows.append({"snapshot": i, "t": float(s["t"]), "rev": float(s["rev"]), "phi_o": res["phi_o"],
-                     "phi_r": res["phi_r"], "phi_a": res["phi_a"], "phi_a_literal": res["phi_a_literal"],
-                     "a_o": sizes[0], "a_r": sizes[1],
-                     "a_a": sizes[2], "per_cell_o": res["mean_per_cell_o"], "per_cell_r": res["mean_per_cell_r"],
-                     "per_cell_a": res["mean_per_cell_a"]})
+        res = order_parameters(s["pos"], s["species"], params["D"], params["L"], params["cell_target"], geometry=geo)
+        rows.append({"snapshot": i, "t": float(s["t"]), "rev": float(s["rev"]), **res})
     table = pd.concat([old.drop(columns=[c for c in old.columns if c.endswith("_smooth")]), pd.DataFrame(rows)],
                       ignore_index=True) if rows or len(old) else pd.DataFrame()
     if len(table):
@@ -146,7 +137,7 @@ def analyse_run(run_dir, force=False):
         "dissipation_mean_W": energy.dissipation_table(ts).drop(columns="rev").mean().to_dict() if len(ts) else None,
         "repose": repose_info,
         "order_parameters": ("undefined: one species" if not bidisperse else
-                             (op[["phi_o", "phi_r", "phi_a"]].iloc[-1].to_dict() if len(op) else None)),
+                             last_revolution_summary(op)),
         "fast_oscillations": oscillations.fast_oscillations(op) if bidisperse and len(op) else None,
         "produced_by": "analysis/report.py", "analysis_version": version,
         "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

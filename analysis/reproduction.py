@@ -172,6 +172,24 @@ def claims(data, results):
     return rows
 
 
+def literal_vs_merged(data):
+    """Rows per run: each phi at t = 0 on the literal grid, with wall layers merged, and its random
+    baseline; and the mean over the run of (merged - literal)."""
+    rows = []
+    for name in data:
+        for run_dir, _, _ in data[name]:
+            path = os.path.join(run_dir, "order_parameters.csv")
+            op = pd.read_csv(path) if os.path.exists(path) else pd.DataFrame()
+            if not len(op) or "phi_o_literal" not in op or op["phi_o"].isna().all():
+                continue
+            row = {"run": f"{name}/{os.path.basename(run_dir)}"}
+            for phi in ("phi_o", "phi_r", "phi_a"):
+                row[phi] = (float(op[f"{phi}_literal"].iloc[0]), float(op[phi].iloc[0]), float(op[f"{phi}_random"].iloc[0]),
+                            float((op[phi] - op[f"{phi}_literal"]).mean()))
+            rows.append(row)
+    return rows
+
+
 def write(results, out):
     data = collect(results)
     fig_dir = os.path.join(results, "reproduction")
@@ -208,6 +226,15 @@ def write(results, out):
     for _, r in table.iterrows():
         lines.append(f"| {r['study']} | {r['seed']} | {r['state']} | {r['revolutions_done']:.2f} | "
                      f"{r.get('energy_balance_error', float('nan')):+.1e} |")
+    lines += ["", "## Order parameters: literal grid vs wall layers", "",
+              "At t = 0 (the settled, randomly mixed bed): literal grid (the paper's, from the walls) → wall layers "
+              "merged (analysis/order_parameters.py), with the random-mixing expectation for the same cells; and the mean "
+              "over all snapshots of merged − literal.", "",
+              "| run | φ_o at 0 | φ_r at 0 | φ_a at 0 | mean Δφ_o | mean Δφ_r | mean Δφ_a |", "|---|---|---|---|---|---|---|"]
+    for r in literal_vs_merged(data):
+        cells = [f"{r[p][0]:.3f} → {r[p][1]:.3f} (random {r[p][2]:.3f})" for p in ("phi_o", "phi_r", "phi_a")]
+        lines.append(f"| {r['run']} | " + " | ".join(cells) + " | " +
+                     " | ".join(f"{r[p][3]:+.3f}" for p in ("phi_o", "phi_r", "phi_a")) + " |")
     lines += ["", "## Figures", ""] + [f"- `{os.path.relpath(f, os.path.dirname(out))}`" for f in figures]
     with open(out + ".part", "w") as f:
         f.write("\n".join(lines) + "\n")

@@ -94,6 +94,10 @@ def test_figures_render_with_their_panels():
     rev = np.arange(1, 81) / 8
     op = pd.DataFrame({"rev": rev, "phi_o": 0.5, "phi_r": 0.6, "phi_a": 0.7})
     assert len(figures.fig1_order_parameters(op).axes[0].lines) == 3
+    op["phi_a_literal"], op["phi_o_random"], op["phi_r_random"], op["phi_a_random"] = 0.65, 0.98, 0.98, 0.98
+    lines = figures.fig1_order_parameters(op).axes[0].lines
+    assert len(lines) == 7  # three phi, three baselines, the literal phi_a
+    assert sorted(float(ln.get_ydata()[0]) for ln in lines) == [0.5, 0.6, 0.65, 0.7, 0.98, 0.98, 0.98]
     snap = {"pos": np.array([[0, 0, -0.1], [0.01, 0.01, -0.1]]), "radius": np.array([0.002, 0.004]),
             "species": np.array([0, 1]), "rev": 1.0}
     fig = figures.fig_bed_views(snap)
