@@ -8,6 +8,9 @@ import pandas as pd
 
 DISSIPATION = {"diss_ss": "small-small", "diss_sl": "small-large", "diss_ll": "large-large",
                "diss_walls": "particle-wall"}
+# the wall class split by wall (runs from before the split have no such columns, or empty ones)
+WALL_DISSIPATION = {"diss_sw_cyl": "small-cylinder", "diss_lw_cyl": "large-cylinder",
+                    "diss_sw_end": "small-end wall", "diss_lw_end": "large-end wall"}
 POWER_CYLINDER = {"power_cyl_small": "small", "power_cyl_large": "large"}
 POWER_END_WALLS = {"power_end_small": "small", "power_end_large": "large"}
 
@@ -26,10 +29,14 @@ def running_mean(df, columns, window_rev=0.25, rev_column="rev"):
 
 
 def dissipation_table(ts):
-    """Dissipation by collision class [W]: ss, sl, ll, walls (sw + lw) and total."""
+    """Dissipation by collision class [W]: ss, sl, ll, walls (sw + lw) and total; where the run
+    recorded it, the wall class split into cylinder and end walls per species."""
     out = pd.DataFrame({"rev": ts["rev"], "diss_ss": ts["diss_ss"], "diss_sl": ts["diss_sl"],
                         "diss_ll": ts["diss_ll"], "diss_walls": ts["diss_sw"] + ts["diss_lw"]})
     out["diss_total"] = out[list(DISSIPATION)].sum(axis=1)
+    for c in WALL_DISSIPATION:
+        if c in ts and ts[c].notna().any():
+            out[c] = ts[c]
     return out
 
 

@@ -4,6 +4,7 @@ fig1_order_parameters   phi_o, phi_r, phi_a vs revolutions (quarter-revolution r
 fig_bed_views           top, side (along the axis), bottom and front views of one snapshot (figs 2, 3)
 fig4_front_views        front views of consecutive snapshots (a fast oscillation)
 fig5_dissipation        dissipation by collision class and total
+fig5_wall_dissipation   particle-wall dissipation split into cylinder and end walls, by species
 fig6_power              power delivered by the cylinder and the end walls, by species, and total
 fig_repose_profile      angle of repose along the axis
 """
@@ -108,6 +109,25 @@ def fig5_dissipation(ts, smooth_rev=0.25):
     ax.set_ylabel("dissipation [W]")
     ax.legend()
     ax.set_title(f"Energy dissipation by collision class (running mean over {smooth_rev:g} rev)")
+    fig.tight_layout()
+    return fig
+
+
+def fig5_wall_dissipation(ts, smooth_rev=0.25):
+    """The particle-wall dissipation split into cylinder and end walls per species (runs that
+    recorded it); None when the run has no split."""
+    table = energy.smoothed(energy.dissipation_table(ts), smooth_rev)
+    cols = [c for c in energy.WALL_DISSIPATION if c in table]
+    if not cols:
+        return None
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for col in cols:
+        ax.plot(table["rev"], table[col], ls="-" if col.endswith("_cyl") else "--", label=energy.WALL_DISSIPATION[col])
+    ax.plot(table["rev"], table["diss_walls"], "k", lw=0.8, label="particle-wall total")
+    ax.set_xlabel("revolutions after onset of rotation")
+    ax.set_ylabel("dissipation [W]")
+    ax.legend()
+    ax.set_title(f"Particle-wall dissipation by wall and species (running mean over {smooth_rev:g} rev)")
     fig.tight_layout()
     return fig
 

@@ -166,6 +166,9 @@ def analyse_run(run_dir, force=False):
                             ("power_smoothed.csv", energy.power_table(ts))):
             energy.smoothed(table).to_csv(os.path.join(run_dir, name), index=False)
         made["fig5_dissipation.png"] = figures.fig5_dissipation(ts)
+        walls = figures.fig5_wall_dissipation(ts)
+        if walls is not None:
+            made["fig5_wall_dissipation.png"] = walls
         made["fig6_power.png"] = figures.fig6_power(ts)
     if profile is not None:
         profile.to_csv(os.path.join(run_dir, "repose_profile.csv"), index=False)

@@ -244,3 +244,34 @@ def test_analysis_rows_are_keyed_by_snapshot_and_code_version(tmp_path, monkeypa
     summary = report.analyse_run(run)
     assert summary["analysis_version"] == "another"
     assert os.path.getmtime(os.path.join(run, "analysis.json")) > stamp
+
+
+def test_every_class_and_wall_has_its_own_curve():
+    """Distinct constant values per class, wall and species: each table column and each plotted
+    curve carries its own (a figure that plots one class for all, a wall total of one species, or
+    end-wall power of small particles only, fails here)."""
+    rev = np.arange(1, 81) / 8
+    values = {"diss_ss": 1.0, "diss_sl": 2.0, "diss_ll": 3.0, "diss_sw": 4.0, "diss_lw": 5.0,
+              "diss_sw_cyl": 3.0, "diss_sw_end": 1.0, "diss_lw_cyl": 4.5, "diss_lw_end": 0.5,
+              "power_cyl_small": 10.0, "power_cyl_large": 20.0, "power_end_small": 30.0, "power_end_large": 40.0}
+    ts = pd.DataFrame({"t": rev, "rev": rev, **values})
+    diss = energy.dissipation_table(ts)
+    assert (diss["diss_walls"] == 9.0).all() and (diss["diss_total"] == 15.0).all()
+    power = energy.power_table(ts)
+    assert (power["power_cylinder"] == 30.0).all() and (power["power_end_walls"] == 70.0).all()
+    assert (power["power_total"] == 100.0).all()
+
+    def curves(ax):
+        return {ln.get_label(): float(np.mean(ln.get_ydata())) for ln in ax.lines}
+
+    assert curves(figures.fig5_dissipation(ts).axes[0]) == {
+        "small-small": 1.0, "small-large": 2.0, "large-large": 3.0, "particle-wall": 9.0, "total": 15.0}
+    top, bottom = figures.fig6_power(ts).axes
+    assert curves(top) == {"small": 10.0, "large": 20.0, "total (all walls)": 100.0}
+    assert curves(bottom) == {"small": 30.0, "large": 40.0, "end walls total": 70.0}
+    assert curves(figures.fig5_wall_dissipation(ts).axes[0]) == {
+        "small-cylinder": 3.0, "large-cylinder": 4.5, "small-end wall": 1.0, "large-end wall": 0.5,
+        "particle-wall total": 9.0}
+    # a run from before the split has no wall figure
+    assert figures.fig5_wall_dissipation(ts.drop(columns=["diss_sw_cyl", "diss_sw_end", "diss_lw_cyl",
+                                                          "diss_lw_end"])) is None

@@ -21,6 +21,7 @@ def sliding():
 @pytest.mark.parametrize("case, regime", [
     ("coulomb", "coulomb"), ("viscous", "viscous"), ("rotation_coulomb", "coulomb"),
     ("rotation_viscous", "viscous"), ("moving_wall_viscous", "viscous"), ("moving_wall_coulomb", "coulomb"),
+    ("turning_wall_viscous", "viscous"), ("turning_wall_coulomb", "coulomb"),
 ])
 def test_sliding_force_follows_the_regime(sliding, case, regime):
     r = sliding[case]
@@ -37,6 +38,16 @@ def test_sliding_force_opposes_slip_including_rotation(sliding):
     assert sliding["rotation_coulomb"]["f_t"][0] > 0
     # a wall moving along -y drags the sphere along -y
     assert sliding["moving_wall_coulomb"]["f_t"][1] < 0
+    # a wall turning about +z through its centre (> 0.1 m from the sphere) moves under the sphere at
+    # omega x (c - centre): that term of the wall's velocity drags the sphere along it, and in the
+    # viscous regime |f_t| = eta_t |v_wall|
+    for case, spin in (("turning_wall_viscous", 3e-5), ("turning_wall_coulomb", 0.7)):
+        r = sliding[case]
+        v_wall, f_t = np.array(r["v_wall"]), np.array(r["f_t"])
+        assert np.linalg.norm(v_wall) > 0.1 * spin
+        assert f_t @ v_wall / (np.linalg.norm(f_t) * np.linalg.norm(v_wall)) > 1 - 1e-9
+    assert np.linalg.norm(sliding["turning_wall_viscous"]["f_t"]) == pytest.approx(
+        1.0 * np.linalg.norm(sliding["turning_wall_viscous"]["v_wall"]), rel=1e-6)
 
 
 def test_rolling_and_spin_give_no_tangential_force(sliding):
@@ -50,3 +61,27 @@ def test_frictionless_elastic_gas_conserves_energy():
     assert res["contacts_seen"] > 100  # the gas really collides
     assert res["drift_relative"] < 1e-3
 
+
+
+@pytest.mark.parametrize("engine", ["fused", "interaction_loop"])
+@pytest.mark.parametrize("pair", ["ss", "sl", "ll"])
+def test_a_collision_books_only_its_own_class(pair, engine):
+    """Two spheres meet in a drum at rest: all the kinetic energy lost is booked under their own
+    class (normal only when head-on, normal and tangential when oblique), nothing under any other
+    class, wall or work. Tolerance: the leapfrog evaluates the dashpot half a step late, an error of
+    order omega_n dt = 0.0065 (two small spheres) of the energy lost; 0.015 allows twice that."""
+    import math
+
+    res = case_result("collision", pair, engine)
+    for kind in ("head_on", "oblique"):
+        e, lost = res[kind]["energy"], res[kind]["kinetic_lost"]
+        assert 0.1 * res[kind]["kinetic_before"] < lost < res[kind]["kinetic_before"]  # e = 0.1: much is lost
+        normal, tangential = e[f"diss_normal_{pair}"], e[f"diss_tangential_{pair}"]
+        assert normal + tangential == pytest.approx(lost, rel=0.015)
+        others = {k: v for k, v in e.items() if k not in (f"diss_normal_{pair}", f"diss_tangential_{pair}")}
+        assert all(v == 0.0 for v in others.values()), others
+        if kind == "head_on":
+            assert tangential < 1e-20 * normal + 1e-30
+        else:  # the offset makes them slip
+            assert 0.03 * lost < tangential < 0.5 * lost
+    assert math.isfinite(res["oblique"]["kinetic_lost"])

@@ -22,6 +22,9 @@ def test_same_forces_as_the_interaction_loop_on_a_dense_turning_bed(name):
     assert res["per_sphere_force_rel"] < 1e-10
     for key, value in res["energy_loop"].items():
         assert res["energy_fused"][key] == pytest.approx(value, rel=1e-9, abs=1e-18), key
+    if name != "periodic":  # the end walls' part of the wall classes, booked by both engines
+        for key in ("diss_normal_sw_end", "diss_normal_lw_end"):
+            assert 0 < res["energy_loop"][key] <= res["energy_loop"][key.replace("_end", "")]
 
 
 def _law(p, overlap, normal, u, mass):
@@ -47,7 +50,8 @@ def expected_wall_contacts(p, angle, x, r, v, w):
     vert = [np.array([R * math.cos(angle + k * beta), R * math.sin(angle + k * beta)]) for k in range(n + 1)]
     side = float(np.linalg.norm(vert[1] - vert[0]))
     F, T = np.zeros(3), np.zeros(3)
-    rates = {"diss_normal": 0.0, "diss_tangential": 0.0, "work_cyl": 0.0, "work_end": 0.0}
+    rates = {"diss_normal": 0.0, "diss_tangential": 0.0, "work_cyl": 0.0, "work_end": 0.0,
+             "diss_normal_end": 0.0, "diss_tangential_end": 0.0}
     contacts = {"cyl": 0, "end": 0}
 
     def contact(overlap, normal, c, wall_point, kind):
@@ -59,6 +63,9 @@ def expected_wall_contacts(p, angle, x, r, v, w):
         rates["diss_normal"] += dn
         rates["diss_tangential"] += dt_
         rates["work_" + kind] += float(f @ u_wall)
+        if kind == "end":
+            rates["diss_normal_end"] += dn
+            rates["diss_tangential_end"] += dt_
         contacts[kind] += 1
 
     p2 = np.array([x[0], x[2]])
@@ -109,8 +116,14 @@ def test_single_sphere_against_the_turning_walls(shell, case):
     assert e.get(f"diss_tangential_{cls}", 0.0) == pytest.approx(rates["diss_tangential"] * dt, rel=1e-9, abs=1e-22)
     assert e.get(f"work_cyl_{species}", 0.0) == pytest.approx(rates["work_cyl"] * dt, rel=1e-9, abs=1e-22)
     assert e.get(f"work_end_{species}", 0.0) == pytest.approx(rates["work_end"] * dt, rel=1e-9, abs=1e-22)
+    # the end walls' part of the class, booked once more (the cylinder's part is the rest)
+    for kind in ("normal", "tangential"):
+        assert e.get(f"diss_{kind}_{cls}_end", 0.0) == pytest.approx(rates[f"diss_{kind}_end"] * dt, rel=1e-9, abs=1e-22)
     other = ("large", "small")[c["species"]]
     assert e.get(f"work_cyl_{other}", 0.0) == 0.0 and e.get(f"work_end_{other}", 0.0) == 0.0
+    other_cls = ("lw", "sw")[c["species"]]
+    assert all(e.get(f"diss_{kind}_{other_cls}{part}", 0.0) == 0.0 for kind in ("normal", "tangential")
+               for part in ("", "_end"))
     # contact counts: small/large with the cylinder, small/large with the end walls
     counts = c["counts"]
     assert counts[3 + c["species"]] == contacts["cyl"] and counts[5 + c["species"]] == contacts["end"]

@@ -496,3 +496,58 @@ def test_a_run_whose_state_blows_up_stops_as_failed(tmp_path):
     assert meta["state"] == "failed" and "not finite" in meta["failure"] and "t = " in meta["failure"]
     ts = pd.read_csv(run_dir / "timeseries.csv")
     assert len(ts) == 0 or np.isfinite(ts.to_numpy(dtype=float)).all()
+
+
+def test_wall_dissipation_split_adds_up_to_the_wall_classes(smoke_run):
+    """diss_sw = diss_sw_cyl + diss_sw_end (and lw): the end-wall part booked by the engine, both
+    parts non-negative, the end walls' part a minority but not zero in a drum with end walls."""
+    ts = pd.read_csv(os.path.join(smoke_run, "timeseries.csv"))
+    for c in ("sw", "lw"):
+        np.testing.assert_allclose(ts[f"diss_{c}_cyl"] + ts[f"diss_{c}_end"], ts[f"diss_{c}"], rtol=1e-6, atol=1e-15)
+        assert (ts[f"diss_{c}_end"] >= 0).all() and (ts[f"diss_{c}_cyl"] >= -1e-12 * ts[f"diss_{c}"].abs().max()).all()
+        assert 0 < ts[f"diss_{c}_end"].mean() < ts[f"diss_{c}_cyl"].mean()
+
+
+def test_an_older_timeseries_gains_the_new_columns_empty(tmp_path):
+    import recorders as rec
+
+    path = tmp_path / "timeseries.csv"
+    old = [c for c in rec.COLUMNS if c not in rec.WALL_SPLIT]
+    path.write_text(",".join(old) + "\n" + ",".join("1" for _ in old) + "\n")
+    rec.Timeseries(str(path))
+    ts = pd.read_csv(path)
+    assert list(ts.columns) == rec.COLUMNS and len(ts) == 1
+    assert ts[old].iloc[0].tolist() == [1] * len(old) and ts[rec.WALL_SPLIT].isna().all(axis=None)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,rev,something_else\n")
+    with pytest.raises(RuntimeError, match="something_else"):
+        rec.Timeseries(str(bad))
+
+
+def test_a_run_from_before_the_wall_split_resumes_with_it(smoke_run, tmp_path):
+    """A run folder written before the end walls' part was booked (no such columns, no such energies
+    in its checkpoints) resumes: every older column stays byte-identical to the uninterrupted run,
+    the split is empty up to the row in progress at the resume and measured after it."""
+    import recorders as rec
+
+    run_dir = _kill_after_rows(tmp_path, 5, 0.0)
+    lines = (run_dir / "timeseries.csv").read_text().splitlines()
+    keep = [i for i, c in enumerate(lines[0].split(",")) if c not in rec.WALL_SPLIT]
+    (run_dir / "timeseries.csv").write_text("".join(",".join(ln.split(",")[i] for i in keep) + "\n" for ln in lines))
+    for name in ("checkpoint.npz", "checkpoint.prev.npz"):
+        if not (run_dir / name).exists():
+            continue
+        ck = dict(np.load(run_dir / name))
+        mask = np.array([str(k) not in rec.END_WALL_PARTS for k in ck["energy_names"]])
+        for k in ("energy_names", "energy_values", "row_start_energy_values"):
+            ck[k] = ck[k][mask]
+        np.savez(run_dir / name, **ck)
+    resumed_at = int(np.load(run_dir / "checkpoint.npz")["rows"])
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
+    new, ref = pd.read_csv(run_dir / "timeseries.csv", dtype=str), pd.read_csv(os.path.join(smoke_run, "timeseries.csv"),
+                                                                                 dtype=str)
+    older = [c for c in rec.COLUMNS if c not in rec.WALL_SPLIT]
+    assert list(new.columns) == rec.COLUMNS and new[older].equals(ref[older])
+    split_new, split_ref = new[rec.WALL_SPLIT].astype(float), ref[rec.WALL_SPLIT].astype(float)
+    assert split_new.iloc[:resumed_at + 1].isna().all(axis=None)
+    np.testing.assert_allclose(split_new.iloc[resumed_at + 1:], split_ref.iloc[resumed_at + 1:], rtol=1e-6, atol=1e-15)

@@ -12,6 +12,8 @@ Each case prints one line 'RESULT {json}' with what it measured. Cases:
   seam               a sphere pushed at constant depth across a strip's diagonal, both engines
   kink               a sphere pushed at constant depth across a vertex of the polygon (fused engine)
   integrator         the fused engine's own leapfrog against NewtonIntegrator's, 2000 steps of a turning bed
+  collision PAIR ENGINE  two spheres (ss, sl, ll) meeting head-on or obliquely in the middle of a drum
+                     at rest, no gravity: every booked energy and the kinetic energy lost
 """
 import json
 import math
@@ -45,8 +47,9 @@ def empty_scene(p):
     scene.install_engines(dict(p, contact_engine=INTERACTION_LOOP))
 
 
-def big_facet(z=0.0, mask=drum.SHARED_MASK | drum.CYLINDER_MASK):
-    return O.bodies.append(utils.facet([(-1, -1, z), (2, -1, z), (-1, 2, z)], material=O.materials[0],
+def big_facet(z=0.0, mask=drum.SHARED_MASK | drum.CYLINDER_MASK, dx=0.0):
+    """A large fixed facet in the plane z (its centre dx along x from where the cases put spheres)."""
+    return O.bodies.append(utils.facet([(-1 + dx, -1, z), (2 + dx, -1, z), (-1 + dx, 2, z)], material=O.materials[0],
                                        fixed=True, mask=mask))
 
 
@@ -95,6 +98,10 @@ def sliding():
         "rolling": dict(v=(0.01, 0, 0), w=None, wall=(0, 0, 0)),
         "moving_wall_viscous": dict(v=(0, 0, 0), w=(0, 0, 0), wall=(1e-5, 2e-5, 0.0)),
         "moving_wall_coulomb": dict(v=(0, 0, 0), w=(0, 0, 0), wall=(0.0, -0.2, 0.0)),
+        # a wall turning about z through its own centre, 0.3 m from the sphere: it moves at
+        # omega x (c - centre) at the contact, as the drum's shell does
+        "turning_wall_viscous": dict(v=(0, 0, 0), w=(0, 0, 0), wall=(0, 0, 0), spin=(0, 0, 3e-5)),
+        "turning_wall_coulomb": dict(v=(0, 0, 0), w=(0, 0, 0), wall=(0, 0, 0), spin=(0, 0, 0.7)),
     }
     out = {}
     for name, c in cases.items():
@@ -102,8 +109,9 @@ def sliding():
         r = p["radius_large"]
         m = p["density"] * 4 / 3 * math.pi * r ** 3
         overlap = m * p["gravity"] / p["kn"]
-        wall = big_facet()
+        wall = big_facet(dx=0.3 if "spin" in c else 0.0)
         O.bodies[wall].state.vel = Vector3(*c["wall"])
+        O.bodies[wall].state.angVel = Vector3(*c.get("spin", (0, 0, 0)))
         w = c["w"]
         if w is None:  # rolling without slip: u = v + w x (c - x) = 0, the contact point halfway into the overlap
             lever = r - overlap / 2
@@ -111,12 +119,13 @@ def sliding():
         ids = scene.add_spheres([(0, 0, r - overlap)], np.array([r]), [1], vel=[c["v"]], ang_vel=[w])
         s = O.bodies[ids[0]].state
         x, v, om = np.array(s.pos), np.array(s.vel), np.array(s.angVel)
-        v_wall = np.array(c["wall"])
+        wall_centre = np.array(O.bodies[wall].state.pos)
         O.step()
         inter = O.interactions[wall, ids[0]]
         g, ph = inter.geom, inter.phys
         n = np.array(g.normal)          # from the facet (body 1) to the sphere (body 2)
         cp = np.array(g.contactPoint)
+        v_wall = np.array(c["wall"]) + np.cross(c.get("spin", (0, 0, 0)), cp - wall_centre)
         u = (v + np.cross(om, cp - x)) - v_wall
         u_n = float(n @ u)
         u_t = u - u_n * n
@@ -132,7 +141,7 @@ def sliding():
             "f_t": got_ft.tolist(), "f_t_expected": expected_ft.tolist(),
             "ft_over_mufn": float(np.linalg.norm(got_ft)) / (p["mu"] * abs(f_n)),
             "ft_over_etat_slip": float(np.linalg.norm(got_ft)) / (p["eta_t"] * slip) if slip > 0 else None,
-            "slip": slip,
+            "slip": slip, "v_wall": v_wall.tolist(),
         }
     result(**out)
 
@@ -195,7 +204,7 @@ def equivalence(name):
             O.bodies[w].state.angVel = Vector3(0, q["omega"], 0)
         ids = scene.add_spheres(bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
         f, t = one_step_forces(ids)
-        out[engine] = {"f": f, "t": t, "energy": {k: O.energy[k] for k in O.energy.keys() if k in recorders.CUMULATIVE
+        out[engine] = {"f": f, "t": t, "energy": {k: O.energy[k] for k in O.energy.keys() if k in recorders.TRACKED
                                                   or k == "elastic"}}
     a, b = out["fused"], out[INTERACTION_LOOP]
     result(force_rel=float(np.abs(a["f"] - b["f"]).max() / np.abs(b["f"]).max()),
@@ -322,8 +331,43 @@ def integrator(steps=2000):
            ang_vel_scale=float(np.abs(b[2]).max()), steps=steps)
 
 
+def collision(pair, engine):
+    """Two spheres of the given species meet in the middle of the smoke drum (at rest, no gravity),
+    head-on and with an offset (slip): the energies each engine booked and the kinetic energy lost
+    (translation and rotation) once they have separated."""
+    p = dict(study.load("smoke")[1], gravity=0.0, omega=0.0)
+    rs, rl = p["radius_small"], p["radius_large"]
+    (r1, s1), (r2, s2) = {"ss": ((rs, 0), (rs, 0)), "sl": ((rs, 0), (rl, 1)), "ll": ((rl, 1), (rl, 1))}[pair]
+    out = {}
+    for kind, offset in (("head_on", 0.0), ("oblique", 0.5 * (r1 + r2))):
+        gap = 1e-4
+        pos = [(-(r1 + r2 + gap) / 2, 0.0, -offset / 2), ((r1 + r2 + gap) / 2, 0.0, offset / 2)]
+        vel = [(0.25, 0, 0), (-0.25, 0, 0)]
+        ids = drum_scene(dict(p, contact_engine=engine), (pos, [r1, r2], [s1, s2], vel, [(0, 0, 0)] * 2))
+        if engine != "fused":
+            for name in recorders.TRACKED:
+                O.energy[name] = 0.0
+
+        def kinetic():
+            pos_, v, w, m = recorders.sphere_arrays(ids)
+            return float(0.5 * np.sum(m * np.sum(v ** 2, axis=1)) + 0.5 * np.sum(0.4 * m * np.array([r1, r2]) ** 2
+                                                                                   * np.sum(w ** 2, axis=1)))
+        before = kinetic()
+        touched = False
+        for _ in range(2000):  # 10 steps each, until the pair has met and separated
+            O.run(10, True)
+            apart = float(np.linalg.norm(np.subtract(O.bodies[ids[1]].state.pos, O.bodies[ids[0]].state.pos))) > r1 + r2
+            touched = touched or not apart
+            if touched and apart:
+                break
+        out[kind] = {"energy": {k: O.energy[k] for k in O.energy.keys() if k in recorders.TRACKED},
+                     "kinetic_lost": before - kinetic(), "kinetic_before": before}
+    result(pair=pair, engine=engine, **out)
+
+
 if __name__ == "__main__":
     case = sys.argv[1]
     {"restitution": lambda: restitution(sys.argv[2]), "sliding": sliding,
      "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
-     "shell": shell, "seam": seam, "kink": kink, "integrator": integrator}[case]()
+     "shell": shell, "seam": seam, "kink": kink, "integrator": integrator,
+     "collision": lambda: collision(sys.argv[2], sys.argv[3])}[case]()

@@ -19,10 +19,16 @@ import numpy as np
 CLASSES = ("ss", "sl", "ll", "sw", "lw")
 WALL_WORK = {"power_cyl_small": "work_cyl_small", "power_cyl_large": "work_cyl_large",
              "power_end_small": "work_end_small", "power_end_large": "work_end_large"}
+# the energies of the balance (work of the walls = dissipation + change of mechanical energy)
 CUMULATIVE = [f"diss_{kind}_{c}" for c in CLASSES for kind in ("normal", "tangential")] + list(WALL_WORK.values())
+# the end walls' part of the wall classes' dissipation (already inside diss_sw, diss_lw)
+END_WALL_PARTS = [f"diss_{kind}_{c}_end" for c in ("sw", "lw") for kind in ("normal", "tangential")]
+TRACKED = CUMULATIVE + END_WALL_PARTS
+WALL_SPLIT = ["diss_sw_cyl", "diss_sw_end", "diss_lw_cyl", "diss_lw_end"]
+# new columns go at the end: an older file keeps its columns in place and gains these (see Timeseries)
 COLUMNS = (["t", "rev"] + [f"diss_{c}" for c in CLASSES] + list(WALL_WORK) + ["e_kin", "e_pot", "e_elastic"]
            + [f"diss_{kind}_{c}" for c in CLASSES for kind in ("normal", "tangential")]
-           + ["diss_total", "power_total"])
+           + ["diss_total", "power_total"] + WALL_SPLIT)
 
 
 def atomic_write(path, write):
@@ -78,7 +84,7 @@ def cumulative_energies():
     from yade import O
 
     keys = set(O.energy.keys())
-    return {name: (O.energy[name] if name in keys else 0.0) for name in CUMULATIVE}
+    return {name: (O.energy[name] if name in keys else 0.0) for name in TRACKED}
 
 
 CONTACT_CLASSES = ("ss", "sl", "ll", "small_cylinder", "large_cylinder", "small_end", "large_end")
@@ -102,7 +108,7 @@ def zero_cumulative_energies():
     """Set the law's cumulative energies in O.energy to 0 (the onset of rotation)."""
     from yade import O
 
-    for name in CUMULATIVE:
+    for name in TRACKED:
         O.energy[name] = 0.0
 
 
@@ -127,6 +133,16 @@ class Timeseries:
         if not os.path.exists(path):
             with open(path, "w") as f:
                 f.write(",".join(COLUMNS) + "\n")
+            return
+        with open(path) as f:
+            lines = f.readlines()
+        header = lines[0].rstrip("\n").split(",")
+        if header != COLUMNS[:len(header)]:
+            raise RuntimeError(f"{path}: its columns {header} are not a start of {COLUMNS}")
+        if len(header) < len(COLUMNS):  # written before newer columns existed: they are empty in its rows
+            pad = "," * (len(COLUMNS) - len(header))
+            atomic_write(path, lambda tmp: open(tmp, "w").writelines(
+                [",".join(COLUMNS) + "\n"] + [ln.rstrip("\n") + pad + "\n" for ln in lines[1:]]))
 
     def truncate(self, n_rows):
         with open(self.path) as f:
@@ -145,7 +161,7 @@ class Timeseries:
 
 def make_row(t, omega, dt_row, cum_now, cum_before, mech):
     """One timeseries row from cumulative energies at the ends of an interval of length dt_row."""
-    d = {k: (cum_now[k] - cum_before[k]) / dt_row for k in CUMULATIVE}
+    d = {k: (cum_now[k] - cum_before[k]) / dt_row for k in TRACKED}  # NaN where cum_before is (not measured)
     row = {"t": t, "rev": omega * t / (2 * math.pi)}
     for c in CLASSES:
         row[f"diss_normal_{c}"] = d[f"diss_normal_{c}"]
@@ -153,6 +169,9 @@ def make_row(t, omega, dt_row, cum_now, cum_before, mech):
         row[f"diss_{c}"] = d[f"diss_normal_{c}"] + d[f"diss_tangential_{c}"]
     for col, name in WALL_WORK.items():
         row[col] = d[name]
+    for c in ("sw", "lw"):
+        row[f"diss_{c}_end"] = d[f"diss_normal_{c}_end"] + d[f"diss_tangential_{c}_end"]
+        row[f"diss_{c}_cyl"] = row[f"diss_{c}"] - row[f"diss_{c}_end"]
     row["diss_total"] = sum(row[f"diss_{c}"] for c in CLASSES)
     row["power_total"] = sum(row[col] for col in WALL_WORK)
     row["e_kin"], row["e_pot"], row["e_elastic"] = mech

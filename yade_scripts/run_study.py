@@ -159,8 +159,8 @@ class Run:
         # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
         self.steps, self.rows, self.snaps = 0, 0, 0
         rec.zero_cumulative_energies()
-        self.cum_base = {k: 0.0 for k in rec.CUMULATIVE}
-        self.cum_prev = {k: 0.0 for k in rec.CUMULATIVE}
+        self.cum_base = {k: 0.0 for k in rec.TRACKED}
+        self.cum_prev = {k: 0.0 for k in rec.TRACKED}
         arrays = rec.sphere_arrays(self.ids)
         self.mech_start = rec.mechanical_energies(arrays, radius, p["gravity"])
         scene.start_rotation(p, rotation)
@@ -213,12 +213,19 @@ class Run:
         rotation = scene.build(p, steps_turned=self.steps)
         self.radius, self.species = ck["radius"], ck["species"].astype(np.int8)
         self.ids = scene.add_spheres(ck["pos"], self.radius, self.species, ck["vel"], ck["ang_vel"])
-        self.cum_base = {k: 0.0 for k in rec.CUMULATIVE}
+        self.cum_base = {k: 0.0 for k in rec.TRACKED}
         for name, value in zip(ck["energy_names"], ck["energy_values"]):
             O.energy[str(name)] = float(value)
         self.cum_prev = rec.cumulative_energies()
         if "row_start_energy_values" in ck:  # a checkpoint inside a row
             self.cum_prev = {str(k): float(v) for k, v in zip(ck["energy_names"], ck["row_start_energy_values"])}
+        # names the checkpoint's code did not book yet: counted from here, so the row in progress
+        # has no value for them (NaN) and the rows after it have full ones
+        booked = {str(k) for k in ck["energy_names"]}
+        for k in rec.TRACKED:
+            if k not in booked:
+                O.energy[k] = 0.0
+                self.cum_prev[k] = float("nan")
         self.mech_start = tuple(ck["mech_start"])
         scene.start_rotation(p, rotation, steps_turned=self.steps)
         rec.Timeseries(os.path.join(self.dir, "timeseries.csv")).truncate(self.rows)
@@ -276,7 +283,7 @@ class Run:
 
     def cumulative(self):
         raw = rec.cumulative_energies()
-        return {k: raw[k] - self.cum_base[k] for k in rec.CUMULATIVE}
+        return {k: raw[k] - self.cum_base[k] for k in rec.TRACKED}
 
     def save_state(self, path, arrays):
         pos, vel, ang_vel, _ = arrays

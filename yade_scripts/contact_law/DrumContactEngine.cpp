@@ -359,6 +359,10 @@ void DrumContactEngine::action()
 			E[schaefer::idElastic] += 0.5 * kn * overlap * overlap;
 			E[schaefer::workIndex(wallKind, sp)] += c.F.dot(u1);
 			E[kCounts + 3 + 2 * (wallKind - 1) + sp] += 1;
+			if (wallKind == 2) {
+				E[schaefer::endDissIndex(sp)] += etaN * c.u_n * c.u_n;
+				E[schaefer::endDissIndex(sp) + 1] += c.f_t * c.slip;
+			}
 		};
 		// 4. the shell: closest point of each rectangular strip
 #pragma omp for schedule(static)

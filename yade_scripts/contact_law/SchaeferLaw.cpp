@@ -54,7 +54,8 @@ const std::array<std::string, schaefer::nEnergies>& schaefer::energyNames()
 	static const std::array<std::string, nEnergies> names
 	        = { "diss_normal_ss", "diss_tangential_ss", "diss_normal_sl", "diss_tangential_sl", "diss_normal_ll",
 		    "diss_tangential_ll", "diss_normal_sw", "diss_tangential_sw", "diss_normal_lw", "diss_tangential_lw",
-		    "work_cyl_small", "work_cyl_large", "work_end_small", "work_end_large", "elastic" };
+		    "work_cyl_small", "work_cyl_large", "work_end_small", "work_end_large", "elastic",
+		    "diss_normal_sw_end", "diss_tangential_sw_end", "diss_normal_lw_end", "diss_tangential_lw_end" };
 	return names;
 }
 
@@ -135,6 +136,10 @@ bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>
 			const Vector3r F_sphere = phys.wallSide == 1 ? F : Vector3r(-F);
 			const Vector3r u_wall   = phys.wallSide == 1 ? u1 : u2;
 			scene->energy->energies.add(ids[schaefer::workIndex(phys.wallKind, cls - 3)], F_sphere.dot(u_wall) * dt);
+			if (phys.wallKind == 2) {
+				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3)], phys.etaN * c.u_n * c.u_n * dt);
+				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3) + 1], c.f_t * c.slip * dt);
+			}
 		}
 	}
 	return true;

@@ -50,6 +50,9 @@
 //   work of a wall          F_sphere . u_wall dt -> "work_<cyl|end>_<small|large>"
 //   elastic energy          k_n Delta^2 / 2      -> "elastic" (reset every step)
 // with <cls> in ss, sl, ll (sphere pairs), sw, lw (small/large sphere against a wall).
+// The end walls' part of the sw and lw dissipation is booked once more under
+// "diss_<normal|tangential>_<sw|lw>_end" (the cylinder's part is the class total minus it;
+// these four names are not part of the balance below, which would count them twice).
 // In continuous time these close the balance exactly:
 //   sum(work) = sum(diss) + d(E_kin + E_pot + elastic).
 // Species and wall kinds are read once per contact from Body.groupMask (see
@@ -104,10 +107,13 @@ namespace schaefer {
 		return r;
 	}
 	// Energy names booked into O.energy, in this order (see the header comment above).
-	enum { nClasses = 5, nWork = 4, idWork = 2 * nClasses, idElastic = idWork + nWork, nEnergies = idElastic + 1 };
+	enum { nClasses = 5, nWork = 4, idWork = 2 * nClasses, idElastic = idWork + nWork, idEndDiss = idElastic + 1,
+	       nEnergies = idEndDiss + 4 };
 	const std::array<std::string, nEnergies>& energyNames();
 	// index of the work of a wall on a sphere: wallKind 1 cylinder / 2 end wall, species 0 small / 1 large
 	inline int workIndex(int wallKind, int species) { return idWork + 2 * (wallKind - 1) + species; }
+	// index of the end-wall part of a wall class's normal dissipation (+1: tangential), species 0 / 1
+	inline int endDissIndex(int species) { return idEndDiss + 2 * species; }
 	// Ids of those names in a tracker; looked up again whenever the tracker or its size changed
 	// (O.energy.clear(), another scene loaded). Call from serial code only.
 	struct EnergyIds {
