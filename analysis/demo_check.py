@@ -21,6 +21,8 @@ def first_difference(new_csv, ref_csv):
     """(row index, column) of the first difference of two timeseries files, or None."""
     a, b = open(new_csv).read().splitlines(), open(ref_csv).read().splitlines()
     header = a[0].split(",")
+    if a[:1] != b[:1]:
+        return -1, f"columns {header} vs {b[0].split(',') if b else []}"
     for k, (x, y) in enumerate(zip(a, b)):
         if x != y:
             cols = [h for h, u, v in zip(header, x.split(","), y.split(",")) if u != v]
