@@ -6,6 +6,7 @@ fig4_front_views        front views of consecutive snapshots (a fast oscillation
 fig5_dissipation        dissipation by collision class and total
 fig5_wall_dissipation   particle-wall dissipation split into cylinder and end walls, by species
 fig6_power              power delivered by the cylinder and the end walls, by species, and total
+fig6_wall_contacts      fraction of each species touching the cylinder, and the cylinder's power per species
 fig_repose_profile      angle of repose along the axis
 """
 import matplotlib
@@ -147,6 +148,25 @@ def fig6_power(ts, smooth_rev=0.25):
     bottom.set_xlabel("revolutions after onset of rotation")
     bottom.legend()
     top.set_title(f"Power delivered by the walls (running mean over {smooth_rev:g} rev)")
+    fig.tight_layout()
+    return fig
+
+
+def fig6_wall_contacts(walls, ts, smooth_rev=0.25):
+    """Top: the fraction of each species touching the cylinder (per snapshot); bottom: the
+    cylinder's power per species, for the paper's mechanism (fewer large particles at the
+    cylinder, less power into them)."""
+    power = energy.smoothed(energy.power_table(ts), smooth_rev)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for k, sp in enumerate(("small", "large")):
+        top.plot(walls["rev"], walls[f"fraction_on_cylinder_{sp}"], color=f"C{k}", label=sp)
+        bottom.plot(power["rev"], power[f"power_cyl_{sp}"], color=f"C{k}", label=sp)
+    top.set_ylabel("fraction touching the cylinder")
+    top.legend()
+    bottom.set_ylabel("cylinder power [W]")
+    bottom.set_xlabel("revolutions after onset of rotation")
+    bottom.legend()
+    top.set_title("Particles at the cylinder and the power they receive")
     fig.tight_layout()
     return fig
 

@@ -8,6 +8,8 @@ For each run folder it writes, beside the simulation's outputs:
 - analysis.json          energy balance, dissipation drop, angle of repose, fast oscillations
 - dissipation_smoothed.csv, power_smoothed.csv   quarter-revolution running means [W]
 - repose_profile.csv     angle of repose per slice along the axis
+- wall_contacts.csv      per snapshot: contacts per class, spheres touching the cylinder and the end
+                         walls per species, coordination (runs with the fused engine)
 - figures/*.png          fig1 order parameters, fig2 bed views, fig5 dissipation, fig6 power,
                          angle-of-repose profile
 Works on a run that is still going (partial data) and on finished runs.
@@ -23,7 +25,7 @@ import sys
 import numpy as np
 import pandas as pd
 
-from analysis import energy, figures, oscillations, repose, runs
+from analysis import contacts, energy, figures, oscillations, repose, runs
 from analysis.order_parameters import geometry_of, last_revolution_summary, order_parameters
 
 FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
@@ -170,6 +172,14 @@ def analyse_run(run_dir, force=False):
         if walls is not None:
             made["fig5_wall_dissipation.png"] = walls
         made["fig6_power.png"] = figures.fig6_power(ts)
+    walls = contacts.contact_table(runs.load_snapshot(p) for p in snaps)
+    if len(walls) and walls["contacts_ss"].notna().any():
+        walls.to_csv(os.path.join(run_dir, "wall_contacts.csv"), index=False)
+        if len(ts):
+            made["fig6_wall_contacts.png"] = figures.fig6_wall_contacts(walls, ts)
+        summary["wall_contacts"] = {c: dict(zip(("first_2_rev", "last_2_rev"), contacts.window_means(walls, c)))
+                                    for c in ("fraction_on_cylinder_small", "fraction_on_cylinder_large",
+                                              "coordination_small", "coordination_large")}
     if profile is not None:
         profile.to_csv(os.path.join(run_dir, "repose_profile.csv"), index=False)
         made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"])

@@ -94,6 +94,102 @@ def fig_repose_side_by_side(profiles):
     return fig
 
 
+def fig_energy_seed_means(tss, columns, title, ylabel):
+    """A fig. 5 / fig. 6 panel over seeds: for each column its quarter-revolution mean per run
+    (thin) and the mean over runs with +- one standard deviation (thick, shaded)."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for k, (column, label) in enumerate(columns.items()):
+        color = f"C{k}"
+        smooth = [pd.DataFrame({"rev": t["rev"], column: energy.running_mean(t, [column], 0.25)[column]})
+                  for t in tss if column in t]
+        for sm in smooth:
+            ax.plot(sm["rev"], sm[column], color=color, lw=0.5, alpha=0.5)
+        band = seed_band(smooth, column)
+        if len(band):
+            ax.plot(band["rev"], band["mean"], color=color, lw=2, label=f"{label} (mean of {int(band['runs'].iloc[0])})")
+            ax.fill_between(band["rev"], band["mean"] - band["std"], band["mean"] + band["std"], color=color, alpha=0.2)
+    ax.set_xlabel("revolutions after onset of rotation")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def window_change(table, column, window_rev=2.0, block_rev=0.25):
+    """(first, last, uncertainty of last - first): means of `column` over the first and the last
+    window_rev revolutions; the uncertainty from the spread of block_rev-revolution block means
+    (standard error of each window, combined)."""
+    rev = table["rev"].to_numpy()
+    if len(rev) < 2 or rev[-1] < 2 * window_rev:
+        return float("nan"), float("nan"), float("nan")
+    out = []
+    for sel in (rev <= window_rev, rev > rev[-1] - window_rev):
+        t = table.loc[sel]
+        blocks = t.groupby(np.floor(t["rev"] / block_rev))[column].mean()
+        out.append((float(t[column].mean()), float(blocks.std(ddof=1) / np.sqrt(len(blocks)))))
+    (first, u1), (last, u2) = out
+    return first, last, float(np.hypot(u1, u2))
+
+
+def power_claim(ts, walls=None):
+    """Numbers and verdict for 'power mostly delivered at the cylinder, the end walls about constant,
+    the drop carried by the large particles at the cylinder'."""
+    power = energy.power_table(ts)
+    share = float(power["power_cylinder"].mean() / power["power_total"].mean())
+    changes = {c: window_change(power, c) for c in ("power_cyl_small", "power_cyl_large", "power_end_walls",
+                                                    "power_total")}
+    if not np.isfinite(changes["power_total"][0]):
+        return {"shows": "runs too short (2 + 2 revolutions needed)", "verdict": "not yet (longer runs)"}
+    rel = {c: (last - first) / first for c, (first, last, _) in changes.items()}
+    unc = {c: u / changes[c][0] for c, u in ((c, v[2]) for c, v in changes.items())}
+    parts = [share > 0.5,
+             abs(rel["power_end_walls"]) <= max(0.10, 2 * unc["power_end_walls"]),
+             rel["power_total"] < -2 * unc["power_total"]
+             and (changes["power_cyl_large"][1] - changes["power_cyl_large"][0])
+             < (changes["power_cyl_small"][1] - changes["power_cyl_small"][0])]
+    shows = (f"cylinder share of the power {100 * share:.0f} %; first 2 rev -> last 2 rev: total "
+             f"{100 * rel['power_total']:+.1f} +- {100 * unc['power_total']:.1f} %, end walls "
+             f"{100 * rel['power_end_walls']:+.1f} +- {100 * unc['power_end_walls']:.1f} %, cylinder to small "
+             f"{100 * rel['power_cyl_small']:+.1f} %, to large {100 * rel['power_cyl_large']:+.1f} %")
+    if walls is not None and len(walls) and walls["fraction_on_cylinder_large"].notna().any():
+        w = walls.dropna(subset=["fraction_on_cylinder_large"])
+        first, last = (w.loc[w["rev"] <= w["rev"].iloc[0] + 2], w.loc[w["rev"] >= w["rev"].iloc[-1] - 2])
+        shows += (f"; fraction of large particles touching the cylinder {first['fraction_on_cylinder_large'].mean():.3f}"
+                  f" (rev {first['rev'].iloc[0]:.1f}-{first['rev'].iloc[-1]:.1f}) -> "
+                  f"{last['fraction_on_cylinder_large'].mean():.3f} (rev {last['rev'].iloc[0]:.1f}-"
+                  f"{last['rev'].iloc[-1]:.1f}), small {first['fraction_on_cylinder_small'].mean():.3f} -> "
+                  f"{last['fraction_on_cylinder_small'].mean():.3f}")
+    verdict_ = "reproduced" if all(parts) else ("partly" if parts[0] and (parts[1] or parts[2]) else "not")
+    if not parts[2]:
+        verdict_ += " (no drop of the total power yet)"
+    return {"shows": shows, "verdict": verdict_, "share": share, "relative": rel, "uncertainty": unc}
+
+
+def seeds_claim(runs_of_study, window_rev=2.0):
+    """Numbers and verdict for 'seeds reach the same final state': phi_a over the same window
+    [R - window_rev, R] of every seed, R the revolutions the shortest seed has done. Reproduced
+    when the spread over seeds is within two of the seeds' own (within-window) uncertainties."""
+    tables = [(d, pd.read_csv(os.path.join(d, "order_parameters.csv"))) for d in runs_of_study
+              if os.path.exists(os.path.join(d, "order_parameters.csv"))]
+    tables = [(d, t) for d, t in tables if len(t) and t["phi_a"].notna().any()]
+    if len(tables) < 2:
+        return {"shows": f"{len(tables)} seed(s) with order parameters", "verdict": "not yet (two or more seeds)"}
+    end = min(float(t["rev"].max()) for _, t in tables)
+    means, uncs = [], []
+    for _, t in tables:
+        w = t[(t["rev"] >= end - window_rev) & (t["rev"] <= end)]["phi_a"]
+        means.append(float(w.mean()))
+        uncs.append(float(w.std(ddof=1) / np.sqrt(max(1, len(w) / 4))))  # ~4 snapshots per correlation time
+    spread, own = float(np.std(means, ddof=1)), float(np.mean(uncs))
+    shows = (f"{len(tables)} seeds at rev {end - window_rev:.1f}-{end:.1f}: phi_a = "
+             + ", ".join(f"{m:.3f}" for m in means) + f" (spread {spread:.3f}, each +- {own:.3f})")
+    if end < 20:
+        return {"shows": shows, "verdict": "not yet (the seeds have not reached a final state: "
+                                           f"{end:.1f} rev in common)"}
+    return {"shows": shows, "verdict": "reproduced" if spread <= 2 * max(own, 1e-3) else "not"}
+
+
 def collect(results):
     out = {}
     for name in STUDIES:
@@ -169,6 +265,24 @@ def claims(data, results):
                            f"{osc.get('correlation_a_r', float('nan')):+.2f}") if pa.get("period_rev") else
                           f"no period: {pa.get('reason', 'no run')}",
                  "verdict": ("partly" if pa.get("significant") else "not yet (more revolutions and seeds)")})
+    # power delivered mostly at the cylinder, the end walls constant, the drop in the large particles
+    # (the contact fractions exist for segments run since they were recorded: scaled_d150 has them all)
+    for name in ("scaled_d100", "scaled_d150"):
+        run = first(name)
+        if run and len(runs.load_timeseries(run[0])):
+            wall_path = os.path.join(run[0], "wall_contacts.csv")
+            res = power_claim(runs.load_timeseries(run[0]), pd.read_csv(wall_path) if os.path.exists(wall_path) else None)
+            shows, v = f"{name} seed0: {res['shows']}", res["verdict"]
+        else:
+            shows, v = "no run", f"not yet ({name})"
+        rows.append({"claim": f"{name}: power mostly delivered at the cylinder, end walls about constant, the drop "
+                              "carried by the large particles at the cylinder (fewer of them touching it)",
+                     "shows": shows, "verdict": v})
+    # seeds reach the same final state
+    same = [d for name in ("scaled_d100", "seeds_d100") for d, _, _ in data.get(name, [])]
+    res = seeds_claim(same)
+    rows.append({"claim": "different seeds reach the same final state", "shows": f"D = 0.10 m: {res['shows']}",
+                 "verdict": res["verdict"]})
     return rows
 
 
@@ -201,6 +315,22 @@ def write(results, out):
         if ops:
             path = os.path.join(fig_dir, f"fig1_{name}.png")
             fig1_seed_band(ops, f"{name}: order parameters, {len(ops)} run(s)").savefig(path, dpi=110)
+            plt.close("all")
+            figures.append(path)
+    for name in ("scaled_d100", "scaled_d150"):
+        tss = [runs.load_timeseries(d) for d, _, _ in data.get(name, [])]
+        tss = [t for t in tss if len(t)]
+        if not tss:
+            continue
+        for stem, table, columns, ylabel in (
+                ("fig5", energy.dissipation_table, dict(energy.DISSIPATION, diss_total="total"), "dissipation [W]"),
+                ("fig6", energy.power_table, dict(energy.POWER_CYLINDER, **{"power_end_small": "end walls, small",
+                                                  "power_end_large": "end walls, large", "power_total": "total"}),
+                 "power [W]")):
+            columns = {c: (f"cylinder, {v}" if c in energy.POWER_CYLINDER else v) for c, v in columns.items()}
+            path = os.path.join(fig_dir, f"{stem}_{name}.png")
+            fig_energy_seed_means([table(t) for t in tss], columns, f"{name}: {stem} over {len(tss)} run(s)",
+                                  ylabel).savefig(path, dpi=110)
             plt.close("all")
             figures.append(path)
     profiles = {}

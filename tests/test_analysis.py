@@ -275,3 +275,23 @@ def test_every_class_and_wall_has_its_own_curve():
     # a run from before the split has no wall figure
     assert figures.fig5_wall_dissipation(ts.drop(columns=["diss_sw_cyl", "diss_sw_end", "diss_lw_cyl",
                                                           "diss_lw_end"])) is None
+
+
+def test_wall_contact_table_by_hand():
+    from analysis import contacts
+
+    species = np.r_[np.zeros(80, int), np.ones(10, int)]
+    snaps = [{"rev": 0.0, "species": species}]  # an older snapshot: no contact statistics
+    for k in range(1, 9):
+        snaps.append({"rev": k / 2, "species": species, "contacts": np.array([10, 5, 1, 20, 4, 3, 1]),
+                      "spheres_on_cylinder": np.array([16, 2 if k < 5 else 1]), "spheres_on_end_walls": np.array([3, 1])})
+    t = contacts.contact_table(snaps)
+    assert t.loc[0, ["contacts_ss", "fraction_on_cylinder_large"]].isna().all()
+    row = t.loc[1]
+    assert row["fraction_on_cylinder_small"] == 16 / 80 and row["fraction_on_cylinder_large"] == 2 / 10
+    assert row["coordination_small"] == (2 * 10 + 5) / 80 and row["coordination_large"] == (5 + 2 * 1) / 10
+    assert (row["contacts_large_cylinder"], row["on_end_small"], row["on_end_large"]) == (4, 3, 1)
+    # rows with data: rev 0.5 ... 2.0 at 0.2, rev 2.5 ... 4.0 at 0.1; first 2 rev of them: 0.5 ... 2.5,
+    # last 2 rev: 2.0 ... 4.0
+    first, last = contacts.window_means(t, "fraction_on_cylinder_large")
+    assert first == pytest.approx((4 * 0.2 + 0.1) / 5) and last == pytest.approx((0.2 + 4 * 0.1) / 5)
