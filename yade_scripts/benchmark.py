@@ -27,6 +27,10 @@ import scene  # noqa: E402
 import study  # noqa: E402
 
 
+# DrumContactEngine.sectionTimes, in order
+SECTIONS = ("gather", "list_builds", "pairs", "shell", "end_walls", "forces_and_integration", "energies")
+
+
 def contacts(p):
     """Contacts at the end (the fused engine's counts; YADE's real interactions otherwise)."""
     from yade import O
@@ -87,6 +91,8 @@ def main(argv):
     scene.start_rotation(p, rotation)
     O.run(100, True)  # warm-up: collider and interactions in place
     O.timingEnabled = args.profile
+    fused = p["contact_engine"] == "fused"
+    sections0 = list(O.engines[1].sectionTimes) if fused else None
     t0 = time.perf_counter()
     O.run(args.steps, True)
     wall = time.perf_counter() - t0
@@ -101,6 +107,11 @@ def main(argv):
            "cpu_hours_per_revolution": round(wall / args.steps * steps_per_rev / 3600, 4),
            "threads": int(os.environ.get("OMP_NUM_THREADS", "1")), "yade_version": yade.config.version,
            "start": origin, "contact_engine": p["contact_engine"], "contacts": contacts(p)}
+    if fused:  # where a step's time goes: the engine's sections, and the rest (YADE's loop, other engines)
+        per_step = [(b - a) / args.steps * 1e6 for a, b in zip(sections0, O.engines[1].sectionTimes)]
+        out["us_per_step"] = dict(zip(SECTIONS, (round(v, 2) for v in per_step)),
+                                  outside_engine=round(wall / args.steps * 1e6 - sum(per_step), 2),
+                                  total=round(wall / args.steps * 1e6, 2))
     print("BENCHMARK " + json.dumps(out), flush=True)
     return 0
 
