@@ -139,6 +139,7 @@ class Run:
         rotation = scene.build(self.p)
         self.radius, self.species = s["radius"], s["species"].astype(np.int8)
         self.ids = scene.add_spheres(s["pos"], self.radius, self.species, s["vel"], s["ang_vel"])
+        scene.restore_engine_state(self.p, s)
         print(f"{self.name}/seed{self.seed}: settling resumed at t = {int(s['settle_steps']) * self.p['dt']:.4f} s",
               flush=True)
         return self.finish_settling(rotation, settle_steps=int(s["settle_steps"]))
@@ -177,6 +178,8 @@ class Run:
         """Drop the placed bed with the drum at rest until no particle is faster than settle_speed
         (looked at every 0.01 s of simulated time). A stop request pauses it within about a second
         of wall time: settling.npz keeps the bed and the steps done, and None is returned."""
+        import scene
+
         p = self.p
         _, _, z_top = packing.placement_region(p)
         t_min = 2 * math.sqrt(2 * (z_top + p["D"] / 2) / p["gravity"]) if p["gravity"] > 0 else 0.0
@@ -194,7 +197,7 @@ class Run:
             if self.stopper.requested():
                 arrays = rec.sphere_arrays(self.ids)
                 rec.save_npz(self.settling_path, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
-                             species=self.species, settle_steps=steps_done)
+                             species=self.species, settle_steps=steps_done, **scene.engine_state(p))
                 self.meta.update(state="paused while settling", settle_time_s=steps_done * p["dt"], updated=now())
                 rec.write_json(self.meta_path, self.meta)
                 print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s",
@@ -213,6 +216,7 @@ class Run:
         rotation = scene.build(p, steps_turned=self.steps)
         self.radius, self.species = ck["radius"], ck["species"].astype(np.int8)
         self.ids = scene.add_spheres(ck["pos"], self.radius, self.species, ck["vel"], ck["ang_vel"])
+        scene.restore_engine_state(p, ck)
         self.cum_base = {k: 0.0 for k in rec.TRACKED}
         for name, value in zip(ck["energy_names"], ck["energy_values"]):
             O.energy[str(name)] = float(value)
@@ -286,13 +290,15 @@ class Run:
         return {k: raw[k] - self.cum_base[k] for k in rec.TRACKED}
 
     def save_state(self, path, arrays):
+        import scene
+
         pos, vel, ang_vel, _ = arrays
         cum = self.cumulative()
         rec.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
                      steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
                      drum_angle=self.p["omega"] * self.t(), energy_names=np.array(list(cum)),
                      energy_values=np.array(list(cum.values())), mech_start=np.array(self.mech_start),
-                     row_start_energy_values=np.array([self.cum_prev[k] for k in cum]))
+                     row_start_energy_values=np.array([self.cum_prev[k] for k in cum]), **scene.engine_state(self.p))
 
     def snapshot(self, arrays):
         pos, vel, ang_vel, _ = arrays

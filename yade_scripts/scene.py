@@ -11,6 +11,8 @@ Two engine chains compute the same law (study key ``contact_engine``):
 """
 import math
 
+import numpy as np
+
 from yade import O, utils, Vector3, Quaternion
 from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Facet_Aabb, InteractionLoop,
                   Ig2_Sphere_Sphere_ScGeom, Ig2_Facet_Sphere_ScGeom, Ig2_Wall_Sphere_ScGeom, Bo1_Wall_Aabb,
@@ -85,6 +87,27 @@ def start_rotation(p, rotation, steps_turned=0):
         s = O.bodies[i].state
         s.angVel = Vector3(0, p["omega"], 0)
         s.vel = (q * s.pos - s.pos) / p["dt"]
+
+
+def engine_state(p):
+    """The contact engine's own part of the run's state, for a checkpoint (arrays by name): the
+    fused engine's order of the spheres (body ids) and the steps since it last ordered them,
+    which decide how its sums are ordered. Empty for the interaction_loop chain."""
+    if p["contact_engine"] != "fused":
+        return {}
+    e = O.engines[1]
+    return {"engine_order": np.array(e.order, dtype=np.int32), "engine_steps_since_sort": np.int64(e.stepsSinceSort)}
+
+
+def restore_engine_state(p, saved):
+    """Give the contact engine back its state from a checkpoint (engine_state()); a checkpoint
+    without it (older code) leaves the engine to order the spheres at the next step."""
+    if p["contact_engine"] != "fused" or "engine_order" not in saved:
+        return
+    e = O.engines[1]
+    e.order = [int(i) for i in saved["engine_order"]]
+    e.stepsSinceSort = int(saved["engine_steps_since_sort"])
+    e.requestRebuild()
 
 
 def add_spheres(pos, radius, species, vel=None, ang_vel=None):

@@ -52,6 +52,7 @@ py::list DrumContactEngine::energyNamesPy() const
 void DrumContactEngine::scanBodies()
 {
 	ids.clear();
+	states.clear();
 	rad.clear();
 	mass.clear();
 	inertia.clear();
@@ -61,6 +62,7 @@ void DrumContactEngine::scanBodies()
 		const Sphere* s = dynamic_cast<const Sphere*>(b->shape.get());
 		if (!s) continue;
 		ids.push_back(b->id);
+		states.push_back(b->state);
 		rad.push_back(s->radius);
 		mass.push_back(b->state->mass);
 		inertia.push_back(b->state->inertia);
@@ -68,6 +70,22 @@ void DrumContactEngine::scanBodies()
 	}
 	bodiesSeen = scene->bodies->size();
 	nSpheres   = (int)ids.size();
+	// the internal order: `order` when it is a permutation of these spheres (a resumed run),
+	// else body order
+	if (order.size() == ids.size() && !ids.empty()) {
+		std::vector<int> where(scene->bodies->size(), -1);
+		for (size_t k = 0; k < ids.size(); k++)
+			where[ids[k]] = (int)k;
+		std::vector<int> perm;
+		perm.reserve(ids.size());
+		for (Body::id_t id : order) {
+			if (id < 0 || id >= (Body::id_t)where.size() || where[id] < 0) break;
+			perm.push_back(where[id]);
+			where[id] = -1; // each once
+		}
+		if (perm.size() == ids.size()) permute(perm);
+	}
+	order.assign(ids.begin(), ids.end());
 	rMax       = 0;
 	for (Real r : rad)
 		rMax = std::max(rMax, r);
@@ -96,8 +114,49 @@ void DrumContactEngine::scanBodies()
 	for (size_t i = 0; i < n; i++)
 		sph[i].r = rad[i];
 	refPos.assign(n, Vector3r::Zero());
-	pairPart.clear(); // recomputed for these spheres at the next step
+	listStale = true;
 	rescan = false;
+}
+
+void DrumContactEngine::permute(const std::vector<int>& perm)
+{
+	auto apply = [&](auto& v) {
+		auto old = v;
+		for (size_t k = 0; k < perm.size(); k++)
+			v[k] = old[perm[k]];
+	};
+	apply(ids);
+	apply(states);
+	apply(rad);
+	apply(mass);
+	apply(inertia);
+	apply(large);
+}
+
+void DrumContactEngine::sortAlongAxis()
+{
+	const int  n        = (int)ids.size();
+	const bool periodic = scene->isPeriodic;
+	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
+	std::vector<std::pair<Real, Body::id_t>> key(n);
+	for (int i = 0; i < n; i++) {
+		Real y = states[i]->pos[1];
+		if (periodic) y -= period * std::floor(y / period);
+		key[i] = { std::isfinite(y) ? y : std::numeric_limits<Real>::infinity(), ids[i] };
+	}
+	std::vector<int> perm(n);
+	for (int i = 0; i < n; i++)
+		perm[i] = i;
+	std::sort(perm.begin(), perm.end(), [&](int a, int b) { return key[a] < key[b]; }); // ties: by body id
+	permute(perm);
+	order.assign(ids.begin(), ids.end());
+	for (int i = 0; i < n; i++) {
+		sph[i]   = SphereState();
+		sph[i].r = rad[i];
+	}
+	refPos.assign(n, Vector3r::Zero());
+	sorts++;
+	listStale = true;
 }
 
 void DrumContactEngine::rebuild()
@@ -206,6 +265,7 @@ void DrumContactEngine::rebuild()
 	for (int i = 0; i < n; i++)
 		refPos[i] = sph[i].x;
 	rebuilds++;
+	listStale = false;
 }
 
 void DrumContactEngine::action()
@@ -224,19 +284,13 @@ void DrumContactEngine::action()
 	}
 	const bool periodic = scene->isPeriodic;
 	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
-	if ((int)pairPart.size() != nt + 1 || pairPart[nt] != n) {
-		// the spheres' share of the pair work by thread: contiguous index ranges of equal
-		// expected work (a large sphere owns ~2.5 times the contacts of a small one); a function
-		// of the thread count and the species only, so the sums stay deterministic
-		std::vector<Real> cum(n + 1, 0);
-		for (int i = 0; i < n; i++)
-			cum[i + 1] = cum[i] + (large[i] ? 2.5 : 1.0);
-		pairPart.assign(nt + 1, n);
-		pairPart[0] = 0;
-		for (int k = 1; k < nt; k++)
-			pairPart[k] = (int)(std::lower_bound(cum.begin(), cum.end(), cum[n] * k / nt) - cum.begin());
+	// 0. every sortEvery steps, spheres ordered along the axis: each thread's contiguous range
+	// is then a slab of the drum, whose partners are mostly its own (in its own cache)
+	if (sortEvery > 0 && (stepsSinceSort < 0 || stepsSinceSort >= sortEvery)) {
+		sortAlongAxis();
+		stepsSinceSort = 0;
 	}
-
+	stepsSinceSort++;
 	// 1. gather the spheres' state; largest displacement since the last build
 	double clock = now();
 	auto   lap   = [&](int section) {
@@ -248,7 +302,7 @@ void DrumContactEngine::action()
 	int  bad      = 0;
 #pragma omp parallel for schedule(static) reduction(max : maxDisp2) reduction(+ : bad)
 	for (int i = 0; i < n; i++) {
-		const State& s = *Body::byId(ids[i], scene)->state;
+		const State& s = *states[i];
 		sph[i].x         = s.pos;
 		sph[i].v         = s.vel;
 		sph[i].w      = s.angVel;
@@ -260,7 +314,7 @@ void DrumContactEngine::action()
 	}
 	lap(0);
 	// 2. rebuild when a sphere may have met a partner outside the list
-	if (rebuilds == 0 || !(maxDisp2 <= 0.25 * skin * skin) || bad != nonFinite) rebuild();
+	if (rebuilds == 0 || listStale || !(maxDisp2 <= 0.25 * skin * skin) || bad != nonFinite) rebuild();
 	nonFinite = bad;
 	lap(1);
 
@@ -297,7 +351,11 @@ void DrumContactEngine::action()
 		{
 			Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
 			int  cnt[3] = { 0, 0, 0 };
-			for (int i = pairPart[t]; i < pairPart[t + 1]; i++) {
+			// thread t owns the pairs of a contiguous range of spheres: with the spheres ordered
+			// along the axis, a slab of the drum (equal counts; a fixed function of the order
+			// and the thread count: deterministic)
+			const int iLo = (int)((long)n * t / nt), iHi = (int)((long)n * (t + 1) / nt);
+			for (int i = iLo; i < iHi; i++) {
 				const Vector3r x1 = sph[i].x;
 				const Vector3r v1 = sph[i].v;
 				const Vector3r w1 = sph[i].w;
@@ -438,7 +496,7 @@ void DrumContactEngine::action()
 				tq += ftBuf[k][i].t;
 			}
 			if (integrate) {
-				State& s = *Body::byId(ids[i], scene)->state;
+				State& s = *states[i];
 				s.vel += dt * (f / mass[i] + gravity);
 				s.pos += s.vel * dt;
 				s.angVel += dt * tq.cwiseQuotient(inertia[i]);

@@ -34,13 +34,16 @@
 //      NewtonIntegrator for them; energies go to O.energy under the names of SchaeferLaw.hpp
 //      (schaefer::energyNames).
 //
-// Determinism: contacts are summed in a fixed order (sphere index, then sorted neighbours,
-// then shell strips, then end walls), per thread over a fixed partition of the spheres
-// (index ranges weighted by species for the pairs, equal ranges otherwise),
-// and the thread buffers are added in thread order; pairs in the list but not in contact
-// add nothing. The forces therefore do not depend on when the list was last rebuilt, and a
-// run resumed from a checkpoint (positions, velocities, rotationSteps) repeats the
-// uninterrupted run bit for bit at the same thread count.
+// Order: every sortEvery steps the spheres are ordered along the axis (their y, ties by body
+// id), so that the contiguous range of spheres each thread takes is a slab of the drum whose
+// partners mostly lie in the same range (in that thread's cache) and near in memory.
+// Determinism: contacts are summed in a fixed order (sphere index in the engine's order, then
+// sorted neighbours, then shell strips, then end walls), per thread over a fixed partition of
+// the spheres (equal contiguous index ranges), and the thread buffers are added in thread
+// order; pairs in the list but not in contact add nothing. The forces therefore do not depend
+// on when the list was last rebuilt; the order changes only at the sorting steps, from the
+// state of that step. A run resumed from a checkpoint (positions, velocities, rotationSteps,
+// order, stepsSinceSort) repeats the uninterrupted run bit for bit at the same thread count.
 //
 // YADE's interaction container is not used for these contacts (O.interactions stays
 // empty); contactCounts / spheresOnWalls give the contact statistics instead.
@@ -75,6 +78,10 @@ public:
 		((Vector3r, gravity, Vector3r::Zero(), , "Gravitational acceleration for integrate [m/s^2]."))
 		((bool, bookEnergies, true, , "Book the law's energies into O.energy every step, also when O.trackEnergy is False (the fused chain turns it off: NewtonIntegrator's own energy terms are not needed and cost time). The elastic energy is set, not added."))
 		((Real, skin, 1e-3, , "Verlet skin [m]: the list holds pairs closer than r_i + r_j + skin and is rebuilt when a sphere has moved skin/2."))
+		((long, sortEvery, 50000, , "Order the spheres along the axis (y, ties by body id) every this many steps (0: keep the order): each thread's contiguous range of spheres is then a slab of the drum, and partners are near in memory."))
+		((long, stepsSinceSort, -1, , "Steps since the spheres were last ordered (-1: order them at the next step). Part of the run's state with `order`: a checkpoint saves both, a resume restores them."))
+		((std::vector<int>, order, , , "Body ids of the spheres in the engine's order (the order forces are summed in). Set it, then requestRebuild(), to resume a run: a permutation of the spheres is adopted at the next step, anything else is replaced by body order."))
+		((long, sorts, 0, Attr::readonly, "Orderings along the axis so far."))
 		((std::vector<int>, contactCounts, std::vector<int>(7, 0), Attr::readonly, "Contacts at the last step: ss, sl, ll, small-cylinder, large-cylinder, small-end wall, large-end wall."))
 		((std::vector<int>, spheresOnWalls, std::vector<int>(4, 0), Attr::readonly, "Spheres touching, at the last step: the cylinder (small, large), an end wall (small, large)."))
 		((int, nSpheres, 0, Attr::readonly, "Spheres handled."))
@@ -90,6 +97,9 @@ public:
 
 private:
 	void scanBodies();
+	void permute(const std::vector<int>& perm); // per-sphere arrays: new k <- old perm[k]
+	void sortAlongAxis();
+	bool listStale = true;
 	// distance from the axis to the middle of each strip (0 without a shell)
 	Real inradiusOfShell() const { return sides > 0 ? drumRadius * std::cos(M_PI / sides) : 0; }
 	void rebuild();
@@ -97,6 +107,9 @@ private:
 	bool                  rescan = true;
 	size_t                bodiesSeen = 0;
 	std::vector<Body::id_t> ids;
+	// the spheres' State objects as found by scanBodies (one indirection less per sphere and
+	// step than Body::byId; a scene that replaces a sphere's State must call requestRebuild)
+	std::vector<shared_ptr<State>> states;
 	std::vector<Real>     rad, mass;
 	std::vector<Vector3r> inertia;
 	std::vector<char>     large;
@@ -111,9 +124,10 @@ private:
 	struct ForceTorque {
 		Vector3r f = Vector3r::Zero(), t = Vector3r::Zero();
 	};
-	std::vector<SphereState> sph;
+	std::vector<SphereState> sph;     // the state gathered this step (thread 0's copy)
+	std::vector<std::vector<SphereState>> sphCopy; // the same, one copy per further thread
 	std::vector<Vector3r>    refPos;
-	std::vector<int>      nbrStart, nbr, nearShell, nearEnd, pairPart;
+	std::vector<int>      nbrStart, nbr, nearShell, nearEnd;
 	// per thread
 	int                                nThreads = 0;
 	std::vector<std::vector<ForceTorque>> ftBuf;
