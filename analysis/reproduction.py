@@ -59,19 +59,24 @@ def large_fraction_by_eighth(snapshot, L):
     return np.array([large[idx == k].mean() if (idx == k).any() else np.nan for k in range(8)])
 
 
+def draw_seed_band(ax, tables, column, color, label):
+    """On ax: each run's quarter-revolution mean of `column` thin, the mean over runs thick with
+    +- one standard deviation shaded."""
+    smooth = [pd.DataFrame({"rev": t["rev"], column: energy.running_mean(t, [column], 0.25)[column]})
+              for t in tables if len(t) and column in t]
+    for sm in smooth:
+        ax.plot(sm["rev"], sm[column], color=color, lw=0.5, alpha=0.5)
+    band = seed_band(smooth, column)
+    if len(band):
+        ax.plot(band["rev"], band["mean"], color=color, lw=2, label=f"{label} (mean of {int(band['runs'].iloc[0])})")
+        ax.fill_between(band["rev"], band["mean"] - band["std"], band["mean"] + band["std"], color=color, alpha=0.2)
+
+
 def fig1_seed_band(ops, title):
     """Fig. 1 over seeds: each run thin, the mean thick, +- one standard deviation shaded."""
     fig, ax = plt.subplots(figsize=(8, 4))
     for column, color, label in (("phi_o", "C0", r"$\phi_o$"), ("phi_r", "C1", r"$\phi_r$"), ("phi_a", "C2", r"$\phi_a$")):
-        smooth = [pd.DataFrame({"rev": op["rev"], column: energy.running_mean(op, [column], 0.25)[column]})
-                  for op in ops if len(op)]
-        for s in smooth:
-            if len(s):
-                ax.plot(s["rev"], s[column], color=color, lw=0.5, alpha=0.5)
-        band = seed_band(smooth, column)
-        if len(band):
-            ax.plot(band["rev"], band["mean"], color=color, lw=2, label=f"{label} (mean of {int(band['runs'].iloc[0])})")
-            ax.fill_between(band["rev"], band["mean"] - band["std"], band["mean"] + band["std"], color=color, alpha=0.2)
+        draw_seed_band(ax, ops, column, color, label)
     ax.set_xlabel("revolutions after onset of rotation")
     ax.set_ylabel("order parameter (quarter-rev mean)")
     ax.set_ylim(0, 1.05)
@@ -99,15 +104,7 @@ def fig_energy_seed_means(tss, columns, title, ylabel):
     (thin) and the mean over runs with +- one standard deviation (thick, shaded)."""
     fig, ax = plt.subplots(figsize=(8, 4))
     for k, (column, label) in enumerate(columns.items()):
-        color = f"C{k}"
-        smooth = [pd.DataFrame({"rev": t["rev"], column: energy.running_mean(t, [column], 0.25)[column]})
-                  for t in tss if column in t]
-        for sm in smooth:
-            ax.plot(sm["rev"], sm[column], color=color, lw=0.5, alpha=0.5)
-        band = seed_band(smooth, column)
-        if len(band):
-            ax.plot(band["rev"], band["mean"], color=color, lw=2, label=f"{label} (mean of {int(band['runs'].iloc[0])})")
-            ax.fill_between(band["rev"], band["mean"] - band["std"], band["mean"] + band["std"], color=color, alpha=0.2)
+        draw_seed_band(ax, tss, column, f"C{k}", label)
     ax.set_xlabel("revolutions after onset of rotation")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
