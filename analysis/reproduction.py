@@ -346,7 +346,8 @@ def write(results, out):
              "Written by `./run_all.sh report` (analysis/reproduction.py) from the committed runs; "
              "rerun it when runs have gone on. Scaled drums (D/d ≈ 25 at D = 0.10 m instead of 75) may "
              "change the time scale of segregation and its outcome; the paper runs 80–100 revolutions. "
-             "A paper-scale seed costs ~3.4 CPU-hours per revolution on one thread (BENCHMARKS.md).", "",
+             "A paper-scale seed costs ~2 CPU-hours per revolution on one thread, ~1.1 hours on two "
+             "(BENCHMARKS.md): ~160 CPU-hours for the paper's 80-revolution main run.", "",
              "| claim | what the runs show | verdict |", "|---|---|---|"]
     lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} |" for c in claims(data, results)]
     lines += ["", "## Runs", "", "| study | seed | state | revolutions | energy closure |", "|---|---|---|---|---|"]

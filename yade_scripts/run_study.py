@@ -24,7 +24,6 @@ import signal
 import subprocess
 import sys
 import time
-import zipfile
 
 HERE = os.path.dirname(os.path.abspath(sys.argv[0]))  # under "yade -x", __file__ is the launcher
 sys.path.insert(0, HERE)
@@ -36,6 +35,7 @@ import study  # noqa: E402
 import packing  # noqa: E402
 import runlock  # noqa: E402
 import recorders as rec  # noqa: E402
+from run_folder import RunFolder, RunFolderDamaged  # noqa: E402
 
 
 def now():
@@ -99,11 +99,7 @@ class Run:
         self.rows_per_snap = max(1, int(round(p["timeseries_per_rev"] / p["snapshots_per_rev"])))
         self.dt_row = self.iter_per_row * p["dt"]
         self.n_rows_target = int(math.ceil(target_rev * self.period / self.dt_row - 1e-9))
-        self.meta_path = os.path.join(run_dir, "meta.json")
-        self.ckpt_path = os.path.join(run_dir, "checkpoint.npz")
-        self.prev_ckpt_path = os.path.join(run_dir, "checkpoint.prev.npz")
-        self.settling_path = os.path.join(run_dir, "settling.npz")
-        self.snap_dir = os.path.join(run_dir, "snapshots")
+        self.folder = RunFolder(run_dir)
 
     # -- state ---------------------------------------------------------------------------------
     def fresh(self):
@@ -113,7 +109,7 @@ class Run:
         p = self.p
         pos, radius, species = packing.place(p, self.seed)
         n_small, n_large = int(np.sum(species == 0)), int(np.sum(species == 1))
-        os.makedirs(self.snap_dir, exist_ok=True)
+        os.makedirs(self.folder.snapshots, exist_ok=True)
         self.meta = {
             "study": self.name, "study_files": self.chain, "params": p, "seed": self.seed,
             "yade_version": yade.config.version, "git_commit": git_commit(),
@@ -125,7 +121,7 @@ class Run:
                                                "rows_per_snapshot": self.rows_per_snap},
             "produced_by": "yade_scripts/run_study.py", "sessions": [],
         }
-        rec.write_json(self.meta_path, self.meta)
+        self.folder.write_meta(self.meta)
         rotation = scene.build(p)
         self.ids = scene.add_spheres(pos, radius, species)
         self.radius, self.species = radius, species
@@ -135,7 +131,7 @@ class Run:
         """Continue a settling that was paused (settling.npz: the bed and the steps settled so far)."""
         import scene
 
-        s = np.load(self.settling_path)
+        s = np.load(self.folder.settling)
         rotation = scene.build(self.p)
         self.radius, self.species = s["radius"], s["species"].astype(np.int8)
         self.ids = scene.add_spheres(s["pos"], self.radius, self.species, s["vel"], s["ang_vel"])
@@ -165,11 +161,11 @@ class Run:
         arrays = rec.sphere_arrays(self.ids)
         self.mech_start = rec.mechanical_energies(arrays, radius, p["gravity"])
         scene.start_rotation(p, rotation)
-        self.save_state(os.path.join(self.dir, "settled.npz"), arrays)
+        self.save_state(self.folder.settled, arrays)
         self.snapshot(arrays)
         self.checkpoint(arrays)
-        if os.path.exists(self.settling_path):
-            os.remove(self.settling_path)
+        if os.path.exists(self.folder.settling):
+            os.remove(self.folder.settling)
         print(f"{self.name}/seed{self.seed}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
               flush=True)
         return True
@@ -196,17 +192,17 @@ class Run:
             steps_done += self.stopper.run(chunk - steps_done % chunk)
             if self.stopper.requested():
                 arrays = rec.sphere_arrays(self.ids)
-                rec.save_npz(self.settling_path, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
+                rec.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
                              species=self.species, settle_steps=steps_done, **scene.engine_state(p))
                 self.meta.update(state="paused while settling", settle_time_s=steps_done * p["dt"], updated=now())
-                rec.write_json(self.meta_path, self.meta)
+                self.folder.write_meta(self.meta)
                 print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s",
                       flush=True)
                 return None
         return steps_done * p["dt"], speed
 
     def resume(self, ck):
-        """Continue from a checkpoint (load_checkpoint())."""
+        """Continue from a checkpoint (RunFolder.load_checkpoint())."""
         import scene
         from yade import O
 
@@ -232,47 +228,9 @@ class Run:
                 self.cum_prev[k] = float("nan")
         self.mech_start = tuple(ck["mech_start"])
         scene.start_rotation(p, rotation, steps_turned=self.steps)
-        rec.Timeseries(os.path.join(self.dir, "timeseries.csv")).truncate(self.rows)
-        for f in os.listdir(self.snap_dir):
-            if f.startswith("snap_") and int(f[5:11]) >= self.snaps:
-                os.remove(os.path.join(self.snap_dir, f))
+        self.folder.cut_back_to(self.rows, self.snaps)
         print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {p['omega'] * t / 2 / math.pi:.3f})",
               flush=True)
-
-    CHECKPOINT_KEYS = ("pos", "vel", "ang_vel", "radius", "species", "steps", "rows", "snaps", "energy_names",
-                       "energy_values", "mech_start")
-
-    def load_checkpoint(self):
-        """The latest readable checkpoint: checkpoint.npz, or, when it is missing or damaged,
-        checkpoint.prev.npz (the one before; rows and snapshots after it are cut on resume).
-        Raises RunFolderDamaged when neither can be read."""
-        problems = []
-        for path in (self.ckpt_path, self.prev_ckpt_path):
-            if not os.path.exists(path):
-                problems.append(f"{os.path.basename(path)} missing")
-                continue
-            try:
-                with np.load(path) as f:
-                    ck = {k: f[k] for k in f.files}
-                missing = [k for k in self.CHECKPOINT_KEYS if k not in ck]
-                if missing:
-                    raise ValueError(f"no {', '.join(missing)}")
-                if not all(np.isfinite(ck[k]).all() for k in ("pos", "vel", "ang_vel")):
-                    raise ValueError("non-finite state")
-            except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
-                problems.append(f"{os.path.basename(path)} unreadable ({type(e).__name__}: {e})")
-                continue
-            if problems:
-                print(f"{self.name}/seed{self.seed}: WARNING: {'; '.join(problems)}: resuming from "
-                      f"{os.path.basename(path)} (row {int(ck['rows'])})", flush=True)
-            return ck
-        raise RunFolderDamaged(f"{self.dir}: no readable checkpoint ({'; '.join(problems)}); nothing was changed. "
-                               "Move the folder aside to start afresh.")
-
-    def has_trajectory_data(self):
-        """Rows or snapshots on disk (they belong to a trajectory that only its checkpoint continues)."""
-        snaps = os.listdir(self.snap_dir) if os.path.isdir(self.snap_dir) else []
-        return os.path.exists(os.path.join(self.dir, "timeseries.csv")) or any(f.startswith("snap_") for f in snaps)
 
     # -- outputs -------------------------------------------------------------------------------
     def t(self):
@@ -305,7 +263,7 @@ class Run:
         if self.p["boundary"] == "periodic":  # report positions in the drum's span y in [-L/2, L/2)
             pos = pos.copy()
             pos[:, 1] = (pos[:, 1] + self.p["L"] / 2) % self.p["L"] - self.p["L"] / 2
-        rec.save_npz(os.path.join(self.snap_dir, f"snap_{self.snaps:06d}.npz"), pos=pos.astype(np.float32),
+        rec.save_npz(self.folder.snapshot(self.snaps), pos=pos.astype(np.float32),
                      vel=vel.astype(np.float32), ang_vel=ang_vel.astype(np.float32),
                      radius=self.radius.astype(np.float32), species=self.species, t=self.t(), rev=self.rev(),
                      **rec.contact_statistics(self.p))
@@ -313,21 +271,20 @@ class Run:
 
     def checkpoint(self, arrays, state=None, mech=None):
         """Save the state, and in meta.json the progress and the energy balance since t = 0."""
-        if os.path.exists(self.ckpt_path):  # the previous one stays as a fallback
-            os.replace(self.ckpt_path, self.prev_ckpt_path)
-        self.save_state(self.ckpt_path, arrays)
+        self.folder.keep_previous_checkpoint()
+        self.save_state(self.folder.checkpoint, arrays)
         mech = mech or rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
         self.meta.update(revolutions_done=self.rev(), energy_closure=rec.energy_closure(self.cumulative(), mech,
                                                                                       self.mech_start),
                          rows_written=self.rows, snapshots_written=self.snaps, updated=now())
         if state:
             self.meta["state"] = state
-        rec.write_json(self.meta_path, self.meta)
+        self.folder.write_meta(self.meta)
 
     def rotate(self):
         from yade import O
 
-        series = rec.Timeseries(os.path.join(self.dir, "timeseries.csv"))
+        series = rec.Timeseries(self.folder.timeseries)
         self.meta["state"] = "rotating"
         session = {"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
                    "target_rev": self.target_rev(),
@@ -388,13 +345,9 @@ class Run:
         """Stop as failed: meta.json says when and why; the checkpoint and data stay as they were."""
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), failed=why)
         self.meta.update(state="failed", failure=why, updated=now())
-        rec.write_json(self.meta_path, self.meta)
+        self.folder.write_meta(self.meta)
         print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
         return 4
-
-
-class RunFolderDamaged(RuntimeError):
-    """A run folder that cannot be continued; the message says what is wrong and how to recover."""
 
 
 class Stopper:
@@ -491,13 +444,13 @@ def main(argv):
     run = Run(name, params, chain, seed, run_dir, target)
     run.stopper = Stopper(args.max_minutes)
     run.checkpoint_minutes = args.checkpoint_minutes
-    if os.path.exists(run.meta_path):
+    if os.path.exists(run.folder.meta):
         import json
         try:
-            meta = json.load(open(run.meta_path))
+            meta = json.load(open(run.folder.meta))
             meta["params"]
         except (ValueError, KeyError, TypeError) as e:
-            bad_input(f"{run.meta_path} is damaged ({type(e).__name__}: {e}); nothing was changed. Restore it, or "
+            bad_input(f"{run.folder.meta} is damaged ({type(e).__name__}: {e}); nothing was changed. Restore it, or "
                       "move the folder aside to start afresh.")
         changed = study.physics_changes(meta["params"], params)
         if changed:
@@ -505,10 +458,10 @@ def main(argv):
             bad_input(f"{run_dir} was produced by other parameters ({diff}); nothing was changed. "
                       "Use another study name or --results folder.")
         lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
-        meta = json.load(open(run.meta_path))  # as it is now that this process owns the folder
-        if os.path.exists(run.ckpt_path) or os.path.exists(run.prev_ckpt_path):
+        meta = json.load(open(run.folder.meta))  # as it is now that this process owns the folder
+        if run.folder.has_checkpoint():
             try:
-                ck = run.load_checkpoint()
+                ck = run.folder.load_checkpoint(f"{run.name}/seed{run.seed}")
             except RunFolderDamaged as e:
                 bad_input(str(e))
             if int(ck["rows"]) >= run.n_rows_target:
@@ -518,11 +471,11 @@ def main(argv):
             run.meta["params"] = params  # non-physics keys (engine, revolutions, ...) as now
             run.meta["finished"] = None
             run.resume(ck)
-        elif os.path.exists(run.settling_path):  # paused while settling
+        elif os.path.exists(run.folder.settling):  # paused while settling
             run.meta = meta
             if not run.resume_settling():
                 return 0
-        elif run.has_trajectory_data():
+        elif run.folder.has_trajectory_data():
             bad_input(f"{run_dir}: meta.json, rows or snapshots exist but checkpoint.npz is missing: this folder "
                       "holds a trajectory that cannot be continued; nothing was changed. Move it aside to start "
                       "afresh, or restore its checkpoint.npz.")
