@@ -73,6 +73,7 @@ def test_a_collision_books_only_its_own_class(pair, engine):
     import math
 
     res = case_result("collision", pair, engine)
+    assert res["engine"] == {"fused": "DrumContactEngine", "interaction_loop": "InsertionSortCollider"}[engine]
     for kind in ("head_on", "oblique"):
         e, lost = res[kind]["energy"], res[kind]["kinetic_lost"]
         assert 0.1 * res[kind]["kinetic_before"] < lost < res[kind]["kinetic_before"]  # e = 0.1: much is lost

@@ -343,7 +343,7 @@ def collision(pair, engine):
         gap = 1e-4
         pos = [(-(r1 + r2 + gap) / 2, 0.0, -offset / 2), ((r1 + r2 + gap) / 2, 0.0, offset / 2)]
         vel = [(0.25, 0, 0), (-0.25, 0, 0)]
-        ids = drum_scene(dict(p, contact_engine=engine), (pos, [r1, r2], [s1, s2], vel, [(0, 0, 0)] * 2))
+        ids = drum_scene(p, (pos, [r1, r2], [s1, s2], vel, [(0, 0, 0)] * 2), engine=engine)
         if engine != "fused":
             for name in recorders.TRACKED:
                 O.energy[name] = 0.0
@@ -362,7 +362,7 @@ def collision(pair, engine):
                 break
         out[kind] = {"energy": {k: O.energy[k] for k in O.energy.keys() if k in recorders.TRACKED},
                      "kinetic_lost": before - kinetic(), "kinetic_before": before}
-    result(pair=pair, engine=engine, **out)
+    result(pair=pair, engine=type(O.engines[1]).__name__, **out)
 
 
 if __name__ == "__main__":
