@@ -124,11 +124,13 @@ def _span(geo):
     return -geo.L / 2 + geo.end_layer, geo.L - 2 * geo.end_layer
 
 
-def disc_index(y, L, n_slabs, wall_layer=0.0):
+def disc_index(y, L, n_slabs, wall_layer=0.0, periodic=False):
     """Slab of each particle: n_slabs slabs tiling [-L/2 + wall_layer, L/2 - wall_layer], the
-    wall layers joining the first and the last slab (wall_layer = 0: the literal grid)."""
+    wall layers joining the first and the last slab (wall_layer = 0: the literal grid); periodic:
+    slabs tiling the period, wrapped."""
     lo, width = -L / 2 + wall_layer, (L - 2 * wall_layer) / n_slabs
-    return np.clip(np.floor((np.asarray(y, dtype=float) - lo) / width), 0, n_slabs - 1).astype(np.int64)
+    idx = np.floor((np.asarray(y, dtype=float) - lo) / width).astype(np.int64)
+    return idx % n_slabs if periodic else np.clip(idx, 0, n_slabs - 1)
 
 
 def _xz_index(q, a, shift, geo):
@@ -278,7 +280,7 @@ def order_parameters(pos, species, D, L, target=75, geometry=None, sizes=None, s
     q = accessible_positions(pos, geo)
     s_mix = mixed_entropy(species)
     counts = np.bincount(species)
-    fractions = counts[counts > 0] / len(species) if len(np.unique(species)) == 2 else counts / len(species)
+    fractions = counts[counts > 0] / len(species)  # of the species present (a baseline needs two)
     a_o, n_y, a_r, a_a = cell_sizes(pos, D, L, target, geo) if sizes is None else sizes
     n_y = int(n_y)
     lo, span = _span(geo)
@@ -289,8 +291,7 @@ def order_parameters(pos, species, D, L, target=75, geometry=None, sizes=None, s
         phi, base, filled, per = (np.mean(v) for v in zip(*res))
         out.update({f"phi_{kind}": float(phi), f"phi_{kind}_random": float(base), f"filled_{kind}": float(filled),
                     f"per_cell_{kind}": float(per)})
-    slabs = np.floor((q[:, 1] - lo) / out["a_a"]).astype(np.int64)
-    slabs = slabs % n_slabs if geo.periodic else np.clip(slabs, 0, n_slabs - 1)
+    slabs = disc_index(q[:, 1], L, n_slabs, geo.end_layer, geo.periodic)
     phi, base, filled, per = _phi_of(slabs, species, s_mix, fractions)
     out.update({"phi_a": phi, "phi_a_random": base, "filled_a": float(filled), "per_cell_a": per})
     # the literal grid: from the corner (-D/2, -L/2, -D/2), no wall layers, one origin

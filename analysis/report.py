@@ -71,9 +71,9 @@ def update_order_parameters(run_dir, params, rebuild=False):
     return table
 
 
-def repose_summary(run_dir, params, window_rev=2.0):
-    """Mean angle-of-repose profile over the snapshots of the last window_rev revolutions (after rev 0.5)."""
-    snaps = [runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)]
+def repose_summary(snaps, params, window_rev=2.0):
+    """Mean angle-of-repose profile over the loaded snapshots of the last window_rev revolutions
+    (after rev 0.5)."""
     if not snaps:
         return None, {}
     last = float(snaps[-1]["rev"])
@@ -127,7 +127,8 @@ def analyse_run(run_dir, force=False):
             return previous
     op = update_order_parameters(run_dir, params, rebuild=force or not same_code)
     ts = runs.load_timeseries(run_dir)
-    profile, repose_info = repose_summary(run_dir, params)
+    snaps = [runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)]  # read once, used below
+    profile, repose_info = repose_summary(snaps, params)
     bidisperse = meta.get("n_small", 1) > 0 and meta.get("n_large", 1) > 0
     summary = {
         "run": os.path.relpath(run_dir, runs.ROOT) if run_dir.startswith(runs.ROOT) else run_dir,
@@ -148,31 +149,30 @@ def analyse_run(run_dir, force=False):
     made = {}
     if bidisperse and len(op):
         made["fig1_order_parameters.png"] = figures.fig1_order_parameters(op)
-    snaps = runs.snapshot_paths(run_dir)
     if snaps:
-        made["fig2_bed_views.png"] = figures.fig_bed_views(runs.load_snapshot(snaps[-1]))
+        made["fig2_bed_views.png"] = figures.fig_bed_views(snaps[-1])
     if bidisperse and len(op) >= 3:
         # the paper's fig. 2: the bed at the deepest minimum of phi_o; fig. 4: front views half an
         # oscillation apart around the largest excursion of the detrended phi_a
         k_min = int(op["phi_o_smooth"].idxmin())
-        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(runs.load_snapshot(snaps[k_min]))
+        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(snaps[k_min])
         period = (summary["fast_oscillations"] or {}).get("period_rev_a")
         step = float(np.median(np.diff(op["rev"])))
         half = int(round(0.5 * period / step)) if period and np.isfinite(period) else 1
         k = int(np.argmax(np.abs(oscillations.detrend(op["phi_a"].to_numpy(), op["rev"].to_numpy()))))
         k = min(max(k, half), len(op) - 1 - half) if len(op) > 2 * half else len(op) // 2
         ks = sorted({max(0, k - half), k, min(len(op) - 1, k + half)})
-        made["fig4_front_views.png"] = figures.fig4_front_views([runs.load_snapshot(snaps[i]) for i in ks])
+        made["fig4_front_views.png"] = figures.fig4_front_views([snaps[i] for i in ks])
     if len(ts):
         for name, table in (("dissipation_smoothed.csv", energy.dissipation_table(ts)),
                             ("power_smoothed.csv", energy.power_table(ts))):
             energy.smoothed(table).to_csv(os.path.join(run_dir, name), index=False)
         made["fig5_dissipation.png"] = figures.fig5_dissipation(ts)
-        walls = figures.fig5_wall_dissipation(ts)
-        if walls is not None:
-            made["fig5_wall_dissipation.png"] = walls
+        by_wall = figures.fig5_wall_dissipation(ts)
+        if by_wall is not None:
+            made["fig5_wall_dissipation.png"] = by_wall
         made["fig6_power.png"] = figures.fig6_power(ts)
-    walls = contacts.contact_table(runs.load_snapshot(p) for p in snaps)
+    walls = contacts.contact_table(snaps)
     if len(walls) and walls["contacts_ss"].notna().any():
         walls.to_csv(os.path.join(run_dir, "wall_contacts.csv"), index=False)
         if len(ts):

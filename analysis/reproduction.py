@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis import compare, energy, report, runs  # noqa: E402
+from analysis import compare, contacts, energy, report, runs  # noqa: E402
 
 STUDIES = ("scaled_d100", "scaled_d150", "seeds_d100", "periodic", "mono_small", "mono_large", "paper")
 
@@ -139,7 +139,7 @@ def power_claim(ts, walls=None):
     if not np.isfinite(changes["power_total"][0]):
         return {"shows": "runs too short (2 + 2 revolutions needed)", "verdict": "not yet (longer runs)"}
     rel = {c: (last - first) / first for c, (first, last, _) in changes.items()}
-    unc = {c: u / changes[c][0] for c, u in ((c, v[2]) for c, v in changes.items())}
+    unc = {c: u / first for c, (first, _, u) in changes.items()}
     parts = [share > 0.5,
              abs(rel["power_end_walls"]) <= max(0.10, 2 * unc["power_end_walls"]),
              rel["power_total"] < -2 * unc["power_total"]
@@ -149,9 +149,8 @@ def power_claim(ts, walls=None):
              f"{100 * rel['power_total']:+.1f} +- {100 * unc['power_total']:.1f} %, end walls "
              f"{100 * rel['power_end_walls']:+.1f} +- {100 * unc['power_end_walls']:.1f} %, cylinder to small "
              f"{100 * rel['power_cyl_small']:+.1f} %, to large {100 * rel['power_cyl_large']:+.1f} %")
-    if walls is not None and len(walls) and walls["fraction_on_cylinder_large"].notna().any():
-        w = walls.dropna(subset=["fraction_on_cylinder_large"])
-        first, last = (w.loc[w["rev"] <= w["rev"].iloc[0] + 2], w.loc[w["rev"] >= w["rev"].iloc[-1] - 2])
+    first, last = contacts.window_rows(walls, "fraction_on_cylinder_large") if walls is not None else ([], [])
+    if len(first):
         shows += (f"; fraction of large particles touching the cylinder {first['fraction_on_cylinder_large'].mean():.3f}"
                   f" (rev {first['rev'].iloc[0]:.1f}-{first['rev'].iloc[-1]:.1f}) -> "
                   f"{last['fraction_on_cylinder_large'].mean():.3f} (rev {last['rev'].iloc[0]:.1f}-"

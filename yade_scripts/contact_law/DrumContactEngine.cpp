@@ -150,11 +150,8 @@ void DrumContactEngine::sortAlongAxis()
 	std::sort(perm.begin(), perm.end(), [&](int a, int b) { return key[a] < key[b]; }); // ties: by body id
 	permute(perm);
 	order.assign(ids.begin(), ids.end());
-	for (int i = 0; i < n; i++) {
-		sph[i]   = SphereState();
-		sph[i].r = rad[i];
-	}
-	refPos.assign(n, Vector3r::Zero());
+	for (int i = 0; i < n; i++)
+		sph[i].r = rad[i]; // the rest is gathered at this step; the list is rebuilt (listStale)
 	sorts++;
 	listStale = true;
 }

@@ -124,8 +124,7 @@ private:
 	struct ForceTorque {
 		Vector3r f = Vector3r::Zero(), t = Vector3r::Zero();
 	};
-	std::vector<SphereState> sph;     // the state gathered this step (thread 0's copy)
-	std::vector<std::vector<SphereState>> sphCopy; // the same, one copy per further thread
+	std::vector<SphereState> sph;
 	std::vector<Vector3r>    refPos;
 	std::vector<int>      nbrStart, nbr, nearShell, nearEnd;
 	// per thread
