@@ -40,6 +40,23 @@ def _periodogram(y, step):
     return power, np.fft.rfftfreq(pad, step)
 
 
+def ar1_surrogates(y, count, seed=0):
+    """`count` AR(1) series (red noise without any period) with the length, variance and lag-1
+    autocorrelation of y, from a generator seeded with `seed`."""
+    z = np.asarray(y, dtype=float) - np.mean(y)
+    n = len(z)
+    phi = float(np.clip(np.dot(z[:-1], z[1:]) / max(np.dot(z, z), 1e-300), -0.99, 0.99))
+    sigma = float(np.std(z)) * math.sqrt(1 - phi ** 2)
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        e = rng.normal(0.0, sigma, n)
+        s = np.empty(n)
+        s[0] = rng.normal(0.0, float(np.std(z)))
+        for i in range(1, n):
+            s[i] = phi * s[i - 1] + e[i]
+        yield s
+
+
 def period_estimate(values, rev, min_period_rev=0.5, max_period_rev=None, surrogates=200, seed=0):
     """Dominant period [revolutions] of a (detrended) series, with its significance.
 
@@ -67,19 +84,7 @@ def period_estimate(values, rev, min_period_rev=0.5, max_period_rev=None, surrog
     shift = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c != 0 else 0.0
     period = float(1 / (freq[k] + shift * (freq[1] - freq[0])))
     # significance against red noise: AR(1) surrogates with the series' variance and lag-1 autocorrelation
-    z = y - y.mean()
-    phi = float(np.clip(np.dot(z[:-1], z[1:]) / max(np.dot(z, z), 1e-300), -0.99, 0.99))
-    sigma = float(np.std(z)) * math.sqrt(1 - phi ** 2)
-    rng = np.random.default_rng(seed)
-    exceed = 0
-    for _ in range(surrogates):
-        e = rng.normal(0.0, sigma, n)
-        s = np.empty(n)
-        s[0] = rng.normal(0.0, float(np.std(z)))
-        for i in range(1, n):
-            s[i] = phi * s[i - 1] + e[i]
-        p_s, _ = _periodogram(s, step)
-        exceed += p_s[ok].max() >= power[k]
+    exceed = sum(_periodogram(s, step)[0][ok].max() >= power[k] for s in ar1_surrogates(y, surrogates, seed))
     p_value = (exceed + 1) / (surrogates + 1)
     return {"period_rev": period, "p_value": float(p_value), "significant": bool(p_value < 0.05), "reason": None}
 
@@ -91,15 +96,31 @@ def dominant_period(values, rev, min_period_rev=0.5, max_period_rev=None):
     return float("nan") if est["period_rev"] is None else est["period_rev"]
 
 
-def phase_difference(a, b, rev, period):
-    """Phase of b minus phase of a [deg, in (-180, 180]] at the given period."""
+def _component(y, rev, period):
+    """(c, s) of the least-squares fit c cos(w rev) + s sin(w rev) + const, w = 2 pi / period."""
     rev = np.asarray(rev, dtype=float)
     w = 2 * math.pi / period
     basis = np.stack([np.cos(w * rev), np.sin(w * rev), np.ones_like(rev)], axis=1)
-    phases = []
-    for y in (a, b):
-        c, s, _ = np.linalg.lstsq(basis, np.asarray(y, dtype=float), rcond=None)[0]
-        phases.append(math.atan2(-s, c))
+    c, s, _ = np.linalg.lstsq(basis, np.asarray(y, dtype=float), rcond=None)[0]
+    return float(c), float(s)
+
+
+def amplitude_at(y, rev, period):
+    """Amplitude of the series' component at the given period (of its least-squares sinusoid)."""
+    return math.hypot(*_component(y, rev, period))
+
+
+def detrend_gain(rev, period, window_rev=4.0):
+    """What detrend() leaves of a unit sinusoid of the given period on this revolution grid."""
+    if not np.isfinite(period):
+        return float("nan")
+    rev = np.asarray(rev, dtype=float)
+    return amplitude_at(detrend(np.sin(2 * math.pi * rev / period), rev, window_rev), rev, period)
+
+
+def phase_difference(a, b, rev, period):
+    """Phase of b minus phase of a [deg, in (-180, 180]] at the given period."""
+    phases = [math.atan2(-s, c) for c, s in (_component(y, rev, period) for y in (a, b))]
     d = (math.degrees(phases[1] - phases[0]) + 180) % 360 - 180
     return 180.0 if d == -180 else d
 
@@ -110,15 +131,21 @@ def fast_oscillations(op, window_rev=4.0, min_period_rev=0.5, max_period_rev=4.0
     if len(rev) < 16:
         return {"period_rev_a": None, "period_rev_r": None, "period_a": None, "period_r": None,
                 "correlation_a_r": float("nan"), "phase_a_r_deg": float("nan"), "amplitude_o": float("nan"),
-                "amplitude_a": float("nan"), "amplitude_r": float("nan")}
+                "amplitude_a": float("nan"), "amplitude_r": float("nan"),
+                "amplitude_at_period": {k: float("nan") for k in "ora"}}
     d = {k: detrend(op[f"phi_{k}"].to_numpy(), rev, window_rev) for k in "ora"}
     est_a = period_estimate(d["a"], rev, min_period_rev, max_period_rev)
     est_r = period_estimate(d["r"], rev, min_period_rev, max_period_rev)
     period_a = est_a["period_rev"] if est_a["period_rev"] is not None else float("nan")
+    gain = detrend_gain(rev, period_a, window_rev)
     return {
         "period_rev_a": est_a["period_rev"], "period_rev_r": est_r["period_rev"],
         "period_a": est_a, "period_r": est_r,
         "correlation_a_r": float(np.corrcoef(d["a"], d["r"])[0, 1]),
         "phase_a_r_deg": phase_difference(d["a"], d["r"], rev, period_a) if np.isfinite(period_a) else float("nan"),
         "amplitude_o": float(np.std(d["o"])), "amplitude_a": float(np.std(d["a"])), "amplitude_r": float(np.std(d["r"])),
+        # each series' component at phi_a's period (the paper's oscillation is absent in phi_o),
+        # divided by the detrending's gain at that period (a unit sinusoid detrended the same way)
+        "amplitude_at_period": {k: amplitude_at(d[k], rev, period_a) / gain if np.isfinite(period_a) else float("nan")
+                                for k in "ora"},
     }

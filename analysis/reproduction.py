@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis import compare, contacts, energy, report, runs  # noqa: E402
+from analysis import compare, contacts, energy, report, runs, stages  # noqa: E402
 
 STUDIES = ("scaled_d100", "scaled_d150", "seeds_d100", "periodic", "mono_small", "mono_large", "paper")
 
@@ -186,6 +186,80 @@ def seeds_claim(runs_of_study, window_rev=2.0):
     return {"shows": shows, "verdict": "reproduced" if spread <= 2 * max(own, 1e-3) else "not"}
 
 
+def dissipation_claims(ts):
+    """Two claims on the dissipation, first 2 rev -> last 2 rev: the total ~25 % lower (reproduced
+    when the drop exceeds 20 % by two uncertainties), and the drop carried by the small-large
+    class most (it falls significantly and by more than ss and ll, relative) with large-large about
+    constant (within 10 % or two uncertainties). Returns (total, classes), each {"shows", "verdict"}."""
+    table = energy.dissipation_table(ts)
+    changes = {c: window_change(table, c) for c in ("diss_total", "diss_ss", "diss_sl", "diss_ll")}
+    if not np.isfinite(changes["diss_total"][0]):
+        short = {"shows": "runs too short (2 + 2 revolutions needed)", "verdict": "not yet (longer runs)"}
+        return short, short
+    rel = {c: (last - first) / first for c, (first, last, _) in changes.items()}
+    unc = {c: u / first for c, (first, _, u) in changes.items()}
+    total = {"shows": f"total {1e3 * changes['diss_total'][0]:.1f} -> {1e3 * changes['diss_total'][1]:.1f} mW: "
+                      f"{100 * rel['diss_total']:+.1f} +- {100 * unc['diss_total']:.1f} %",
+             "verdict": verdict(-rel["diss_total"], unc["diss_total"], 0.20)}
+    parts = [rel["diss_sl"] < -2 * unc["diss_sl"], rel["diss_sl"] <= min(rel["diss_ss"], rel["diss_ll"]),
+             abs(rel["diss_ll"]) <= max(0.10, 2 * unc["diss_ll"])]
+    classes = {"shows": ", ".join(f"{c[5:]} {100 * rel[c]:+.1f} +- {100 * unc[c]:.1f} %"
+                                  for c in ("diss_ss", "diss_sl", "diss_ll")),
+               "verdict": "reproduced" if all(parts) else ("partly" if parts[0] and (parts[1] or parts[2]) else "not")}
+    return total, classes
+
+
+def stages_claim(op, paper_second_rev=38.0, within_rev=1.5):
+    """Numbers and verdict for 'phi_o and phi_a reach deep minima together (rev 11 and 38), rising
+    quickly to a quasi-plateau after each' (analysis/stages.py). Partly: a first minimum of both
+    within within_rev revolutions, each followed by a rise beyond two uncertainties; the second
+    needs runs past the paper's second minimum; reproduced: two such common minima."""
+    found = {c: stages.stage(op, c) for c in ("phi_o", "phi_a")}
+    if any(f is None for f in found.values()):
+        return {"shows": "runs too short", "verdict": "not yet (longer runs)"}
+    o, a = found["phi_o"], found["phi_a"]
+
+    def part(name, f):
+        text = (f"{name} lowest at rev {f['min_rev']:.1f} ({f['min_value']:.3f}), then {f['rise']:+.3f} +- "
+                f"{f['rise_uncertainty']:.3f} to the last 2 rev")
+        return text + (f", within reach of that level from rev {f['plateau_rev'][0]:.1f}" if f["plateau_rev"] else "")
+    shows = part("phi_o", o) + "; " + part("phi_a", a)
+    first = (abs(o["min_rev"] - a["min_rev"]) <= within_rev
+             and all(f["rise"] > 2 * f["rise_uncertainty"] for f in (o, a)))
+    end = float(op["rev"].max())
+    if end < paper_second_rev + 2:
+        if first:
+            return {"shows": shows, "verdict": f"partly (a first minimum together; the paper's second, at rev "
+                                              f"{paper_second_rev:.0f}, needs {paper_second_rev + 2:.0f}+ revolutions)"}
+        return {"shows": shows, "verdict": f"not yet (no common minimum with a rise after it in {end:.0f} rev; "
+                                           f"the paper's cycles take {paper_second_rev + 2:.0f}+)"}
+    common = [r for r in o["minima_rev"] if any(abs(r - q) <= within_rev for q in a["minima_rev"])]
+    shows += "; common minima at rev " + (", ".join(f"{r:.1f}" for r in common) or "none")
+    return {"shows": shows, "verdict": "reproduced" if len(common) >= 2 else ("partly" if first else "not")}
+
+
+def oscillation_claim(osc, paper_period_rev=1.5):
+    """Numbers and verdict for 'fast oscillations (~1.5 rev) of phi_a and phi_r in anti-phase,
+    hardly visible in phi_o': a significant phi_a period, phi_r within 45 degrees of anti-phase,
+    phi_o's component at that period below half of phi_a's. All three, at a period within a factor
+    1.5 of the paper's: reproduced; all three at another period (the scaled drum may change it),
+    or a significant period alone: partly."""
+    pa = (osc or {}).get("period_a") or {}
+    if not pa.get("period_rev"):
+        return {"shows": f"no period: {pa.get('reason', 'no run')}", "verdict": "not yet (more revolutions and seeds)"}
+    amp = osc.get("amplitude_at_period") or {}
+    phase = osc.get("phase_a_r_deg", float("nan"))
+    parts = [bool(pa.get("significant")), abs(phase) >= 135,
+             amp.get("o", float("nan")) < 0.5 * amp.get("a", float("nan"))]
+    shows = (f"phi_a period {pa['period_rev']:.2f} rev (paper ~{paper_period_rev} rev; p = {pa['p_value']:.3f}), "
+             f"a-r phase {phase:.0f} deg, correlation {osc.get('correlation_a_r', float('nan')):+.2f}; amplitude at "
+             f"that period: phi_a {amp.get('a', float('nan')):.4f}, phi_r {amp.get('r', float('nan')):.4f}, "
+             f"phi_o {amp.get('o', float('nan')):.4f}")
+    if all(parts) and not 1 / 1.5 <= pa["period_rev"] / paper_period_rev <= 1.5:
+        return {"shows": shows, "verdict": f"partly (all but the period: {pa['period_rev']:.1f} rev)"}
+    return {"shows": shows, "verdict": "reproduced" if all(parts) else ("partly" if parts[0] else "not")}
+
+
 def collect(results):
     out = {}
     for name in STUDIES:
@@ -201,6 +275,12 @@ def claims(data, results):
     def first(name):
         return data.get(name, [None])[0]
 
+    def shared(stem):  # a figure of results/reproduction/
+        return os.path.join(results, "reproduction", stem)
+
+    def own(run, stem):  # a figure of one run
+        return os.path.join(run[0], "figures", stem) if run else ""
+
     main = first("scaled_d100")
     # radial segregation first: phi_r minimum by ~2.5 rev
     value = unc = None
@@ -212,7 +292,8 @@ def claims(data, results):
             value, unc = float(early.loc[k, "rev"]), 0.25
     rows.append({"claim": "radial segregation first: phi_r has its minimum by ~2.5 revolutions",
                  "shows": f"scaled_d100 seed0: first-5-rev minimum of phi_r at rev {value:.2f} (+- 0.25)" if value is not None else "no run",
-                 "verdict": verdict(value, unc, 2.5, larger_is_reproduced=False, needed="scaled_d100")})
+                 "verdict": verdict(value, unc, 2.5, larger_is_reproduced=False, needed="scaled_d100"),
+                 "figure": shared("fig1_scaled_d100.png")})
     # axial segregation with large particles at the end walls
     value = unc = None
     if main:
@@ -225,7 +306,7 @@ def claims(data, results):
     rows.append({"claim": "axial segregation: large particles gather at the end walls",
                  "shows": f"scaled_d100 seed0, last 2 rev: large fraction in the end eighths minus the middle "
                           f"= {value:+.3f} +- {unc:.3f}" if value is not None else "no run",
-                 "verdict": verdict(value, unc, 0.0, needed="scaled_d100")})
+                 "verdict": verdict(value, unc, 0.0, needed="scaled_d100"), "figure": own(main, "fig2_bed_views.png")})
     # end-wall angle of repose above the middle, bidisperse and monodisperse; none when periodic
     for name, expect in (("scaled_d100", True), ("mono_small", True), ("mono_large", True), ("periodic", False)):
         run = first(name)
@@ -239,28 +320,47 @@ def claims(data, results):
             claim = "periodic: no end-wall increase of the angle of repose"
         rows.append({"claim": claim, "shows": f"end - middle = {value:+.2f} +- {unc:.2f} deg "
                      f"(rev {rep.get('from_rev', float('nan')):.1f}-{rep.get('to_rev', float('nan')):.1f})"
-                     if value is not None else "no run", "verdict": v})
+                     if value is not None else "no run", "verdict": v, "figure": shared("repose_profiles.png")})
     # periodic: no axial segregation
     run = first("periodic")
     value = run[2].get("phi_a_last") if run else None
     rows.append({"claim": "periodic boundaries: no axial segregation (phi_a stays near its mixed value)",
                  "shows": f"periodic seed0: phi_a over the last 2 rev = {value:.3f}" if value is not None else "no run",
-                 "verdict": verdict(value, 0.01, 0.95, needed="a periodic run")})
-    # dissipation ~25 % lower in the final state
-    value = main[2].get("diss_drop") if main else None
-    rows.append({"claim": "total dissipation ~25 % lower in the final state than in the mixed start",
-                 "shows": f"scaled_d100 seed0: last 2 rev vs first 2 rev: {100 * value:+.1f} %" if value is not None else "no run",
-                 "verdict": verdict(-value if value is not None else None, 0.02, 0.20,
-                                    needed="scaled_d100") + " (at 25 of the paper's 80-100 revolutions)"})
+                 "verdict": verdict(value, 0.01, 0.95, needed="a periodic run"),
+                 "figure": own(run, "fig1_order_parameters.png")})
+    # structural stages: minima of phi_o and phi_a together, plateaus
+    for name in ("scaled_d100", "scaled_d150"):
+        run = first(name)
+        path = os.path.join(run[0], "order_parameters.csv") if run else None
+        res = (stages_claim(pd.read_csv(path)) if path and os.path.exists(path)
+               else {"shows": "no run", "verdict": f"not yet ({name})"})
+        rows.append({"claim": f"{name}: phi_o and phi_a reach deep minima together (paper: rev 11 and 38), then a "
+                              "quick rise and a quasi-plateau", "shows": f"{name} seed0: {res['shows']}",
+                     "verdict": res["verdict"], "figure": shared(f"fig1_{name}.png")})
+    # dissipation ~25 % lower in the final state, the small-large class dropping most
+    for name in ("scaled_d100", "scaled_d150"):
+        run = first(name)
+        ts = runs.load_timeseries(run[0]) if run else None
+        if ts is not None and len(ts):
+            (total, classes), where = dissipation_claims(ts), f"{name} seed0, first 2 rev -> last 2 rev: "
+        else:
+            total = classes = {"shows": "no run", "verdict": f"not yet ({name})"}
+            where = ""
+        end = float(ts["rev"].max()) if ts is not None and len(ts) else 0.0
+        rows.append({"claim": f"{name}: total dissipation ~25 % lower in the final state than in the mixed start",
+                     "shows": where + total["shows"],
+                     "verdict": total["verdict"] + (f" (at {end:.0f} of the paper's 80-100 revolutions)" if end else ""),
+                     "figure": shared(f"fig5_{name}.png")})
+        rows.append({"claim": f"{name}: the drop carried by the small-large collisions most, small-small slightly, "
+                              "large-large about constant", "shows": where + classes["shows"],
+                     "verdict": classes["verdict"], "figure": shared(f"fig5_{name}.png")})
     # fast oscillations
-    osc = (main[1].get("fast_oscillations") or {}) if main else {}
-    pa = osc.get("period_a") or {}
-    rows.append({"claim": "fast oscillations of phi_a and phi_r in anti-phase (~1.5 rev)",
-                 "shows": (f"phi_a period {pa['period_rev']:.2f} rev (p = {pa['p_value']:.3f}), a-r phase "
-                           f"{osc.get('phase_a_r_deg', float('nan')):.0f} deg, correlation "
-                           f"{osc.get('correlation_a_r', float('nan')):+.2f}") if pa.get("period_rev") else
-                          f"no period: {pa.get('reason', 'no run')}",
-                 "verdict": ("partly" if pa.get("significant") else "not yet (more revolutions and seeds)")})
+    for name in ("scaled_d100", "scaled_d150"):
+        run = first(name)
+        res = oscillation_claim(run[1].get("fast_oscillations") if run else None)
+        rows.append({"claim": f"{name}: fast oscillations of phi_a and phi_r in anti-phase (~1.5 rev), hardly visible "
+                              "in phi_o", "shows": f"{name} seed0: {res['shows']}", "verdict": res["verdict"],
+                     "figure": shared(f"fig1_{name}.png")})
     # power delivered mostly at the cylinder, the end walls constant, the drop in the large particles
     # (the contact fractions exist for segments run since they were recorded: scaled_d150 has them all)
     for name in ("scaled_d100", "scaled_d150"):
@@ -273,12 +373,12 @@ def claims(data, results):
             shows, v = "no run", f"not yet ({name})"
         rows.append({"claim": f"{name}: power mostly delivered at the cylinder, end walls about constant, the drop "
                               "carried by the large particles at the cylinder (fewer of them touching it)",
-                     "shows": shows, "verdict": v})
+                     "shows": shows, "verdict": v, "figure": shared(f"fig6_{name}.png")})
     # seeds reach the same final state
     same = [d for name in ("scaled_d100", "seeds_d100") for d, _, _ in data.get(name, [])]
     res = seeds_claim(same)
     rows.append({"claim": "different seeds reach the same final state", "shows": f"D = 0.10 m: {res['shows']}",
-                 "verdict": res["verdict"]})
+                 "verdict": res["verdict"], "figure": shared("fig1_scaled_d100.png")})
     return rows
 
 
@@ -347,8 +447,11 @@ def write(results, out):
              "change the time scale of segregation and its outcome; the paper runs 80–100 revolutions. "
              "A paper-scale seed costs ~2 CPU-hours per revolution on one thread, ~1.1 hours on two "
              "(BENCHMARKS.md): ~160 CPU-hours for the paper's 80-revolution main run.", "",
-             "| claim | what the runs show | verdict |", "|---|---|---|"]
-    lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} |" for c in claims(data, results)]
+             "| claim | what the runs show | verdict | figure |", "|---|---|---|---|"]
+    here = os.path.dirname(os.path.abspath(out))
+    lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} | "
+              + (f"`{os.path.relpath(c['figure'], here)}`" if c.get("figure") else "") + " |"
+              for c in claims(data, results)]
     lines += ["", "## Runs", "", "| study | seed | state | revolutions | energy closure |", "|---|---|---|---|---|"]
     for _, r in table.iterrows():
         lines.append(f"| {r['study']} | {r['seed']} | {r['state']} | {r['revolutions_done']:.2f} | "

@@ -67,6 +67,23 @@ def test_sine_of_known_period_and_opposite_phases():
     assert res["correlation_a_r"] < -0.9
     assert abs(abs(res["phase_a_r_deg"]) - 180) < 10
     assert res["amplitude_o"] < 0.1 * res["amplitude_a"]
+    amp = res["amplitude_at_period"]
+    assert amp["a"] == pytest.approx(0.03, rel=0.05) and amp["r"] == pytest.approx(0.02, rel=0.05)
+    assert amp["o"] < 1e-3
+
+
+def test_amplitude_at_the_period_of_phi_a_sees_phi_o_take_part():
+    """phi_o oscillating at phi_a's period with a third of its amplitude (another phase, on top
+    of noise): its component at that period is measured, not its whole spread."""
+    rng = np.random.default_rng(1)
+    rev = np.arange(0, 40, 1 / 8)
+    a = 0.8 + 0.03 * np.sin(2 * np.pi * rev / 1.5) + rng.normal(0, 0.005, len(rev))
+    r = 0.9 - 0.03 * np.sin(2 * np.pi * rev / 1.5) + rng.normal(0, 0.005, len(rev))
+    o = 0.85 + 0.01 * np.sin(2 * np.pi * rev / 1.5 + 0.7) + rng.normal(0, 0.005, len(rev))
+    res = oscillations.fast_oscillations(pd.DataFrame({"rev": rev, "phi_a": a, "phi_r": r, "phi_o": o}))
+    amp = res["amplitude_at_period"]
+    assert amp["o"] == pytest.approx(0.01, rel=0.15)
+    assert amp["a"] == pytest.approx(0.03, rel=0.1)
 
 
 def test_a_peak_at_the_edge_of_the_searched_range_is_no_period():

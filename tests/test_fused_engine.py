@@ -27,6 +27,21 @@ def test_same_forces_as_the_interaction_loop_on_a_dense_turning_bed(name):
             assert 0 < res["energy_loop"][key] <= res["energy_loop"][key.replace("_end", "")]
 
 
+def test_facet_triangles_shell_is_the_interaction_loops_facets():
+    """fused_shell = 'facet_triangles' on the committed dense bed with the whole drum: the same
+    shell contacts as YADE's facets (seam and kink doubles included), forces to 1e-10 with the
+    drum at rest; turning, within eta_t omega^2 R dt per contact (YADE moves facets with chord
+    velocities). The strips differ, by their fewer contacts."""
+    res = case_result("facet_equivalence", "scaled_d100")
+    rest, turning = res["cases"]["at_rest"], res["cases"]["turning"]
+    for case in (rest, turning):
+        counts = case["shell_contacts"]
+        assert counts["fused_facet_triangles"] == counts["interaction_loop"] > counts["fused_strips"] > 100
+        assert case["strips_force_rel"] > 0.1
+    assert rest["force_rel"] < 1e-10 and rest["torque_rel"] < 1e-10
+    assert 0 < turning["force_abs_max"] < 3 * res["wall_velocity_bound"]  # at most three shell contacts per sphere
+
+
 def _law(p, overlap, normal, u, mass):
     """Eqs. (1)-(3) for a sphere (body 2) against a wall (body 1): force on the sphere."""
     ln_e = math.log(p["restitution"])

@@ -99,3 +99,67 @@ def test_energy_seed_means_band_contains_the_mean():
     y = np.asarray(mean_line.get_ydata())
     assert len([ln for ln in ax.lines if ln.get_linewidth() == 0.5]) == 3
     assert band[:, 1].min() <= y.min() and y.max() <= band[:, 1].max()
+
+
+def _dissipation_ts(drop_sl, drop_ss=0.0, rise_ll=0.0, rev_max=10.0, seed=0):
+    """Dissipation classes changing linearly over the run (first window centred at rev 1, last at 9)."""
+    rev = np.arange(1, int(rev_max * 40) + 1) / 40
+    rng = np.random.default_rng(seed)
+    frac = rev / rev_max
+
+    def noisy(v):
+        return v + rng.normal(0, 1e-4, len(rev))
+    return pd.DataFrame({"rev": rev, "diss_ss": noisy(0.040 * (1 - drop_ss * frac)),
+                         "diss_sl": noisy(0.030 * (1 - drop_sl * frac)), "diss_ll": noisy(0.010 * (1 + rise_ll * frac)),
+                         "diss_sw": noisy(0.010), "diss_lw": noisy(0.010)})
+
+
+def test_dissipation_claims_follow_the_numbers():
+    # small-large falls 60 % over the run, small-small 20 %; the windows' mean revolutions are
+    # 1.0125 and 9.0125 (fractions f1 = 0.10125, f2 = 0.90125 of the run): total 97.37 -> 76.57 mW,
+    # -21.4 %, beyond the claimed 20 % only within noise; sl (1 - 0.6 f2) / (1 - 0.6 f1) - 1 = -51.1 %
+    total, classes = reproduction.dissipation_claims(_dissipation_ts(0.6, 0.2))
+    assert "97.4 -> 76.6 mW: -21.4" in total["shows"] and total["verdict"] == "partly"
+    assert classes["verdict"] == "reproduced" and "sl -51.1" in classes["shows"]
+    total, _ = reproduction.dissipation_claims(_dissipation_ts(1.0, 0.5))  # -24 % - 16 % -> total -40 %
+    assert total["verdict"] == "reproduced"
+    total, classes = reproduction.dissipation_claims(_dissipation_ts(0.2, rise_ll=1.0))  # sl down, ll up 80 %
+    assert total["verdict"] == "not" and classes["verdict"] == "partly"
+    total, classes = reproduction.dissipation_claims(_dissipation_ts(-0.2))  # sl rises
+    assert classes["verdict"] == "not"
+    total, _ = reproduction.dissipation_claims(_dissipation_ts(0.6, rev_max=3.0))
+    assert total["verdict"].startswith("not yet")
+
+
+def _stages_op(minima, rev_max, depth=0.1, width=1.5, noise=0.003, seed=0):
+    rev = np.arange(0, rev_max + 1e-9, 0.125)
+    phi = 0.9 - sum(depth * np.exp(-((rev - m) / width) ** 2) for m in minima)
+    rng = np.random.default_rng(seed)
+    return pd.DataFrame({"rev": rev, "phi_o": phi + rng.normal(0, noise, len(rev)),
+                         "phi_a": phi - 0.05 + rng.normal(0, noise, len(rev))})
+
+
+def test_stages_claim_follows_the_numbers():
+    one = reproduction.stages_claim(_stages_op([11.0], 25))
+    assert one["verdict"].startswith("partly") and "lowest at rev 11." in one["shows"]
+    two = reproduction.stages_claim(_stages_op([11.0, 38.0], 45))
+    assert two["verdict"] == "reproduced" and "common minima at rev 11." in two["shows"]
+    flat = reproduction.stages_claim(_stages_op([], 25))
+    assert flat["verdict"].startswith("not yet")
+    assert reproduction.stages_claim(_stages_op([], 45))["verdict"] == "not"
+    apart = _stages_op([11.0], 25)
+    apart["phi_a"] = _stages_op([18.0], 25)["phi_a"]  # minima 7 rev apart: not together
+    assert reproduction.stages_claim(apart)["verdict"].startswith("not yet")
+
+
+@pytest.mark.parametrize("period, phase, amp_o, significant, expected", [
+    (1.6, -178.0, 0.001, True, "reproduced"),
+    (2.9, -178.0, 0.001, True, "partly (all but the period: 2.9 rev)"),
+    (1.6, -20.0, 0.001, True, "partly"),       # in phase
+    (1.6, -178.0, 0.008, True, "partly"),      # as strong in phi_o
+    (1.6, -178.0, 0.001, False, "not"),        # no significant period
+])
+def test_oscillation_claim_follows_the_numbers(period, phase, amp_o, significant, expected):
+    osc = {"period_a": {"period_rev": period, "p_value": 0.01 if significant else 0.3, "significant": significant},
+           "phase_a_r_deg": phase, "correlation_a_r": -0.5, "amplitude_at_period": {"a": 0.01, "r": 0.008, "o": amp_o}}
+    assert reproduction.oscillation_claim(osc)["verdict"] == expected

@@ -52,6 +52,9 @@ def write(tmp_path, text, name="bad.toml"):
     ("snapshots_per_rev = 300", ["snapshots_per_rev", "300", "divide", "200"]),
     ("snapshots_per_rev = 16", ["snapshots_per_rev", "16", "divide"]),
     ("omega = 30.0", ["omega", "30.0", "centrifuge"]),
+    ("fused_shell = 'triangles'", ["fused_shell", "'triangles'", "'facet_triangles'"]),
+    ("fused_shell = 'facet_triangles'\nboundary = 'periodic'\naxial_segments = 4",
+     ["fused_shell", "'facet_triangles'", "walled", "'periodic'"]),
 ])
 def test_validation_names_key_and_value(tmp_path, line, words):
     path = write(tmp_path, f'extends = "{ROOT}/studies/smoke.toml"\n{line}\n')

@@ -214,6 +214,39 @@ def equivalence(name):
            energy_fused=a["energy"], energy_loop=b["energy"], n=len(bed["radius"]))
 
 
+def facet_equivalence(name):
+    """Both engines on the committed dense bed of a study with the whole drum, the fused engine
+    on YADE's facet geometry (fused_shell = 'facet_triangles'): every contact, shell included,
+    double contacts and all; the drum at rest and turning at omega. Also the fused engine on its
+    strips, and the bound on the turning walls' velocity difference: YADE moves a facet with the
+    chord velocity of its centroid (rotation by omega dt per step), the fused engine uses
+    omega x r, which differ by at most omega^2 R dt (times eta_t: the tangential force)."""
+    p = study.load(name)[1]
+    bed = np.load(os.path.join(ROOT, "results", name, "seed0", "checkpoint.npz"))
+    spheres = (bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
+    cases = {}
+    for drum_state in ("at_rest", "turning"):
+        q = dict(p, omega=p["omega"] if drum_state == "turning" else 0.0)
+        out = {}
+        for engine, shell in (("fused", "facet_triangles"), ("fused", "strips"), (INTERACTION_LOOP, "strips")):
+            ids = drum_scene(dict(q, fused_shell=shell), spheres, engine=engine, steps_turned=int(bed["steps"]))
+            f, t = one_step_forces(ids)
+            if engine == "fused":
+                shell_contacts = sum(O.engines[1].contactCounts[3:5])
+            else:
+                shell_contacts = sum(1 for i in O.interactions if i.isReal
+                                     and (O.bodies[i.id1].mask | O.bodies[i.id2].mask) & drum.CYLINDER_MASK)
+            out[engine if engine != "fused" else "fused_" + shell] = {"f": f, "t": t, "shell": int(shell_contacts)}
+        a, b, c = out["fused_facet_triangles"], out[INTERACTION_LOOP], out["fused_strips"]
+        cases[drum_state] = {
+            "force_rel": float(np.abs(a["f"] - b["f"]).max() / np.abs(b["f"]).max()),
+            "torque_rel": float(np.abs(a["t"] - b["t"]).max() / np.abs(b["t"]).max()),
+            "force_abs_max": float(np.linalg.norm(a["f"] - b["f"], axis=1).max()),
+            "strips_force_rel": float(np.abs(c["f"] - b["f"]).max() / np.abs(b["f"]).max()),
+            "shell_contacts": {k: v["shell"] for k, v in out.items()}}
+    result(cases=cases, wall_velocity_bound=p["eta_t"] * p["omega"] ** 2 * p["D"] / 2 * p["dt"], n=len(bed["radius"]))
+
+
 def drum_scene(p, spheres, engine="fused", steps_turned=0):
     """The study's drum turning at omega, spheres given as (pos, radius, species, vel, ang_vel)."""
     q = dict(p, contact_engine=engine)
@@ -369,5 +402,6 @@ if __name__ == "__main__":
     case = sys.argv[1]
     {"restitution": lambda: restitution(sys.argv[2]), "sliding": sliding,
      "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
+     "facet_equivalence": lambda: facet_equivalence(sys.argv[2]),
      "shell": shell, "seam": seam, "kink": kink, "integrator": integrator,
      "collision": lambda: collision(sys.argv[2], sys.argv[3])}[case]()

@@ -45,6 +45,7 @@ def contact_engines(p, drum_present=True):
             kn=p["kn"], restitution=p["restitution"], etaT=p["eta_t"], mu=p["mu"], largeMask=drum.LARGE_MASK,
             drumRadius=p["D"] / 2, sides=p["cylinder_segments"] if drum_present else 0, phase=0.0, omega=0.0,
             endWalls=drum_present and p["boundary"] == "walls", halfLength=p["L"] / 2,
+            facetTriangles=p["fused_shell"] == "facet_triangles", axialRings=p["axial_segments"],
             skin=study.verlet_skin(p),
             integrate=True, gravity=(0, 0, -p["gravity"]), label="contacts")]
     return [

@@ -72,15 +72,20 @@ SCHEMA = {
     "contact_engine": (str, lambda v: v in CONTACT_ENGINES, "one of 'fused', 'interaction_loop'",
                        "'fused': DrumContactEngine (analytic strips, Verlet list); 'interaction_loop': "
                        "YADE's collider + Ig2/Ip2/Law2 functors on facets (the reference)"),
+    "fused_shell": (str, lambda v: v in FUSED_SHELLS, "one of 'strips', 'facet_triangles'",
+                    "the fused engine's shell: 'strips' (one contact per rectangular strip: the physics); "
+                    "'facet_triangles' (two triangles per strip, each its own contact, as the interaction_loop "
+                    "chain's facets: for comparing the two engines; walled drums only)"),
 }
 # Keys that may change between the segments of one run without making it another run:
 # what it is called, which seeds and how far it goes, how it is analysed, which engine
 # computes the contacts (meta.json's sessions record which one each segment used).
 NOT_PHYSICS = ("description", "seeds", "revolutions", "cell_target", "contact_engine")
 # Keys added after runs were made, with the value those runs implicitly used.
-DEFAULTS_OF_OLDER_RUNS = {"contact_engine": "interaction_loop"}
+DEFAULTS_OF_OLDER_RUNS = {"contact_engine": "interaction_loop", "fused_shell": "strips"}
 META_KEYS = ("extends",)
 CONTACT_ENGINES = ("fused", "interaction_loop")
+FUSED_SHELLS = ("strips", "facet_triangles")
 
 
 def _read(path):
@@ -146,6 +151,9 @@ def validate(params, where="study"):
     r_max = max_radius(p)
     if 2 * r_max >= min(p["L"], p["D"] / 4):
         raise StudyError(f"{where}: radius {r_max!r}: particles do not fit in a drum of D = {p['D']!r}, L = {p['L']!r}")
+    if p["fused_shell"] == "facet_triangles" and p["boundary"] == "periodic":
+        raise StudyError(f"{where}: fused_shell = {p['fused_shell']!r}: only for walled drums (boundary = 'walls'), "
+                         f"not boundary = {p['boundary']!r}")
     if p["boundary"] == "periodic" and p["axial_segments"] < 4:
         raise StudyError(f"{where}: axial_segments = {p['axial_segments']!r}: a periodic drum needs >= 4 "
                          "(no facet may span more than a quarter of the periodic cell)")

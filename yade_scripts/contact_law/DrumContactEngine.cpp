@@ -9,6 +9,8 @@
 #include <chrono>
 #include <limits>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #ifdef YADE_OPENMP
 #include <omp.h>
 #endif
@@ -38,6 +40,22 @@ namespace {
 #else
 		return 0;
 #endif
+	}
+	// closest point of the triangle (a, b, c) to p, all in one plane: the vertex, edge or
+	// face region p lies in (tests on the dot products with the edges from each vertex)
+	Vector2r closestOnTriangle(const Vector2r& p, const Vector2r& a, const Vector2r& b, const Vector2r& c)
+	{
+		const Vector2r ab = b - a, ac = c - a;
+		const Real     d1 = ab.dot(p - a), d2 = ac.dot(p - a);
+		if (d1 <= 0 && d2 <= 0) return a;
+		const Real d3 = ab.dot(p - b), d4 = ac.dot(p - b);
+		if (d3 >= 0 && d4 <= d3) return b;
+		const Real d5 = ab.dot(p - c), d6 = ac.dot(p - c);
+		if (d6 >= 0 && d5 <= d6) return c;
+		if (d1 * d4 - d3 * d2 <= 0 && d1 >= 0 && d3 <= 0) return a + d1 / (d1 - d3) * ab;                  // edge ab
+		if (d5 * d2 - d1 * d6 <= 0 && d2 >= 0 && d6 <= 0) return a + d2 / (d2 - d6) * ac;                  // edge ac
+		if (d3 * d6 - d5 * d4 <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b); // edge bc
+		return p; // inside
 	}
 }
 
@@ -281,6 +299,9 @@ void DrumContactEngine::action()
 	}
 	const bool periodic = scene->isPeriodic;
 	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
+	if (facetTriangles && (periodic || axialRings < 1))
+		throw std::invalid_argument("DrumContactEngine: facetTriangles needs a walled drum (not periodic) and axialRings >= 1 (axialRings = "
+		                            + std::to_string(axialRings) + ")");
 	// 0. every sortEvery steps, spheres ordered along the axis: each thread's contiguous range
 	// is then a slab of the drum, whose partners are mostly its own (in its own cache)
 	if (sortEvery > 0 && (stepsSinceSort < 0 || stepsSinceSort >= sortEvery)) {
@@ -436,24 +457,39 @@ void DrumContactEngine::action()
 				int k = k0 + dk;
 				if (k < 0) k += m;
 				else if (k >= m) k -= m;
-				const Real     s  = (p2 - vert[k]).dot(tang[k]);
-				const Real     sc = std::min(side, std::max(Real(0), s));
+				// a contact with the point of strip k at (along the strip sAlong, axial yAt) when nearer than r
+				auto touch = [&](Real sAlong, Real yAt) {
+					const Vector2r q2 = vert[k] + sAlong * tang[k];
+					const Vector3r d  = x - Vector3r(q2[0], yAt, q2[1]);
+					const Real     d2 = d.squaredNorm();
+					if (!(d2 < r * r)) return;
+					const Real     dist    = std::sqrt(d2);
+					const Vector3r normal  = dist > 0 ? Vector3r(d / dist) : Vector3r(-tang[k][1], 0, tang[k][0]);
+					const Real     overlap = r - dist;
+					const Vector3r cp      = x - (r - 0.5 * overlap) * normal;
+					wallContact(i, overlap, normal, cp, cp, 1);
+					touched = true;
+				};
+				const Real s = (p2 - vert[k]).dot(tang[k]);
+				if (facetTriangles) { // YADE's facets: each triangle of the strip its own contact
+					const Real dy  = 2 * halfLength / axialRings;
+					const int  jLo = std::max(0, (int)std::floor((x[1] - r + halfLength) / dy));
+					const int  jHi = std::min(axialRings - 1, (int)std::floor((x[1] + r + halfLength) / dy));
+					for (int j = jLo; j <= jHi; j++) {
+						const Real y0 = -halfLength + j * dy, y1 = j + 1 == axialRings ? halfLength : -halfLength + (j + 1) * dy;
+						// in (s, y): (a_k, a_k+1, b_k+1) and (a_k, b_k+1, b_k)
+						const Vector2r c1 = closestOnTriangle(Vector2r(s, x[1]), Vector2r(0, y0), Vector2r(side, y0), Vector2r(side, y1));
+						const Vector2r c2 = closestOnTriangle(Vector2r(s, x[1]), Vector2r(0, y0), Vector2r(side, y1), Vector2r(0, y1));
+						touch(c1[0], c1[1]);
+						touch(c2[0], c2[1]);
+					}
+					continue;
+				}
 				if (s <= 0) { // closest point is this strip's first edge: owned by the previous strip if it ends there too
 					const int kp = k == 0 ? m - 1 : k - 1;
 					if ((p2 - vert[kp]).dot(tang[kp]) >= side) continue;
 				}
-				const Vector2r q2 = vert[k] + sc * tang[k];
-				const Real     qy = endWalls ? std::min(halfLength, std::max(-halfLength, x[1])) : x[1];
-				const Vector3r closest(q2[0], qy, q2[1]);
-				const Vector3r d  = x - closest;
-				const Real     d2 = d.squaredNorm();
-				if (!(d2 < r * r)) continue;
-				const Real     dist   = std::sqrt(d2);
-				const Vector3r normal = dist > 0 ? Vector3r(d / dist) : Vector3r(-tang[k][1], 0, tang[k][0]);
-				const Real     overlap = r - dist;
-				const Vector3r cp      = x - (r - 0.5 * overlap) * normal;
-				wallContact(i, overlap, normal, cp, cp, 1);
-				touched = true;
+				touch(std::min(side, std::max(Real(0), s)), endWalls ? std::min(halfLength, std::max(-halfLength, x[1])) : x[1]);
 			}
 			if (touched) E[kOnWalls + large[i]] += 1;
 		}

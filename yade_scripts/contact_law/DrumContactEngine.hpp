@@ -27,6 +27,8 @@
 //      (the strip it ends, not the one it starts). Normal from the wall to the sphere;
 //      contact point in the middle of the overlap; the wall's velocity there is
 //      omega y x c (rigid rotation about the axis);
+//      facetTriangles gives instead YADE's facet shell (two triangles per strip, each its own
+//      contact at its closest point), the interaction_loop chain's geometry, for comparisons;
 //   5. end walls (endWalls): planes y = -halfLength, +halfLength turning at omega, with YADE's
 //      Ig2_Wall_Sphere_ScGeom geometry (contact point: the sphere's centre projected on the plane);
 //   6. forces and torques go to YADE's ForceContainer, one addForce/addTorque per sphere, or
@@ -73,6 +75,8 @@ public:
 		((Real, omega, 0, , "Angular speed of shell and end walls about +y [rad/s]."))
 		((long, rotationSteps, 0, , "Steps the drum has turned at omega; incremented after every step while omega != 0. The polygon's angle is phase - omega*dt*rotationSteps (an integer, so a checkpoint restores it exactly)."))
 		((bool, endWalls, false, , "Flat end walls at y = -halfLength, +halfLength."))
+		((bool, facetTriangles, false, , "The shell as YADE's facets instead of strips, to compare with the interaction_loop chain: each strip is the two triangles of drum.cylinder_triangles, (a_k, a_k+1, b_k+1) and (a_k, b_k+1, b_k) (a at the lower y of a ring, b at the upper), in axialRings rings along y, and every triangle nearer than the radius is a contact of its own, at its closest point (face, edge or vertex: Ig2_Facet_Sphere_ScGeom's geometry). It brings back the double contacts at the seams and kinks. Walled drums only."))
+		((int, axialRings, 1, , "Rings of triangles along y when facetTriangles."))
 		((Real, halfLength, 0, , "Half the drum's length [m]: end walls and the strips' extent along y."))
 		((bool, integrate, false, , "Integrate the spheres here, right after their forces: leapfrog as NewtonIntegrator's for spheres without damping, v += dt (F/m + gravity), x += dt v, w += dt T/I. Their forces then never go through O.forces (give NewtonIntegrator a mask that leaves the spheres out: it still moves the walls). Sphere orientations are not integrated: nothing depends on them."))
 		((Vector3r, gravity, Vector3r::Zero(), , "Gravitational acceleration for integrate [m/s^2]."))

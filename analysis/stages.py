@@ -1,0 +1,68 @@
+"""The structural stages of a run (the paper's fig. 1): deep minima of phi_o and phi_a, reached
+together (paper: revolutions 11 and 38), with a fast rise after each and a quasi-plateau.
+
+A series is averaged over one revolution (centred running mean), which removes most of the
+fast oscillations. Its lowest point after the radial stage (after `after_rev`, and at least
+`final_rev` before the end) is its candidate minimum; the rise after it is the mean of the
+last `final_rev` revolutions less the averaged series at the minimum, with the uncertainty of
+the two means from the spread of their quarter-revolution block means (the minimum of a noisy
+series lies low by about that much: a rise within two uncertainties is no rise). Minima of a
+long run are the points the averaged series falls to and rises from by more than `prominence`
+(a zigzag walk). The plateau after the first minimum is the span from the first revolution
+where the averaged series comes within two uncertainties of its final level to the end.
+Plain numpy/pandas.
+"""
+import math
+
+import numpy as np
+import pandas as pd
+
+from analysis import energy
+
+
+def prominent_minima(values, prominence):
+    """Indices of the minima a series falls to and then rises from by more than `prominence`
+    (zigzag walk: a minimum is confirmed once the series has risen that far above it)."""
+    x = np.asarray(values, dtype=float)
+    minima, i_lo, i_hi, falling = [], 0, 0, None
+    for i, v in enumerate(x):
+        if falling is not True and v > x[i_hi]:
+            i_hi = i
+        if falling is not False and v < x[i_lo]:
+            i_lo = i
+        if falling is not True and x[i_hi] - v > prominence:
+            falling, i_lo = True, i
+        elif falling is not False and v - x[i_lo] > prominence:
+            if falling:
+                minima.append(i_lo)
+            falling, i_hi = False, i
+    return minima
+
+
+def _window_mean(values, rev, sel, block_rev=0.25):
+    """Mean of values[sel] and its standard error from block_rev block means."""
+    v, r = values[sel], rev[sel]
+    blocks = pd.Series(v).groupby(np.floor(r / block_rev)).mean()
+    return float(v.mean()), float(blocks.std(ddof=1) / math.sqrt(len(blocks))) if len(blocks) > 1 else float("nan")
+
+
+def stage(op, column, window_rev=1.0, after_rev=2.5, final_rev=2.0):
+    """The first minimum of one order parameter and what follows it: {"min_rev", "min_value",
+    "final_value", "rise", "rise_uncertainty", "plateau_rev" (start, end) or None, "minima_rev"
+    (every minimum more prominent than two uncertainties of the rise)}; None when the run is
+    too short (after_rev + 2 final_rev revolutions needed)."""
+    rev = op["rev"].to_numpy(dtype=float)
+    values = op[column].to_numpy(dtype=float)
+    if len(rev) < 16 or rev[-1] < after_rev + 2 * final_rev:
+        return None
+    smooth = energy.running_mean(op, [column], window_rev)[column].to_numpy()
+    search = np.flatnonzero((rev >= after_rev) & (rev <= rev[-1] - final_rev))
+    k = search[np.argmin(smooth[search])]
+    at_min, u_min = _window_mean(values, rev, np.abs(rev - rev[k]) <= window_rev / 2)
+    final, u_final = _window_mean(values, rev, rev > rev[-1] - final_rev)
+    u = math.hypot(u_min, u_final)
+    near = np.flatnonzero((rev > rev[k]) & (np.abs(smooth - final) < 2 * u))
+    return {"min_rev": float(rev[k]), "min_value": float(smooth[k]), "final_value": final,
+            "rise": final - at_min, "rise_uncertainty": u,
+            "plateau_rev": (float(rev[near[0]]), float(rev[-1])) if len(near) else None,
+            "minima_rev": [float(rev[i]) for i in prominent_minima(smooth, 2 * u) if rev[i] >= after_rev]}
