@@ -117,15 +117,11 @@ def window_change(table, column, window_rev=2.0, block_rev=0.25):
     """(first, last, uncertainty of last - first): means of `column` over the first and the last
     window_rev revolutions; the uncertainty from the spread of block_rev-revolution block means
     (standard error of each window, combined)."""
-    rev = table["rev"].to_numpy()
+    rev, values = table["rev"].to_numpy(dtype=float), table[column].to_numpy(dtype=float)
     if len(rev) < 2 or rev[-1] < 2 * window_rev:
         return float("nan"), float("nan"), float("nan")
-    out = []
-    for sel in (rev <= window_rev, rev > rev[-1] - window_rev):
-        t = table.loc[sel]
-        blocks = t.groupby(np.floor(t["rev"] / block_rev))[column].mean()
-        out.append((float(t[column].mean()), float(blocks.std(ddof=1) / np.sqrt(len(blocks)))))
-    (first, u1), (last, u2) = out
+    (first, u1), (last, u2) = (stages.window_mean(values, rev, sel, block_rev)
+                               for sel in (rev <= window_rev, rev > rev[-1] - window_rev))
     return first, last, float(np.hypot(u1, u2))
 
 
@@ -323,10 +319,19 @@ def claims(data, results):
                      if value is not None else "no run", "verdict": v, "figure": shared("repose_profiles.png")})
     # periodic: no axial segregation
     run = first("periodic")
-    value = run[2].get("phi_a_last") if run else None
-    rows.append({"claim": "periodic boundaries: no axial segregation (phi_a stays near its mixed value)",
-                 "shows": f"periodic seed0: phi_a over the last 2 rev = {value:.3f}" if value is not None else "no run",
-                 "verdict": verdict(value, 0.01, 0.95, needed="a periodic run"),
+    path = os.path.join(run[0], "order_parameters.csv") if run else ""
+    value = unc = None
+    if os.path.exists(path):
+        op = pd.read_csv(path)
+        rev = op["rev"].to_numpy(dtype=float)
+        if len(rev) > 16:
+            value, unc = stages.window_mean(op["phi_a"].to_numpy(dtype=float), rev, rev > rev[-1] - 2.0)
+            baseline = float(op["phi_a_random"].iloc[-1]) if "phi_a_random" in op else float("nan")
+    rows.append({"claim": "periodic boundaries: no axial segregation (phi_a stays near its mixed value; "
+                          "segregated beds here reach 0.90 at D = 0.10 m)",
+                 "shows": (f"periodic seed0: phi_a over the last 2 rev = {value:.3f} +- {unc:.3f} (random mixing "
+                           f"{baseline:.3f})") if value is not None else "no run",
+                 "verdict": verdict(value, unc, 0.95, needed="a periodic run"),
                  "figure": own(run, "fig1_order_parameters.png")})
     # structural stages: minima of phi_o and phi_a together, plateaus
     for name in ("scaled_d100", "scaled_d150"):
@@ -444,7 +449,9 @@ def write(results, out):
     lines = ["# Reproduction of Arntz et al.: claim by claim", "",
              "Written by `./run_all.sh report` (analysis/reproduction.py) from the committed runs; "
              "rerun it when runs have gone on. Scaled drums (D/d ≈ 25 at D = 0.10 m instead of 75) may "
-             "change the time scale of segregation and its outcome; the paper runs 80–100 revolutions. "
+             "change the time scale of segregation and its outcome (compare the scaled_d100 and scaled_d150 rows, D/d ≈ 25 "
+             "and 37: the depth and timing of the minima of the order parameters and the period of the fast oscillations); "
+             "the paper runs 80–100 revolutions. "
              "A paper-scale seed costs ~2 CPU-hours per revolution on one thread, ~1.1 hours on two "
              "(BENCHMARKS.md): ~160 CPU-hours for the paper's 80-revolution main run.", "",
              "| claim | what the runs show | verdict | figure |", "|---|---|---|---|"]

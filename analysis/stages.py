@@ -39,7 +39,7 @@ def prominent_minima(values, prominence):
     return minima
 
 
-def _window_mean(values, rev, sel, block_rev=0.25):
+def window_mean(values, rev, sel, block_rev=0.25):
     """Mean of values[sel] and its standard error from block_rev block means."""
     v, r = values[sel], rev[sel]
     blocks = pd.Series(v).groupby(np.floor(r / block_rev)).mean()
@@ -58,8 +58,8 @@ def stage(op, column, window_rev=1.0, after_rev=2.5, final_rev=2.0):
     smooth = energy.running_mean(op, [column], window_rev)[column].to_numpy()
     search = np.flatnonzero((rev >= after_rev) & (rev <= rev[-1] - final_rev))
     k = search[np.argmin(smooth[search])]
-    at_min, u_min = _window_mean(values, rev, np.abs(rev - rev[k]) <= window_rev / 2)
-    final, u_final = _window_mean(values, rev, rev > rev[-1] - final_rev)
+    at_min, u_min = window_mean(values, rev, np.abs(rev - rev[k]) <= window_rev / 2)
+    final, u_final = window_mean(values, rev, rev > rev[-1] - final_rev)
     u = math.hypot(u_min, u_final)
     near = np.flatnonzero((rev > rev[k]) & (np.abs(smooth - final) < 2 * u))
     return {"min_rev": float(rev[k]), "min_value": float(smooth[k]), "final_value": final,
