@@ -192,8 +192,11 @@ def test_frictionless_elastic_gas_conserves_energy_in_the_fused_drum():
 
 
 def test_own_leapfrog_is_newtons():
-    """With integrate=True the engine updates the spheres itself (NewtonIntegrator, masked, moves
-    only the walls): 2000 steps of a turning bed give the trajectory of YADE's Newton, to the bit."""
+    """With integrate=True the engine updates the spheres itself (the chain has no Newton):
+    2000 steps of a turning bed give the trajectory of YADE's Newton, to the bit. The engine also
+    turns the facets: their vertices are those of the drum built at the angle it has turned."""
     res = case_result("integrator")
+    assert res["steps"] == 2000 and res["facet_vertex_max_diff_m"] < 1e-13
+    assert res["facet_turn_m"] > 1e-3  # they did turn
     assert res["vel_scale"] > 0.01 and res["ang_vel_scale"] > 1  # the bed really moves
     assert res["pos_max_diff_m"] == 0.0 and res["vel_max_diff"] == 0.0 and res["ang_vel_max_diff"] == 0.0

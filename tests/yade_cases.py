@@ -24,7 +24,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0])))  # noqa
 sys.path.insert(0, os.path.join(ROOT, "yade_scripts"))
 
 import numpy as np  # noqa: E402
-from yade import O, utils, Vector3, FrictMat  # noqa: E402
+from yade import O, utils, Vector3, FrictMat, Facet  # noqa: E402
 
 import drum  # noqa: E402
 import packing  # noqa: E402
@@ -170,8 +170,9 @@ def gas(engine="fused", duration=0.1, speed=0.3, seed=3):
 
 def one_step_forces(ids):
     """Forces and torques of the current state: one step with Newton switched off (and the
-    fused engine giving its forces to O.forces instead of integrating)."""
-    O.engines[-1].dead = True
+    fused engine giving its forces to O.forces instead of integrating; its chain has no Newton)."""
+    if type(O.engines[-1]).__name__ == "NewtonIntegrator":
+        O.engines[-1].dead = True
     if type(O.engines[1]).__name__ == "DrumContactEngine":
         O.engines[1].integrate = False
     O.step()
@@ -353,15 +354,21 @@ def integrator(steps=2000):
         rotation = scene.build(p, steps_turned=int(bed["steps"]))
         ids = scene.add_spheres(bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
         scene.start_rotation(p, rotation, steps_turned=int(bed["steps"]))
-        if not own:
+        if not own:  # Newton integrates the spheres (the engine still turns the walls)
             O.engines[1].integrate = False
-            O.engines[-1].mask = -1
+            O.engines = O.engines + [scene.newton_integrator(p, mask=drum.SMALL_MASK | drum.LARGE_MASK)]
         O.run(steps, True)
         out[own] = recorders.sphere_arrays(ids)
+        if own:  # the facets the engine turned, against the drum built at the angle turned in all
+            facets = [b for b in O.bodies if isinstance(b.shape, Facet)]
+            now = np.array([[np.array(b.state.pos + b.state.ori * v) for v in b.shape.vertices] for b in facets])
+            expected = drum.cylinder_triangles(p, phase=-p["omega"] * p["dt"] * (int(bed["steps"]) + steps))
+            start = drum.cylinder_triangles(p, phase=-p["omega"] * p["dt"] * int(bed["steps"]))
     a, b = out[True], out[False]
     result(pos_max_diff_m=float(np.abs(a[0] - b[0]).max()), vel_max_diff=float(np.abs(a[1] - b[1]).max()),
            ang_vel_max_diff=float(np.abs(a[2] - b[2]).max()), vel_scale=float(np.abs(b[1]).max()),
-           ang_vel_scale=float(np.abs(b[2]).max()), steps=steps)
+           ang_vel_scale=float(np.abs(b[2]).max()), steps=steps,
+           facet_vertex_max_diff_m=float(np.abs(now - expected).max()), facet_turn_m=float(np.abs(start - expected).max()))
 
 
 def collision(pair, engine):

@@ -3,9 +3,10 @@
 Two engine chains compute the same law (study key ``contact_engine``):
 - ``fused``: ForceResetter, DrumContactEngine (contact_law/DrumContactEngine.hpp: sphere
   pairs, the shell as rectangular strips, the end walls, in one engine, which also
-  integrates the spheres), RotationEngine, NewtonIntegrator (masked: it moves only the
-  walls). The facets and walls are still in the scene (and turned), but the contacts are
-  computed from the drum's geometry; O.interactions stays empty.
+  integrates the spheres and turns the walls), RotationEngine (the walls' velocities). No
+  NewtonIntegrator: it would visit every body to move the few walls. The facets and walls are
+  still in the scene (and turned), but the contacts are computed from the drum's geometry;
+  O.interactions stays empty.
 - ``interaction_loop``: ForceResetter, InsertionSortCollider, InteractionLoop with YADE's
   Ig2 functors on the facets and walls, Ip2/Law2 of SchaeferLaw.hpp, RotationEngine, Newton.
 """
@@ -35,6 +36,8 @@ def build(p, steps_turned=0):
     rotation = RotationEngine(ids=facet_ids, rotationAxis=(0, 1, 0), angularVelocity=0.0,
                               rotateAroundZero=True, zeroPoint=(0, 0, 0), label="rotation")
     install_engines(p, rotation, drum_present=True)
+    if p["contact_engine"] == "fused":
+        O.engines[1].turnedBodies = facet_ids
     return rotation
 
 
@@ -66,14 +69,18 @@ def install_engines(p, *kinematic_engines, drum_present=False):
     """The engine chain of every run and test: contacts, kinematics, Newton (no damping).
     drum_present: the fused engine computes the study's shell and end walls (the
     interaction_loop chain finds whatever facets and walls the scene has)."""
-    # with the fused engine, which integrates the spheres itself, Newton moves only the walls
-    newton_mask = drum.CYLINDER_MASK | drum.END_WALL_MASK if p["contact_engine"] == "fused" else -1
-    O.engines = [ForceResetter(), *contact_engines(p, drum_present), *kinematic_engines,
-                 NewtonIntegrator(gravity=(0, 0, -p["gravity"]), damping=0.0, mask=newton_mask, label="newton")]
+    # the fused engine integrates the spheres and turns the walls itself: no Newton
+    newton = [] if p["contact_engine"] == "fused" else [newton_integrator(p)]
+    O.engines = [ForceResetter(), *contact_engines(p, drum_present), *kinematic_engines, *newton]
     O.dt = p["dt"]
     # the fused engine books the law's energies itself (bookEnergies); YADE's own energy
     # terms (NewtonIntegrator's) are not used and cost time
     O.trackEnergy = p["contact_engine"] != "fused"
+
+
+def newton_integrator(p, mask=-1):
+    """YADE's NewtonIntegrator for the study (no damping); the interaction_loop chain's last engine."""
+    return NewtonIntegrator(gravity=(0, 0, -p["gravity"]), damping=0.0, mask=mask, label="newton")
 
 
 def start_rotation(p, rotation, steps_turned=0):

@@ -133,7 +133,8 @@ void DrumContactEngine::scanBodies()
 		sph[i].r = rad[i];
 	refPos.assign(n, Vector3r::Zero());
 	listStale = true;
-	rescan = false;
+	rescan    = false;
+	haveState = false; // gathered from the bodies at the next step
 }
 
 void DrumContactEngine::permute(const std::vector<int>& perm)
@@ -149,6 +150,7 @@ void DrumContactEngine::permute(const std::vector<int>& perm)
 	apply(mass);
 	apply(inertia);
 	apply(large);
+	if (sph.size() == perm.size()) apply(sph); // (scanBodies sets sph up after permuting)
 }
 
 void DrumContactEngine::sortAlongAxis()
@@ -158,7 +160,7 @@ void DrumContactEngine::sortAlongAxis()
 	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
 	std::vector<std::pair<Real, Body::id_t>> key(n);
 	for (int i = 0; i < n; i++) {
-		Real y = states[i]->pos[1];
+		Real y = ownsState() ? sph[i].x[1] : states[i]->pos[1];
 		if (periodic) y -= period * std::floor(y / period);
 		key[i] = { std::isfinite(y) ? y : std::numeric_limits<Real>::infinity(), ids[i] };
 	}
@@ -169,9 +171,19 @@ void DrumContactEngine::sortAlongAxis()
 	permute(perm);
 	order.assign(ids.begin(), ids.end());
 	for (int i = 0; i < n; i++)
-		sph[i].r = rad[i]; // the rest is gathered at this step; the list is rebuilt (listStale)
+		sph[i].r = rad[i]; // permuted with the rest (gathered again at this step unless the engine owns it); the list is rebuilt (listStale)
 	sorts++;
 	listStale = true;
+}
+
+void DrumContactEngine::syncBodies()
+{
+	if (!ownsState()) return;
+	for (size_t i = 0; i < states.size(); i++) {
+		states[i]->pos    = sph[i].x;
+		states[i]->vel    = sph[i].v;
+		states[i]->angVel = sph[i].w;
+	}
 }
 
 void DrumContactEngine::rebuild()
@@ -289,6 +301,7 @@ void DrumContactEngine::action()
 	const int n = (int)ids.size();
 	if (n == 0) {
 		if (omega != 0) rotationSteps++;
+		turnBodies();
 		return;
 	}
 	const int nt = threadCount();
@@ -309,7 +322,8 @@ void DrumContactEngine::action()
 		stepsSinceSort = 0;
 	}
 	stepsSinceSort++;
-	// 1. gather the spheres' state; largest displacement since the last build
+	// 1. gather the spheres' state (unless the engine owns it: integrate, after the first step);
+	// largest displacement since the last build
 	double clock = now();
 	auto   lap   = [&](int section) {
                 const double t1 = now();
@@ -318,18 +332,22 @@ void DrumContactEngine::action()
 	};
 	Real maxDisp2 = 0;
 	int  bad      = 0;
+	const bool gather   = !ownsState();
 #pragma omp parallel for schedule(static) reduction(max : maxDisp2) reduction(+ : bad)
 	for (int i = 0; i < n; i++) {
-		const State& s = *states[i];
-		sph[i].x         = s.pos;
-		sph[i].v         = s.vel;
-		sph[i].w      = s.angVel;
+		if (gather) {
+			const State& s = *states[i];
+			sph[i].x       = s.pos;
+			sph[i].v       = s.vel;
+			sph[i].w       = s.angVel;
+		}
 		if (!sph[i].x.allFinite()) {
 			bad++;
 			continue;
 		}
 		maxDisp2 = std::max(maxDisp2, (sph[i].x - refPos[i]).squaredNorm());
 	}
+	haveState = true;
 	lap(0);
 	// 2. rebuild when a sphere may have met a partner outside the list
 	if (rebuilds == 0 || listStale || !(maxDisp2 <= 0.25 * skin * skin) || bad != nonFinite) rebuild();
@@ -521,6 +539,9 @@ void DrumContactEngine::action()
 #pragma omp master
 		lap(4);
 		const Real dt = scene->dt;
+		// the bodies get the state on the last step of O.run(n) (and at every O.step()), when
+		// Python may look at them next
+		const bool sync = scene->iter + 1 >= scene->stopAtIter;
 #pragma omp for schedule(static)
 		for (int i = 0; i < n; i++) {
 			Vector3r f = ftBuf[0][i].f, tq = ftBuf[0][i].t;
@@ -529,10 +550,16 @@ void DrumContactEngine::action()
 				tq += ftBuf[k][i].t;
 			}
 			if (integrate) {
-				State& s = *states[i];
-				s.vel += dt * (f / mass[i] + gravity);
-				s.pos += s.vel * dt;
-				s.angVel += dt * tq.cwiseQuotient(inertia[i]);
+				SphereState& p = sph[i];
+				p.v += dt * (f / mass[i] + gravity);
+				p.x += p.v * dt;
+				p.w += dt * tq.cwiseQuotient(inertia[i]);
+				if (sync) {
+					State& s = *states[i];
+					s.pos    = p.x;
+					s.vel    = p.v;
+					s.angVel = p.w;
+				}
 			} else {
 				if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
 				if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
@@ -560,6 +587,28 @@ void DrumContactEngine::action()
 	}
 	lap(6);
 	if (omega != 0) rotationSteps++;
+	turnBodies();
+}
+
+void DrumContactEngine::turnBodies()
+{
+	if (turnedBodies.empty()) return;
+	if (turnedPos.size() != turnedBodies.size()) { // first sight: the bodies as they are now
+		turnedPos.clear();
+		turnedOri.clear();
+		for (int id : turnedBodies) {
+			const State& s = *Body::byId(id, scene)->state;
+			turnedPos.push_back(s.pos);
+			turnedOri.push_back(s.ori);
+		}
+		turnedFrom = rotationSteps - (omega != 0 ? 1 : 0); // they were seen before this step's turn
+	}
+	const Quaternionr q(AngleAxisr(omega * scene->dt * (Real)(rotationSteps - turnedFrom), Vector3r::UnitY()));
+	for (size_t k = 0; k < turnedBodies.size(); k++) {
+		State& s = *Body::byId(turnedBodies[k], scene)->state;
+		s.pos    = q * turnedPos[k];
+		s.ori    = q * turnedOri[k];
+	}
 }
 
 } // namespace yade

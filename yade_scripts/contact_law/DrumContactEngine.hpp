@@ -36,6 +36,15 @@
 //      NewtonIntegrator for them; energies go to O.energy under the names of SchaeferLaw.hpp
 //      (schaefer::energyNames).
 //
+// State (integrate): the engine keeps the spheres' positions and velocities in its own array
+// between steps instead of reading them from the bodies at every step (the bodies' State
+// objects lie scattered in memory: reading and writing them was a quarter of the step at paper
+// scale). It writes them to the bodies on the last step of every O.run(n) and at every
+// O.step(), i.e. whenever Python can look at them, and when syncBodies() is called (after an
+// O.pause(), say). It reads them from the bodies at the first step and after
+// requestRebuild(): a script that sets a sphere's position or velocity between runs must call
+// requestRebuild(), as it must when it replaces a State.
+//
 // Order: every sortEvery steps the spheres are ordered along the axis (their y, ties by body
 // id), so that the contiguous range of spheres each thread takes is a slab of the drum whose
 // partners mostly lie in the same range (in that thread's cache) and near in memory.
@@ -61,6 +70,7 @@ public:
 	void     action() override;
 	py::list energyNamesPy() const;
 	void     requestRebuild() { rescan = true; }
+	void     syncBodies();
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(DrumContactEngine, GlobalEngine,
 		"Fused contact engine of the drum: sphere pairs, the polygonal shell and the end walls with the Arntz et al. law (SchaeferLaw.hpp), a sorted Verlet list, per-thread buffers, energies per class. See DrumContactEngine.hpp.",
@@ -78,6 +88,7 @@ public:
 		((bool, facetTriangles, false, , "The shell as YADE's facets instead of strips, to compare with the interaction_loop chain: each strip is the two triangles of drum.cylinder_triangles, (a_k, a_k+1, b_k+1) and (a_k, b_k+1, b_k) (a at the lower y of a ring, b at the upper), in axialRings rings along y, and every triangle nearer than the radius is a contact of its own, at its closest point (face, edge or vertex: Ig2_Facet_Sphere_ScGeom's geometry). It brings back the double contacts at the seams and kinks. Walled drums only."))
 		((int, axialRings, 1, , "Rings of triangles along y when facetTriangles."))
 		((Real, halfLength, 0, , "Half the drum's length [m]: end walls and the strips' extent along y."))
+		((std::vector<int>, turnedBodies, , , "Bodies turned with the drum at every step (the shell's facets and the end walls: for whoever looks at the scene, since the contacts come from the polygon): their position and orientation become those the engine first saw, turned about the axis by omega*dt*(steps turned since). NewtonIntegrator then need not move them: with integrate, the chain needs no NewtonIntegrator at all (it would visit every body to find the few walls)."))
 		((bool, integrate, false, , "Integrate the spheres here, right after their forces: leapfrog as NewtonIntegrator's for spheres without damping, v += dt (F/m + gravity), x += dt v, w += dt T/I. Their forces then never go through O.forces (give NewtonIntegrator a mask that leaves the spheres out: it still moves the walls). Sphere orientations are not integrated: nothing depends on them."))
 		((Vector3r, gravity, Vector3r::Zero(), , "Gravitational acceleration for integrate [m/s^2]."))
 		((bool, bookEnergies, true, , "Book the law's energies into O.energy every step, also when O.trackEnergy is False (the fused chain turns it off: NewtonIntegrator's own energy terms are not needed and cost time). The elastic energy is set, not added."))
@@ -95,7 +106,8 @@ public:
 		((std::vector<Real>, sectionTimes, std::vector<Real>(7, 0), Attr::readonly, "Wall time [s] spent so far in: gathering the state, list builds, sphere pairs, shell, end walls, adding forces, energies (the per-functor profile of this engine)."))
 		, /*ctor*/
 		, /*py*/ .add_property("energyNames", &DrumContactEngine::energyNamesPy, "Names this engine books into O.energy.")
-		.def("requestRebuild", &DrumContactEngine::requestRebuild, "Scan the bodies and rebuild the list at the next step.")
+		.def("requestRebuild", &DrumContactEngine::requestRebuild, "Scan the bodies (and read the spheres' state from them) and rebuild the list at the next step.")
+		.def("syncBodies", &DrumContactEngine::syncBodies, "Write the spheres' positions and velocities, which the engine keeps while it integrates, to the bodies now (done by itself on the last step of every O.run(n) and at every O.step()).")
 	);
 	// clang-format on
 
@@ -107,8 +119,14 @@ private:
 	// distance from the axis to the middle of each strip (0 without a shell)
 	Real inradiusOfShell() const { return sides > 0 ? drumRadius * std::cos(M_PI / sides) : 0; }
 	void rebuild();
+	void turnBodies();
+	std::vector<Vector3r>    turnedPos;
+	std::vector<Quaternionr> turnedOri;
+	long                     turnedFrom = 0;
 
 	bool                  rescan = true;
+	bool                  haveState = false; // sph holds the spheres' state of this step
+	bool                  ownsState() const { return integrate && haveState; }
 	size_t                bodiesSeen = 0;
 	std::vector<Body::id_t> ids;
 	// the spheres' State objects as found by scanBodies (one indirection less per sphere and
