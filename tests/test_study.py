@@ -116,3 +116,19 @@ def test_a_huge_drum_is_refused_with_its_cost(tmp_path):
     for w in ("particles", "GiB", "CPU-hours per revolution", "--max-particles"):
         assert w in proc.stderr
     assert not results.exists()
+
+
+def test_schedule_of_rows_snapshots_and_revolutions():
+    """scaled_d100: omega = 2.7207 rad/s, dt = 5e-6 s, 40 rows and 8 snapshots per revolution."""
+    import run_meta
+    _, p, _ = study.load("scaled_d100")
+    s = run_meta.Schedule(p, 25.0)
+    period = 2 * math.pi / p["omega"]  # 2.3094 s
+    assert s.iter_per_row == round(period / (40 * p["dt"])) == 11547
+    assert s.rows_per_snap == 5 and s.dt_row == pytest.approx(11547 * 5e-6)
+    assert s.n_rows_target == 1001  # 25 revolutions are 1000.01 rows of 11547 steps: rounded up
+    assert 25.0 <= s.target_rev() < 25.0 + 1 / 40
+    assert s.rev(round(period / p["dt"])) == pytest.approx(1.0, abs=1e-6)
+    session = run_meta.new_session(p, 0.0, 25.0, "abc", "law1", 1)
+    assert run_meta.changes_since(None, session) == []
+    assert run_meta.changes_since(dict(session, law_sha256="law0"), session) == ["law_sha256"]

@@ -17,7 +17,6 @@ written by another run (runlock.py; nothing is written), 4 the state turned NaN 
 (state "failed" in meta.json, the last good checkpoint kept).
 """
 import argparse
-import datetime
 import math
 import os
 import signal
@@ -36,10 +35,7 @@ import packing  # noqa: E402
 import runlock  # noqa: E402
 import recorders as rec  # noqa: E402
 from run_folder import RunFolder, RunFolderDamaged  # noqa: E402
-
-
-def now():
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+from run_meta import Schedule, changes_since, new_meta, new_session, now  # noqa: E402
 
 
 def law_sources_sha256():
@@ -93,12 +89,7 @@ class Run:
     def __init__(self, name, params, chain, seed, run_dir, target_rev):
         self.name, self.p, self.seed, self.dir = name, params, seed, run_dir
         self.chain = [os.path.relpath(c, ROOT) if c.startswith(ROOT) else os.path.basename(c) for c in chain]
-        p = params
-        self.period = study.revolution_period(p)
-        self.iter_per_row = max(1, int(round(self.period / (p["timeseries_per_rev"] * p["dt"]))))
-        self.rows_per_snap = max(1, int(round(p["timeseries_per_rev"] / p["snapshots_per_rev"])))
-        self.dt_row = self.iter_per_row * p["dt"]
-        self.n_rows_target = int(math.ceil(target_rev * self.period / self.dt_row - 1e-9))
+        self.schedule = Schedule(params, target_rev)
         self.folder = RunFolder(run_dir)
 
     # -- state ---------------------------------------------------------------------------------
@@ -110,17 +101,8 @@ class Run:
         pos, radius, species = packing.place(p, self.seed)
         n_small, n_large = int(np.sum(species == 0)), int(np.sum(species == 1))
         os.makedirs(self.folder.snapshots, exist_ok=True)
-        self.meta = {
-            "study": self.name, "study_files": self.chain, "params": p, "seed": self.seed,
-            "yade_version": yade.config.version, "git_commit": git_commit(),
-            "n_small": n_small, "n_large": n_large,
-            "solid_volume_m3": packing.solid_volume(radius),
-            "fill_fraction_dense": packing.solid_volume(radius) / p["dense_packing_fraction"] / study.drum_volume(p),
-            "started": now(), "finished": None, "state": "settling", "revolutions_done": 0.0,
-            "energy_closure": None, "output": {"rows_per_rev": p["timeseries_per_rev"], "dt_row_s": self.dt_row,
-                                               "rows_per_snapshot": self.rows_per_snap},
-            "produced_by": "yade_scripts/run_study.py", "sessions": [],
-        }
+        self.meta = new_meta(self.name, self.chain, p, self.seed, yade.config.version, git_commit(), n_small, n_large,
+                             packing.solid_volume(radius), self.schedule)
         self.folder.write_meta(self.meta)
         rotation = scene.build(p)
         self.ids = scene.add_spheres(pos, radius, species)
@@ -229,19 +211,15 @@ class Run:
         self.mech_start = tuple(ck["mech_start"])
         scene.start_rotation(p, rotation, steps_turned=self.steps)
         self.folder.cut_back_to(self.rows, self.snaps)
-        print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {p['omega'] * t / 2 / math.pi:.3f})",
+        print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {self.rev():.3f})",
               flush=True)
 
     # -- outputs -------------------------------------------------------------------------------
     def t(self):
-        return self.steps * self.p["dt"]
+        return self.schedule.t(self.steps)
 
     def rev(self):
-        return self.p["omega"] * self.t() / (2 * math.pi)
-
-    def target_rev(self):
-        """The revolution this session runs to (the end of its last output row)."""
-        return self.p["omega"] * self.n_rows_target * self.dt_row / (2 * math.pi)
+        return self.schedule.rev(self.steps)
 
     def cumulative(self):
         raw = rec.cumulative_energies()
@@ -286,12 +264,10 @@ class Run:
 
         series = rec.Timeseries(self.folder.timeseries)
         self.meta["state"] = "rotating"
-        session = {"started": now(), "from_rev": self.rev(), "contact_engine": self.p["contact_engine"],
-                   "target_rev": self.target_rev(),
-                   "git_commit": git_commit(), "law_sha256": law_sources_sha256(),
-                   "threads": int(os.environ.get("OMP_NUM_THREADS", "1"))}
+        session = new_session(self.p, self.rev(), self.schedule.target_rev(), git_commit(), law_sources_sha256(),
+                              int(os.environ.get("OMP_NUM_THREADS", "1")))
         previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
-        changed = [k for k in ("contact_engine", "law_sha256") if previous and previous.get(k) != session[k]]
+        changed = changes_since(previous, session)
         if changed:
             print(f"{self.name}/seed{self.seed}: NOTE: {', '.join(changed)} changed since the last session "
                   f"({previous.get('git_commit')} -> {session['git_commit']}); recorded in meta.json's sessions",
@@ -301,11 +277,11 @@ class Run:
         wall0 = time.time()
         progress = Progress(self, wall0)
         last_checkpoint = time.time()
-        while self.rows < self.n_rows_target:
+        while self.rows < self.schedule.n_rows_target:
             # back here at least every few seconds, for the wall-clock checkpoints
-            self.steps += self.stopper.run(self.iter_per_row - self.steps % self.iter_per_row,
+            self.steps += self.stopper.run(self.schedule.iter_per_row - self.steps % self.schedule.iter_per_row,
                                            budget_s=min(5.0, 60 * self.checkpoint_minutes))
-            if self.steps % self.iter_per_row == 0:  # a row is complete
+            if self.steps % self.schedule.iter_per_row == 0:  # a row is complete
                 self.rows += 1
                 cum = self.cumulative()
                 arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
@@ -317,9 +293,9 @@ class Run:
                     return self.fail(f"the energies are not finite at t = {self.t():.6g} s, rev {self.rev():.4f} "
                                      f"(row {self.rows}: kinetic, potential, elastic = {mech}); the last good "
                                      "checkpoint is kept")
-                series.append(rec.make_row(self.t(), self.p["omega"], self.dt_row, cum, self.cum_prev, mech))
+                series.append(rec.make_row(self.t(), self.p["omega"], self.schedule.dt_row, cum, self.cum_prev, mech))
                 self.cum_prev = cum
-                if self.rows % self.rows_per_snap == 0:
+                if self.rows % self.schedule.rows_per_snap == 0:
                     self.snapshot(arrays)
                     self.checkpoint(arrays, "rotating", mech)
                     last_checkpoint = time.time()
@@ -332,7 +308,7 @@ class Run:
         progress.close()
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
         arrays = rec.sphere_arrays(self.ids)
-        if self.rows >= self.n_rows_target:
+        if self.rows >= self.schedule.n_rows_target:
             self.meta["finished"] = now()
             self.checkpoint(arrays, "finished")
             print(f"{self.name}/seed{self.seed}: finished at rev {self.rev():.3f}", flush=True)
@@ -397,7 +373,7 @@ class Progress:
 
     def line(self, mech):
         r = self.run
-        target = r.target_rev()
+        target = r.schedule.target_rev()
         hours = (time.time() - self.wall0) / 3600
         rate = (r.rev() - self.rev0) / hours if hours > 0 else float("nan")
         eta = (target - r.rev()) / rate * 60 if rate > 0 else float("nan")
@@ -464,7 +440,7 @@ def main(argv):
                 ck = run.folder.load_checkpoint(f"{run.name}/seed{run.seed}")
             except RunFolderDamaged as e:
                 bad_input(str(e))
-            if int(ck["rows"]) >= run.n_rows_target:
+            if int(ck["rows"]) >= run.schedule.n_rows_target:
                 print(f"{name}/seed{seed}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
                 return 0
             run.meta = meta

@@ -1,0 +1,70 @@
+"""What a run folder's meta.json holds, and the run's clock: plain Python, no YADE.
+
+- Schedule: the output schedule of a study (steps per timeseries row, rows per snapshot, rows
+  up to a target revolution) and the time and revolution of a step count.
+- new_meta(): meta.json of a fresh run (what produced it, the bed, the schedule); new_session():
+  the record of one segment of the run (engine, code, from and to which revolution), and
+  changes_since(): which of the keys that may change between segments did change.
+"""
+import datetime
+import math
+
+import study
+
+
+def now():
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+class Schedule:
+    """The study's output schedule: a row every iter_per_row steps (timeseries_per_rev rows per
+    revolution), a snapshot and checkpoint every rows_per_snap rows, n_rows_target rows to reach
+    target_rev revolutions (whole rows, rounded up)."""
+
+    def __init__(self, p, target_rev):
+        self.dt, self.omega = p["dt"], p["omega"]
+        self.period = study.revolution_period(p)
+        self.iter_per_row = max(1, int(round(self.period / (p["timeseries_per_rev"] * p["dt"]))))
+        self.rows_per_snap = max(1, int(round(p["timeseries_per_rev"] / p["snapshots_per_rev"])))
+        self.dt_row = self.iter_per_row * p["dt"]
+        self.n_rows_target = int(math.ceil(target_rev * self.period / self.dt_row - 1e-9))
+
+    def t(self, steps):
+        return steps * self.dt
+
+    def rev(self, steps):
+        return self.omega * self.t(steps) / (2 * math.pi)
+
+    def target_rev(self):
+        """The revolution the schedule runs to (the end of its last output row)."""
+        return self.omega * self.n_rows_target * self.dt_row / (2 * math.pi)
+
+
+def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, solid_volume, schedule):
+    """meta.json of a run that starts now: settling, nothing written yet."""
+    return {
+        "study": name, "study_files": chain, "params": p, "seed": seed,
+        "yade_version": yade_version, "git_commit": git_commit,
+        "n_small": n_small, "n_large": n_large,
+        "solid_volume_m3": solid_volume,
+        "fill_fraction_dense": solid_volume / p["dense_packing_fraction"] / study.drum_volume(p),
+        "started": now(), "finished": None, "state": "settling", "revolutions_done": 0.0,
+        "energy_closure": None, "output": {"rows_per_rev": p["timeseries_per_rev"], "dt_row_s": schedule.dt_row,
+                                           "rows_per_snapshot": schedule.rows_per_snap},
+        "produced_by": "yade_scripts/run_study.py", "sessions": [],
+    }
+
+
+# keys of a session that may change from one segment of a run to the next, and are noted when they do
+NOTED_CHANGES = ("contact_engine", "law_sha256")
+
+
+def new_session(p, from_rev, target_rev, git_commit, law_sha256, threads):
+    """The record of the segment of the run that starts now."""
+    return {"started": now(), "from_rev": from_rev, "contact_engine": p["contact_engine"], "target_rev": target_rev,
+            "git_commit": git_commit, "law_sha256": law_sha256, "threads": threads}
+
+
+def changes_since(previous, session):
+    """The NOTED_CHANGES keys whose value differs from the previous session's (none for the first)."""
+    return [k for k in NOTED_CHANGES if previous and previous.get(k) != session[k]]
