@@ -158,16 +158,21 @@ def power_claim(ts, walls=None):
     return {"shows": shows, "verdict": verdict_, "share": share, "relative": rel, "uncertainty": unc}
 
 
-def seeds_claim(runs_of_study, window_rev=2.0):
+def seeds_claim(runs_of_study, window_rev=2.0, final_from_rev=40.0):
     """Numbers and verdict for 'seeds reach the same final state': phi_a over the same window
-    [R - window_rev, R] of every seed, R the revolutions the shortest seed has done. Reproduced
-    when the spread over seeds is within two of the seeds' own (within-window) uncertainties."""
+    [R - window_rev, R] of the seeds that have run at least R revolutions, R the furthest that two
+    or more seeds have reached (a seed still short of it is left out and counted). Reproduced
+    when the spread over those seeds is within two of the seeds' own (within-window) uncertainties;
+    not yet before final_from_rev revolutions (the paper's final state follows its second minimum,
+    at rev 38)."""
     tables = [(d, pd.read_csv(os.path.join(d, "order_parameters.csv"))) for d in runs_of_study
               if os.path.exists(os.path.join(d, "order_parameters.csv"))]
     tables = [(d, t) for d, t in tables if len(t) and t["phi_a"].notna().any()]
     if len(tables) < 2:
         return {"shows": f"{len(tables)} seed(s) with order parameters", "verdict": "not yet (two or more seeds)"}
-    end = min(float(t["rev"].max()) for _, t in tables)
+    end = sorted((float(t["rev"].max()) for _, t in tables), reverse=True)[1]
+    shorter = sum(1 for _, t in tables if float(t["rev"].max()) < end)
+    tables = [(d, t) for d, t in tables if float(t["rev"].max()) >= end]
     means, uncs = [], []
     for _, t in tables:
         w = t[(t["rev"] >= end - window_rev) & (t["rev"] <= end)]["phi_a"]
@@ -175,10 +180,11 @@ def seeds_claim(runs_of_study, window_rev=2.0):
         uncs.append(float(w.std(ddof=1) / np.sqrt(max(1, len(w) / 4))))  # ~4 snapshots per correlation time
     spread, own = float(np.std(means, ddof=1)), float(np.mean(uncs))
     shows = (f"{len(tables)} seeds at rev {end - window_rev:.1f}-{end:.1f}: phi_a = "
-             + ", ".join(f"{m:.3f}" for m in means) + f" (spread {spread:.3f}, each +- {own:.3f})")
-    if end < 20:
-        return {"shows": shows, "verdict": "not yet (the seeds have not reached a final state: "
-                                           f"{end:.1f} rev in common)"}
+             + ", ".join(f"{m:.3f}" for m in means) + f" (spread {spread:.3f}, each +- {own:.3f})"
+             + (f"; {shorter} more seed(s) not that far yet" if shorter else ""))
+    if end < final_from_rev:
+        return {"shows": shows, "verdict": f"not yet ({end:.0f} rev in common; the paper's final state comes "
+                                           f"after rev {final_from_rev:.0f})"}
     return {"shows": shows, "verdict": "reproduced" if spread <= 2 * max(own, 1e-3) else "not"}
 
 

@@ -78,11 +78,13 @@ def _seed_dir(tmp_path, k, level, rev_max):
 
 def test_seeds_claim_follows_the_numbers(tmp_path):
     (tmp_path / "a").mkdir()
-    same = [_seed_dir(tmp_path / "a", k, 0.60, 30 + k) for k in range(3)]
+    same = [_seed_dir(tmp_path / "a", k, 0.60, 40 + k) for k in range(3)]
     res = reproduction.seeds_claim(same)
-    assert res["verdict"] == "reproduced" and "rev 28.0-30.0" in res["shows"]  # the shortest seed sets the window
+    # the furthest two seeds have in common sets the window; the shorter seed is left out
+    assert res["verdict"] == "reproduced" and "2 seeds at rev 39.0-41.0" in res["shows"]
+    assert "1 more seed(s) not that far yet" in res["shows"]
     (tmp_path / "b").mkdir()
-    apart = [_seed_dir(tmp_path / "b", k, 0.4 + 0.2 * k, 30) for k in range(3)]
+    apart = [_seed_dir(tmp_path / "b", k, 0.4 + 0.2 * k, 40) for k in range(3)]
     assert reproduction.seeds_claim(apart)["verdict"] == "not"
     (tmp_path / "c").mkdir()
     early = [_seed_dir(tmp_path / "c", k, 0.6, 8) for k in range(2)]
