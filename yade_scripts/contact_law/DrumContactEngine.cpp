@@ -176,14 +176,19 @@ void DrumContactEngine::sortAlongAxis()
 	listStale = true;
 }
 
+void DrumContactEngine::putState(size_t i)
+{
+	State& s = *states[i];
+	s.pos    = sph[i].x;
+	s.vel    = sph[i].v;
+	s.angVel = sph[i].w;
+}
+
 void DrumContactEngine::syncBodies()
 {
 	if (!ownsState()) return;
-	for (size_t i = 0; i < states.size(); i++) {
-		states[i]->pos    = sph[i].x;
-		states[i]->vel    = sph[i].v;
-		states[i]->angVel = sph[i].w;
-	}
+	for (size_t i = 0; i < states.size(); i++)
+		putState(i);
 }
 
 void DrumContactEngine::rebuild()
@@ -554,12 +559,7 @@ void DrumContactEngine::action()
 				p.v += dt * (f / mass[i] + gravity);
 				p.x += p.v * dt;
 				p.w += dt * tq.cwiseQuotient(inertia[i]);
-				if (sync) {
-					State& s = *states[i];
-					s.pos    = p.x;
-					s.vel    = p.v;
-					s.angVel = p.w;
-				}
+				if (sync) putState(i);
 			} else {
 				if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
 				if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);

@@ -127,6 +127,7 @@ private:
 	bool                  rescan = true;
 	bool                  haveState = false; // sph holds the spheres' state of this step
 	bool                  ownsState() const { return integrate && haveState; }
+	void                  putState(size_t i); // the engine's state of sphere i to its body
 	size_t                bodiesSeen = 0;
 	std::vector<Body::id_t> ids;
 	// the spheres' State objects as found by scanBodies (one indirection less per sphere and
