@@ -351,26 +351,40 @@ def test_sigterm_while_settling_pauses_within_seconds_and_resumes_to_the_same_be
     assert (run_dir / "timeseries.csv").read_bytes() == (ref / "demo" / "seed0" / "timeseries.csv").read_bytes()
 
 
-def _slow_rows(tmp_path, revolutions):
-    """A smoke study with 4 rows per revolution (seconds of wall time per row) and its
+def _slow_rows(tmp_path, revolutions, rows_per_rev=4):
+    """A smoke study with few rows per revolution (seconds of wall time per row) and its
     uninterrupted reference run: (study file, reference timeseries, results folder of the run to
     interrupt, its run folder, steps per row)."""
     study_file = tmp_path / "slow_rows.toml"
-    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\ntimeseries_per_rev = 4\nsnapshots_per_rev = 4\n'
-                          f'revolutions = {revolutions}\n')
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\ntimeseries_per_rev = {rows_per_rev}\n'
+                          f'snapshots_per_rev = {rows_per_rev}\nrevolutions = {revolutions}\n')
     ref = tmp_path / "ref"
     run_yade("yade_scripts/run_study.py", study_file, "--results", ref)
     results = tmp_path / "cut"
-    iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / 4 / 5e-6))
+    iter_per_row = int(round(2 * np.pi / study.load(str(study_file))[1]["omega"] / rows_per_rev / 5e-6))
     return study_file, ref / "slow_rows" / "seed0" / "timeseries.csv", results, results / "slow_rows" / "seed0", \
         iter_per_row
 
 
+def _rows_written(run_dir):
+    try:
+        return max(0, len(open(run_dir / "timeseries.csv").read().splitlines()) - 1)
+    except FileNotFoundError:
+        return 0
+
+
 def test_sigterm_inside_a_long_row_checkpoints_there_and_resumes_bit_for_bit(tmp_path):
-    """Rows of ~a quarter revolution (seconds of wall time each): SIGTERM in the middle of one
-    stops within seconds with a checkpoint inside the row; the resumed run writes the same rows."""
-    study_file, ref_rows, results, run_dir, iter_per_row = _slow_rows(tmp_path, 0.75)
-    _sigterm_after(_start(str(study_file), results), run_dir, "rotating", 1.5)
+    """Rows of a whole revolution (seconds of wall time each, several stop-check chunks): SIGTERM
+    in the middle of the second row, timed from the measured duration of the first (so on any
+    machine's speed), stops within seconds with a checkpoint inside the row; the resumed run
+    writes the same rows."""
+    study_file, ref_rows, results, run_dir, iter_per_row = _slow_rows(tmp_path, 2.0, rows_per_rev=1)
+    proc = _start(str(study_file), results)
+    _wait_for_state(run_dir, ("rotating",), proc)
+    t0 = time.time()
+    while _rows_written(run_dir) < 1 and proc.poll() is None and time.time() - t0 < 300:
+        time.sleep(0.02)
+    _sigterm_after(proc, run_dir, "rotating", (time.time() - t0) / 2)
     ck = np.load(run_dir / "checkpoint.npz")
     assert int(ck["steps"]) % iter_per_row != 0  # the checkpoint is inside a row
     assert json.load(open(run_dir / "meta.json"))["state"] == "paused"
