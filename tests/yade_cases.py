@@ -232,12 +232,7 @@ def facet_equivalence(name):
         for engine, shell in (("fused", "facet_triangles"), ("fused", "strips"), (INTERACTION_LOOP, "strips")):
             ids = drum_scene(dict(q, fused_shell=shell), spheres, engine=engine, steps_turned=int(bed["steps"]))
             f, t = one_step_forces(ids)
-            if engine == "fused":
-                shell_contacts = sum(O.engines[1].contactCounts[3:5])
-            else:
-                shell_contacts = sum(1 for i in O.interactions if i.isReal
-                                     and (O.bodies[i.id1].mask | O.bodies[i.id2].mask) & drum.CYLINDER_MASK)
-            out[engine if engine != "fused" else "fused_" + shell] = {"f": f, "t": t, "shell": int(shell_contacts)}
+            out[engine if engine != "fused" else "fused_" + shell] = {"f": f, "t": t, "shell": shell_contacts(engine)}
         a, b, c = out["fused_facet_triangles"], out[INTERACTION_LOOP], out["fused_strips"]
         cases[drum_state] = {
             "force_rel": float(np.abs(a["f"] - b["f"]).max() / np.abs(b["f"]).max()),
@@ -246,6 +241,15 @@ def facet_equivalence(name):
             "strips_force_rel": float(np.abs(c["f"] - b["f"]).max() / np.abs(b["f"]).max()),
             "shell_contacts": {k: v["shell"] for k, v in out.items()}}
     result(cases=cases, wall_velocity_bound=p["eta_t"] * p["omega"] ** 2 * p["D"] / 2 * p["dt"], n=len(bed["radius"]))
+
+
+def shell_contacts(engine):
+    """Contacts of the spheres with the cylinder shell in the scene's last step: the fused
+    engine's count (small + large), or the real interactions with a cylinder body."""
+    if engine == "fused":
+        return int(sum(O.engines[1].contactCounts[3:5]))
+    return sum(1 for i in O.interactions if i.isReal
+               and (O.bodies[i.id1].mask | O.bodies[i.id2].mask) & drum.CYLINDER_MASK)
 
 
 def drum_scene(p, spheres, engine="fused", steps_turned=0):
@@ -310,9 +314,7 @@ def seam(samples=41):
             x = (rho * math.cos(phi), y, rho * math.sin(phi))
             ids = drum_scene(p, ([x], [rs], [0], [(0, 0, 0)], [(0, 0, 0)]), engine=engine)
             f, _ = one_step_forces(ids)
-            shell_contacts = (O.engines[1].contactCounts[3] if engine == "fused"
-                              else sum(1 for i in O.interactions if i.isReal))
-            rows.append({"force": float(np.linalg.norm(f[0])), "contacts": int(shell_contacts)})
+            rows.append({"force": float(np.linalg.norm(f[0])), "contacts": shell_contacts(engine)})
         out[engine] = rows
     result(expected_force=p["kn"] * depth, rows=out)
 

@@ -19,7 +19,6 @@ written by another run (runlock.py; nothing is written), 4 the state turned NaN 
 import argparse
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -36,6 +35,8 @@ import runlock  # noqa: E402
 import recorders as rec  # noqa: E402
 from run_folder import RunFolder, RunFolderDamaged  # noqa: E402
 from run_meta import Schedule, changes_since, new_meta, new_session, now  # noqa: E402
+from run_control import Progress, Stopper  # noqa: E402
+import settling  # noqa: E402
 
 
 def law_sources_sha256():
@@ -153,35 +154,21 @@ class Run:
         return True
 
     def settle(self, steps_done=0):
-        """Drop the placed bed with the drum at rest until no particle is faster than settle_speed
-        (looked at every 0.01 s of simulated time). A stop request pauses it within about a second
-        of wall time: settling.npz keeps the bed and the steps done, and None is returned."""
+        """Settle (settling.drop); on a stop request keep the bed and the steps done in settling.npz
+        and return None, else (time settled, largest speed)."""
         import scene
 
         p = self.p
-        _, _, z_top = packing.placement_region(p)
-        t_min = 2 * math.sqrt(2 * (z_top + p["D"] / 2) / p["gravity"]) if p["gravity"] > 0 else 0.0
-        chunk = max(1, int(round(0.01 / p["dt"])))
-        speed = float("inf")
-        while True:
-            if steps_done > 0 and steps_done % chunk == 0:  # at the end of a chunk: look at the speeds
-                _, vel, _, _ = rec.sphere_arrays(self.ids)
-                speed = float(np.sqrt((vel ** 2).sum(axis=1)).max())
-                if steps_done * p["dt"] >= t_min and speed < p["settle_speed"]:
-                    break
-            if steps_done * p["dt"] >= p["settle_max_time"]:
-                break
-            steps_done += self.stopper.run(chunk - steps_done % chunk)
-            if self.stopper.requested():
-                arrays = rec.sphere_arrays(self.ids)
-                rec.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
-                             species=self.species, settle_steps=steps_done, **scene.engine_state(p))
-                self.meta.update(state="paused while settling", settle_time_s=steps_done * p["dt"], updated=now())
-                self.folder.write_meta(self.meta)
-                print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s",
-                      flush=True)
-                return None
-        return steps_done * p["dt"], speed
+        steps_done, speed, settled = settling.drop(p, self.ids, self.stopper, steps_done)
+        if settled:
+            return steps_done * p["dt"], speed
+        arrays = rec.sphere_arrays(self.ids)
+        rec.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
+                     species=self.species, settle_steps=steps_done, **scene.engine_state(p))
+        self.meta.update(state="paused while settling", settle_time_s=steps_done * p["dt"], updated=now())
+        self.folder.write_meta(self.meta)
+        print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s", flush=True)
+        return None
 
     def resume(self, ck):
         """Continue from a checkpoint (RunFolder.load_checkpoint())."""
@@ -324,75 +311,6 @@ class Run:
         self.folder.write_meta(self.meta)
         print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
         return 4
-
-
-class Stopper:
-    """Stop requests: SIGTERM/SIGINT (a batch system's warning before the end of a job) and the
-    --max-minutes wall-clock limit. Steps run in chunks of about `chunk_s` seconds of wall time
-    (the chunk size adapts to the measured speed), and the requests are looked at between
-    chunks, so a run stops within a few seconds at any phase and any scale. The chunking
-    changes nothing in the trajectory."""
-
-    def __init__(self, max_minutes, chunk_s=1.0):
-        self.wall0 = time.time()
-        self.max_s = None if max_minutes is None else 60 * max_minutes
-        self.chunk_s, self.chunk = chunk_s, 10
-        self.signals = []
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, lambda number, frame: self.signals.append(number))
-
-    def requested(self):
-        return bool(self.signals) or (self.max_s is not None and time.time() - self.wall0 > self.max_s)
-
-    def run(self, n, budget_s=None):
-        """Run up to n steps; fewer when a stop is requested or (budget_s) after that much wall
-        time. Returns the steps done."""
-        from yade import O
-
-        done, start = 0, time.time()
-        while done < n and not self.requested() and (budget_s is None or time.time() - start < budget_s):
-            k = min(n - done, self.chunk)
-            t0 = time.time()
-            O.run(k, True)
-            done += k
-            spent = time.time() - t0
-            if k == self.chunk:  # aim at chunk_s per chunk
-                self.chunk = max(1, min(10 * self.chunk, int(self.chunk * self.chunk_s / max(spent, 1e-3))))
-        return done
-
-
-class Progress:
-    """Revolutions done / target, simulated revolutions per hour, ETA and the energy closure so
-    far: on a terminal one line updated in place every few seconds, otherwise (a log file) one
-    line per output row."""
-
-    def __init__(self, run, wall0, every_s=3.0):
-        self.run, self.wall0, self.rev0, self.every_s = run, wall0, run.rev(), every_s
-        self.tty = sys.stdout.isatty()
-        self.last = 0.0
-
-    def line(self, mech):
-        r = self.run
-        target = r.schedule.target_rev()
-        hours = (time.time() - self.wall0) / 3600
-        rate = (r.rev() - self.rev0) / hours if hours > 0 else float("nan")
-        eta = (target - r.rev()) / rate * 60 if rate > 0 else float("nan")
-        closure = rec.energy_closure(r.cumulative(), mech, r.mech_start)["relative_error"]
-        return (f"{r.name}/seed{r.seed}: rev {r.rev():.3f} / {target:.3f}, {rate:.2f} rev/h, "
-                f"ETA {eta:.1f} min, energy closure {closure:+.1e}")
-
-    def row(self, mech):
-        now_s = time.time()
-        if self.tty:
-            if now_s - self.last >= self.every_s:
-                print("\r" + self.line(mech), end="", flush=True)
-                self.last = now_s
-        else:
-            print(self.line(mech), flush=True)
-
-    def close(self):
-        if self.tty:
-            print(flush=True)
 
 
 def main(argv):

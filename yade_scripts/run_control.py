@@ -1,0 +1,76 @@
+"""How a run is steered while it steps: stop requests (signals, the wall-clock limit) and the
+progress line. Plain Python; YADE only to run steps (Stopper.run)."""
+import signal
+import sys
+import time
+
+import recorders as rec
+
+
+class Stopper:
+    """Stop requests: SIGTERM/SIGINT (a batch system's warning before the end of a job) and the
+    --max-minutes wall-clock limit. Steps run in chunks of about `chunk_s` seconds of wall time
+    (the chunk size adapts to the measured speed), and the requests are looked at between
+    chunks, so a run stops within a few seconds at any phase and any scale. The chunking
+    changes nothing in the trajectory."""
+
+    def __init__(self, max_minutes, chunk_s=1.0):
+        self.wall0 = time.time()
+        self.max_s = None if max_minutes is None else 60 * max_minutes
+        self.chunk_s, self.chunk = chunk_s, 10
+        self.signals = []
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda number, frame: self.signals.append(number))
+
+    def requested(self):
+        return bool(self.signals) or (self.max_s is not None and time.time() - self.wall0 > self.max_s)
+
+    def run(self, n, budget_s=None):
+        """Run up to n steps; fewer when a stop is requested or (budget_s) after that much wall
+        time. Returns the steps done."""
+        from yade import O
+
+        done, start = 0, time.time()
+        while done < n and not self.requested() and (budget_s is None or time.time() - start < budget_s):
+            k = min(n - done, self.chunk)
+            t0 = time.time()
+            O.run(k, True)
+            done += k
+            spent = time.time() - t0
+            if k == self.chunk:  # aim at chunk_s per chunk
+                self.chunk = max(1, min(10 * self.chunk, int(self.chunk * self.chunk_s / max(spent, 1e-3))))
+        return done
+
+
+class Progress:
+    """Revolutions done / target, simulated revolutions per hour, ETA and the energy closure so
+    far: on a terminal one line updated in place every few seconds, otherwise (a log file) one
+    line per output row."""
+
+    def __init__(self, run, wall0, every_s=3.0):
+        self.run, self.wall0, self.rev0, self.every_s = run, wall0, run.rev(), every_s
+        self.tty = sys.stdout.isatty()
+        self.last = 0.0
+
+    def line(self, mech):
+        r = self.run
+        target = r.schedule.target_rev()
+        hours = (time.time() - self.wall0) / 3600
+        rate = (r.rev() - self.rev0) / hours if hours > 0 else float("nan")
+        eta = (target - r.rev()) / rate * 60 if rate > 0 else float("nan")
+        closure = rec.energy_closure(r.cumulative(), mech, r.mech_start)["relative_error"]
+        return (f"{r.name}/seed{r.seed}: rev {r.rev():.3f} / {target:.3f}, {rate:.2f} rev/h, "
+                f"ETA {eta:.1f} min, energy closure {closure:+.1e}")
+
+    def row(self, mech):
+        now_s = time.time()
+        if self.tty:
+            if now_s - self.last >= self.every_s:
+                print("\r" + self.line(mech), end="", flush=True)
+                self.last = now_s
+        else:
+            print(self.line(mech), flush=True)
+
+    def close(self):
+        if self.tty:
+            print(flush=True)
