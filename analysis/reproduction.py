@@ -125,37 +125,78 @@ def window_change(table, column, window_rev=2.0, block_rev=0.25):
     return first, last, float(np.hypot(u1, u2))
 
 
+def seed_changes(tables, columns, window_rev=2.0, min_seeds=3):
+    """Relative change of each column from the first window_rev revolutions to the window_rev
+    revolutions before R, for one run or as the mean over seeds. R is the furthest revolution
+    that min(min_seeds, number of runs) of the runs have reached: shorter runs are left out, the
+    others cut at R (one run: R is its end). The uncertainty of one run is its block-mean one;
+    over n seeds the larger of their standard error and the runs' own uncertainties (rms) over
+    sqrt(n). None when the runs are too short (2 + 2 revolutions), else {"used" (indices of the
+    runs used), "end" (R), "first", "last" (mean values over the runs used), "rel", "unc",
+    "rel_each" (each run's relative change)}."""
+    if not tables:
+        return None
+    ends = sorted((float(t["rev"].max()) for t in tables), reverse=True)
+    end = ends[min(min_seeds, len(tables)) - 1]
+    used = [k for k, t in enumerate(tables) if float(t["rev"].max()) >= end]
+    per = [{c: window_change(tables[k][tables[k]["rev"] <= end], c, window_rev) for c in columns} for k in used]
+    if not all(np.isfinite(ch[c][0]) for ch in per for c in columns):
+        return None
+    out = {"used": used, "end": end, "first": {}, "last": {}, "rel": {}, "unc": {}, "rel_each": {}}
+    n = len(used)
+    for c in columns:
+        first, last, own = (np.array([ch[c][i] for ch in per]) for i in range(3))
+        rel, own_rel = (last - first) / first, own / first
+        out["first"][c], out["last"][c] = float(first.mean()), float(last.mean())
+        out["rel"][c], out["rel_each"][c] = float(rel.mean()), rel.tolist()
+        out["unc"][c] = float(own_rel[0]) if n == 1 else float(max(rel.std(ddof=1), np.sqrt(np.mean(own_rel ** 2)))
+                                                                / np.sqrt(n))
+    return out
+
+
+def window_words(res):
+    """The windows of a seed_changes result, in words."""
+    n, end = len(res["used"]), res["end"]
+    if n == 1:
+        return "first 2 rev -> last 2 rev"
+    return f"mean of {n} seeds, first 2 rev -> rev {end - 2:.1f}-{end:.1f}"
+
+
+def as_list(ts):
+    """One timeseries or a list of them (seeds) -> a list."""
+    return [ts] if isinstance(ts, pd.DataFrame) else list(ts)
+
+
 def power_claim(ts, walls=None):
     """Numbers and verdict for 'power mostly delivered at the cylinder, the end walls about constant,
-    the drop carried by the large particles at the cylinder'."""
-    power = energy.power_table(ts)
-    share = float(power["power_cylinder"].mean() / power["power_total"].mean())
-    changes = {c: window_change(power, c) for c in ("power_cyl_small", "power_cyl_large", "power_end_walls",
-                                                    "power_total")}
-    if not np.isfinite(changes["power_total"][0]):
+    the drop carried by the large particles at the cylinder'. ts: one run's timeseries, or several
+    seeds' (their mean, seed_changes); walls: one run's wall_contacts table."""
+    powers = [energy.power_table(t) for t in as_list(ts)]
+    res = seed_changes(powers, ("power_cyl_small", "power_cyl_large", "power_end_walls", "power_total"))
+    if res is None:
         return {"shows": "runs too short (2 + 2 revolutions needed)", "verdict": "not yet (longer runs)"}
-    rel = {c: (last - first) / first for c, (first, last, _) in changes.items()}
-    unc = {c: u / first for c, (first, _, u) in changes.items()}
+    share = float(np.mean([powers[k]["power_cylinder"].mean() / powers[k]["power_total"].mean() for k in res["used"]]))
+    rel, unc, first, last = res["rel"], res["unc"], res["first"], res["last"]
     parts = [share > 0.5,
              abs(rel["power_end_walls"]) <= max(0.10, 2 * unc["power_end_walls"]),
              rel["power_total"] < -2 * unc["power_total"]
-             and (changes["power_cyl_large"][1] - changes["power_cyl_large"][0])
-             < (changes["power_cyl_small"][1] - changes["power_cyl_small"][0])]
-    shows = (f"cylinder share of the power {100 * share:.0f} %; first 2 rev -> last 2 rev: total "
+             and last["power_cyl_large"] - first["power_cyl_large"] < last["power_cyl_small"] - first["power_cyl_small"]]
+    shows = (f"cylinder share of the power {100 * share:.0f} %; {window_words(res)}: total "
              f"{100 * rel['power_total']:+.1f} +- {100 * unc['power_total']:.1f} %, end walls "
              f"{100 * rel['power_end_walls']:+.1f} +- {100 * unc['power_end_walls']:.1f} %, cylinder to small "
              f"{100 * rel['power_cyl_small']:+.1f} %, to large {100 * rel['power_cyl_large']:+.1f} %")
-    first, last = contacts.window_rows(walls, "fraction_on_cylinder_large") if walls is not None else ([], [])
-    if len(first):
-        shows += (f"; fraction of large particles touching the cylinder {first['fraction_on_cylinder_large'].mean():.3f}"
-                  f" (rev {first['rev'].iloc[0]:.1f}-{first['rev'].iloc[-1]:.1f}) -> "
-                  f"{last['fraction_on_cylinder_large'].mean():.3f} (rev {last['rev'].iloc[0]:.1f}-"
-                  f"{last['rev'].iloc[-1]:.1f}), small {first['fraction_on_cylinder_small'].mean():.3f} -> "
-                  f"{last['fraction_on_cylinder_small'].mean():.3f}")
+    w_first, w_last = contacts.window_rows(walls, "fraction_on_cylinder_large") if walls is not None else ([], [])
+    if len(w_first):
+        shows += (f"; {'first seed: ' if len(res['used']) > 1 else ''}fraction of large particles touching the "
+                  f"cylinder {w_first['fraction_on_cylinder_large'].mean():.3f}"
+                  f" (rev {w_first['rev'].iloc[0]:.1f}-{w_first['rev'].iloc[-1]:.1f}) -> "
+                  f"{w_last['fraction_on_cylinder_large'].mean():.3f} (rev {w_last['rev'].iloc[0]:.1f}-"
+                  f"{w_last['rev'].iloc[-1]:.1f}), small {w_first['fraction_on_cylinder_small'].mean():.3f} -> "
+                  f"{w_last['fraction_on_cylinder_small'].mean():.3f}")
     verdict_ = "reproduced" if all(parts) else ("partly" if parts[0] and (parts[1] or parts[2]) else "not")
     if not parts[2]:
         verdict_ += " (no drop of the total power yet)"
-    return {"shows": shows, "verdict": verdict_, "share": share, "relative": rel, "uncertainty": unc}
+    return {"shows": shows, "verdict": verdict_, "share": share, "relative": rel, "uncertainty": unc, "window": res}
 
 
 def seeds_claim(runs_of_study, window_rev=2.0, final_from_rev=40.0):
@@ -192,21 +233,24 @@ def dissipation_claims(ts):
     """Two claims on the dissipation, first 2 rev -> last 2 rev: the total ~25 % lower (reproduced
     when the drop exceeds 20 % by two uncertainties), and the drop carried by the small-large
     class most (it falls significantly and by more than ss and ll, relative) with large-large about
-    constant (within 10 % or two uncertainties). Returns (total, classes), each {"shows", "verdict"}."""
-    table = energy.dissipation_table(ts)
-    changes = {c: window_change(table, c) for c in ("diss_total", "diss_ss", "diss_sl", "diss_ll")}
-    if not np.isfinite(changes["diss_total"][0]):
+    constant (within 10 % or two uncertainties). ts: one run's timeseries, or several seeds' (their
+    mean, seed_changes). Returns (total, classes), each {"shows", "verdict"}."""
+    res = seed_changes([energy.dissipation_table(t) for t in as_list(ts)], ("diss_total", "diss_ss", "diss_sl",
+                                                                            "diss_ll"))
+    if res is None:
         short = {"shows": "runs too short (2 + 2 revolutions needed)", "verdict": "not yet (longer runs)"}
         return short, short
-    rel = {c: (last - first) / first for c, (first, last, _) in changes.items()}
-    unc = {c: u / first for c, (first, _, u) in changes.items()}
-    total = {"shows": f"total {1e3 * changes['diss_total'][0]:.1f} -> {1e3 * changes['diss_total'][1]:.1f} mW: "
-                      f"{100 * rel['diss_total']:+.1f} +- {100 * unc['diss_total']:.1f} %",
-             "verdict": verdict(-rel["diss_total"], unc["diss_total"], 0.20)}
+    rel, unc = res["rel"], res["unc"]
+    each = (" (seeds: " + ", ".join(f"{100 * r:+.1f}" for r in res["rel_each"]["diss_total"]) + " %)"
+            if len(res["used"]) > 1 else "")
+    total = {"shows": f"{window_words(res)}: total {1e3 * res['first']['diss_total']:.1f} -> "
+                      f"{1e3 * res['last']['diss_total']:.1f} mW: {100 * rel['diss_total']:+.1f} +- "
+                      f"{100 * unc['diss_total']:.1f} %" + each,
+             "verdict": verdict(-rel["diss_total"], unc["diss_total"], 0.20), "window": res}
     parts = [rel["diss_sl"] < -2 * unc["diss_sl"], rel["diss_sl"] <= min(rel["diss_ss"], rel["diss_ll"]),
              abs(rel["diss_ll"]) <= max(0.10, 2 * unc["diss_ll"])]
-    classes = {"shows": ", ".join(f"{c[5:]} {100 * rel[c]:+.1f} +- {100 * unc[c]:.1f} %"
-                                  for c in ("diss_ss", "diss_sl", "diss_ll")),
+    classes = {"shows": f"{window_words(res)}: " + ", ".join(f"{c[5:]} {100 * rel[c]:+.1f} +- {100 * unc[c]:.1f} %"
+                                                            for c in ("diss_ss", "diss_sl", "diss_ll")),
                "verdict": "reproduced" if all(parts) else ("partly" if parts[0] and (parts[1] or parts[2]) else "not")}
     return total, classes
 
@@ -350,14 +394,14 @@ def claims(data, results):
                      "verdict": res["verdict"], "figure": shared(f"fig1_{name}.png")})
     # dissipation ~25 % lower in the final state, the small-large class dropping most
     for name in ("scaled_d100", "scaled_d150"):
-        run = first(name)
-        ts = runs.load_timeseries(run[0]) if run else None
-        if ts is not None and len(ts):
-            (total, classes), where = dissipation_claims(ts), f"{name} seed0, first 2 rev -> last 2 rev: "
+        dirs, tss = seeds_timeseries(data.get(name, []))
+        if tss:
+            total, classes = dissipation_claims(tss)
         else:
             total = classes = {"shows": "no run", "verdict": f"not yet ({name})"}
-            where = ""
-        end = float(ts["rev"].max()) if ts is not None and len(ts) else 0.0
+        window = total.get("window")
+        where = f"{name} {seed_words(dirs, window)}: " if window else ""
+        end = window["end"] if window else 0.0
         rows.append({"claim": f"{name}: total dissipation ~25 % lower in the final state than in the mixed start",
                      "shows": where + total["shows"],
                      "verdict": total["verdict"] + (f" (at {end:.0f} of the paper's 80-100 revolutions)" if end else ""),
@@ -376,10 +420,12 @@ def claims(data, results):
     # (the contact fractions exist for segments run since they were recorded: scaled_d150 has them all)
     for name in ("scaled_d100", "scaled_d150"):
         run = first(name)
-        if run and len(runs.load_timeseries(run[0])):
+        dirs, tss = seeds_timeseries(data.get(name, []))
+        if tss:
             wall_path = os.path.join(run[0], "wall_contacts.csv")
-            res = power_claim(runs.load_timeseries(run[0]), pd.read_csv(wall_path) if os.path.exists(wall_path) else None)
-            shows, v = f"{name} seed0: {res['shows']}", res["verdict"]
+            res = power_claim(tss, pd.read_csv(wall_path) if os.path.exists(wall_path) else None)
+            window = res.get("window")
+            shows, v = f"{name} {seed_words(dirs, window)}: {res['shows']}", res["verdict"]
         else:
             shows, v = "no run", f"not yet ({name})"
         rows.append({"claim": f"{name}: power mostly delivered at the cylinder, end walls about constant, the drop "
@@ -391,6 +437,21 @@ def claims(data, results):
     rows.append({"claim": "different seeds reach the same final state", "shows": f"D = 0.10 m: {res['shows']}",
                  "verdict": res["verdict"], "figure": shared("fig1_scaled_d100.png")})
     return rows
+
+
+def seeds_timeseries(runs_of_study):
+    """(run folders, timeseries) of a study's seeds that have rows, in seed order."""
+    pairs = [(d, runs.load_timeseries(d)) for d, _, _ in runs_of_study]
+    pairs = [(d, ts) for d, ts in pairs if ts is not None and len(ts)]
+    return [d for d, _ in pairs], [ts for _, ts in pairs]
+
+
+def seed_words(dirs, window):
+    """'seed0' or 'seeds 0, 1, 2' for the runs a seed_changes result used (folders named seed<k>)."""
+    used = [os.path.basename(dirs[k]).replace("seed", "") for k in (window["used"] if window else [])]
+    left = len(dirs) - len(used)
+    words = f"seed{used[0]}" if len(used) == 1 else "seeds " + ", ".join(used)
+    return words + (f" ({left} shorter seed(s) left out)" if left and len(used) > 1 else "")
 
 
 def literal_vs_merged(data):

@@ -165,3 +165,53 @@ def test_oscillation_claim_follows_the_numbers(period, phase, amp_o, significant
     osc = {"period_a": {"period_rev": period, "p_value": 0.01 if significant else 0.3, "significant": significant},
            "phase_a_r_deg": phase, "correlation_a_r": -0.5, "amplitude_at_period": {"a": 0.01, "r": 0.008, "o": amp_o}}
     assert reproduction.oscillation_claim(osc)["verdict"] == expected
+
+
+def _linear_table(drop, rev_max, noise=0.0, seed=0):
+    """A column falling linearly by `drop` (relative) over rev 0..rev_max, rows every 1/40 rev."""
+    rev = np.arange(1, int(rev_max * 40) + 1) / 40
+    rng = np.random.default_rng(seed)
+    return pd.DataFrame({"rev": rev, "x": 1.0 - drop * rev / rev_max + rng.normal(0, noise, len(rev))})
+
+
+def test_seed_changes_known_answers():
+    # one run: the windows' mean revolutions are 1.0125 and rev_max - 0.9875
+    one = reproduction.seed_changes([_linear_table(0.5, 10.0)], ("x",))
+    f1, f2 = 1.0125 / 10, (10 - 0.9875) / 10
+    assert one["rel"]["x"] == pytest.approx((1 - 0.5 * f2) / (1 - 0.5 * f1) - 1, rel=1e-9)
+    assert one["used"] == [0] and one["end"] == 10.0
+    # three seeds of 10, 12 and 20 rev: R = 10 (the third furthest), each cut there: the same
+    # change as the 10-rev run (each table falls over its own length: x(R) differs per seed)
+    tabs = [_linear_table(0.5, 10.0), _linear_table(0.6, 12.0), _linear_table(1.0, 20.0)]
+    three = reproduction.seed_changes(tabs, ("x",))
+    assert three["end"] == 10.0 and three["used"] == [0, 1, 2]
+    assert three["rel"]["x"] == pytest.approx(one["rel"]["x"], rel=1e-9)  # 0.05 per rev in all three
+    # seeds that differ: the mean of their changes, the uncertainty their standard error
+    tabs = [_linear_table(d, 10.0) for d in (0.2, 0.4, 0.6)]
+    diff = reproduction.seed_changes(tabs, ("x",))
+    each = np.array(diff["rel_each"]["x"])
+    assert diff["rel"]["x"] == pytest.approx(each.mean()) and each[0] > each[1] > each[2]
+    assert diff["unc"]["x"] == pytest.approx(each.std(ddof=1) / np.sqrt(3))
+    # four seeds, one short: R is the third furthest (12), the short one is left out
+    tabs = [_linear_table(0.5, 12.0), _linear_table(0.5, 5.0), _linear_table(0.5, 14.0), _linear_table(0.5, 13.0)]
+    left = reproduction.seed_changes(tabs, ("x",))
+    assert left["end"] == 12.0 and left["used"] == [0, 2, 3]
+    # too short: None
+    assert reproduction.seed_changes([_linear_table(0.5, 3.0)], ("x",)) is None
+    # identical seeds with noise: the uncertainty falls back on the runs' own (not on a spread of 0)
+    same = [_linear_table(0.3, 10.0, noise=0.01, seed=0)] * 3
+    res = reproduction.seed_changes(same, ("x",))
+    own = reproduction.seed_changes(same[:1], ("x",))["unc"]["x"]
+    assert res["unc"]["x"] == pytest.approx(own / np.sqrt(3))
+
+
+def test_dissipation_claims_over_seeds_follow_the_seed_mean():
+    """Seeds whose small-large class falls 10, 60 and 110 %·(fraction of the run): the verdict and
+    the numbers are those of the mean over the seeds, each seed's total listed."""
+    tss = [_dissipation_ts(d, seed=k) for k, d in enumerate((0.1, 0.6, 1.1))]
+    total, classes = reproduction.dissipation_claims(tss)
+    single = [reproduction.dissipation_claims(ts)[0]["window"]["rel"]["diss_total"] for ts in tss]
+    assert total["window"]["rel"]["diss_total"] == pytest.approx(np.mean(single), rel=1e-9)
+    assert "mean of 3 seeds" in total["shows"] and "seeds: " in total["shows"]
+    assert classes["verdict"] == "reproduced"
+    assert reproduction.power_claim([_power_ts(0.4, seed=k) for k in range(3)])["verdict"] == "reproduced"
