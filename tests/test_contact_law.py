@@ -18,11 +18,26 @@ def sliding():
     return case_result("sliding")
 
 
-@pytest.mark.parametrize("case, regime", [
+@pytest.fixture(scope="module")
+def sliding_other_eta_t():
+    """eta_t = 0.37 kg/s: with the paper's 1.0, eta_t and eta_t^2 are the same number."""
+    return case_result("sliding", "0.37")
+
+
+REGIMES = [
     ("coulomb", "coulomb"), ("viscous", "viscous"), ("rotation_coulomb", "coulomb"),
     ("rotation_viscous", "viscous"), ("moving_wall_viscous", "viscous"), ("moving_wall_coulomb", "coulomb"),
     ("turning_wall_viscous", "viscous"), ("turning_wall_coulomb", "coulomb"),
-])
+    ("switch_viscous", "viscous"), ("switch_coulomb", "coulomb"),  # 1 % on either side of eta_t |u_t| = mu |f_n|
+]
+
+
+@pytest.mark.parametrize("case, regime", REGIMES)
+def test_sliding_force_follows_the_regime_at_another_eta_t(sliding_other_eta_t, case, regime):
+    test_sliding_force_follows_the_regime(sliding_other_eta_t, case, regime)
+
+
+@pytest.mark.parametrize("case, regime", REGIMES)
 def test_sliding_force_follows_the_regime(sliding, case, regime):
     r = sliding[case]
     assert r["regime"] == regime

@@ -183,6 +183,20 @@ def test_force_continuous_across_a_kink():
     assert np.linalg.norm(F[-1]) == pytest.approx(res["kn"] * res["depth"], rel=1e-9)
 
 
+def test_a_sphere_circling_the_shell_keeps_its_contacts_without_list_builds():
+    """The engine follows a sphere's sector of the polygon from step to step by itself (not only
+    at list builds): bouncing round the shell for more than a turn with the list built once, the
+    sphere stays inside (overlap ~ v_n sqrt(m / k_n) ~ 0.1 mm, well below its radius) and, the
+    contacts being elastic and frictionless, keeps its energy (kinetic + elastic)."""
+    r = case_result("orbit")
+    assert r["rebuilds"] == 1
+    assert r["travelled_rad"] > 2 * math.pi
+    assert r["rho_max"] < r["inradius"] - r["radius"] + 0.5e-3
+    # the kinetic energy is of the half-step velocity and the elastic one of the step's overlap:
+    # they differ by ~ omega_n dt (6e-3) times the elastic share (up to ~6 % in a bounce)
+    assert r["energy_end"] == pytest.approx(r["energy_start"], rel=1e-3)
+
+
 def test_frictionless_elastic_gas_conserves_energy_in_the_fused_drum():
     res = case_result("gas", "fused")
     assert res["contacts_seen"] > 100

@@ -86,10 +86,17 @@ def restitution(pair, speed=0.5):
     result(pair=pair, restitution=-after / before, expected=p["restitution"], steps=O.iter)
 
 
-def sliding():
-    """One step of a sphere on a facet; the forces the law applied vs eqs. (1)-(3) evaluated here."""
-    p = dict(PAPER)
+def sliding(eta_t=None):
+    """One step of a sphere on a facet; the forces the law applied vs eqs. (1)-(3) evaluated here.
+    eta_t: another tangential coefficient than the paper's (1.0 kg/s, where eta_t^2 = eta_t)."""
+    p = dict(PAPER) if eta_t is None else dict(PAPER, eta_t=float(eta_t))
+    # the slip speed at which eta_t |u_t| = mu |f_n| for the large sphere resting on the facet
+    # (f_n = its weight): 1 % below it is viscous, 1 % above Coulomb
+    weight = p["density"] * 4 / 3 * math.pi * p["radius_large"] ** 3 * p["gravity"]
+    switch = p["mu"] * weight / p["eta_t"]
     cases = {
+        "switch_viscous": dict(v=(0.99 * switch, 0.0, 0.0), w=(0, 0, 0), wall=(0, 0, 0)),
+        "switch_coulomb": dict(v=(1.01 * switch, 0.0, 0.0), w=(0, 0, 0), wall=(0, 0, 0)),
         "coulomb": dict(v=(0.3, 0.0, 0.0), w=(0, 0, 0), wall=(0, 0, 0)),
         "viscous": dict(v=(2e-5, 0.0, 0.0), w=(0, 0, 0), wall=(0, 0, 0)),
         "rotation_coulomb": dict(v=(0, 0, 0), w=(0, 100.0, 0), wall=(0, 0, 0)),
@@ -346,6 +353,36 @@ def kink(samples=200, depth=3e-5):
            depth=depth, beta=beta)
 
 
+def orbit(speed=1.0, turns=1.2):
+    """A small sphere circling the inside of the shell (elastic, frictionless, no gravity, drum
+    at rest), bouncing from strip to strip round the polygon, with a Verlet skin larger than the
+    drum so that the list is never rebuilt: the engine must follow the sphere from sector to
+    sector by itself. Its distance from the axis and the polar angle it has travelled, every
+    1000 steps (5 mm of its path), and its energy at the start and the end."""
+    p = dict(study.load("smoke")[1], gravity=0.0, eta_t=0.0, mu=0.0, omega=0.0, restitution=1.0)
+    R, n = p["D"] / 2, p["cylinder_segments"]
+    rs, inr = p["radius_small"], R * math.cos(math.pi / n)
+    phi0 = 0.5 * 2 * math.pi / n  # the middle of strip 0, just touching it, moving along it
+    x = ((inr - rs) * math.cos(phi0), 0.0, (inr - rs) * math.sin(phi0))
+    v = (-speed * math.sin(phi0), 0.0, speed * math.cos(phi0))
+    ids = drum_scene(p, ([x], [rs], [0], [v], [(0, 0, 0)]))
+    e = O.engines[1]
+    e.skin = 2 * p["D"]
+    steps = int(turns * 2 * math.pi * R / speed / p["dt"])
+    rho, travelled, last = [], 0.0, phi0
+    for _ in range(steps // 1000):
+        O.run(1000, True)
+        pos = O.bodies[ids[0]].state.pos
+        phi = math.atan2(pos[2], pos[0])
+        travelled += (phi - last + math.pi) % (2 * math.pi) - math.pi
+        last = phi
+        rho.append(math.hypot(pos[0], pos[2]))
+    b = O.bodies[ids[0]]
+    energy = 0.5 * b.state.mass * b.state.vel.squaredNorm() + O.energy["elastic"]  # (it may be touching)
+    result(rho_max=max(rho), inradius=inr, radius=rs, travelled_rad=travelled, rebuilds=e.rebuilds,
+           energy_end=energy, energy_start=0.5 * b.state.mass * speed ** 2)
+
+
 def integrator(steps=2000):
     """The fused engine integrating the spheres itself against NewtonIntegrator doing it, from the
     committed checkpoint of the scaled drum (a turning bed): the same trajectory."""
@@ -409,8 +446,8 @@ def collision(pair, engine):
 
 if __name__ == "__main__":
     case = sys.argv[1]
-    {"restitution": lambda: restitution(sys.argv[2]), "sliding": sliding,
+    {"restitution": lambda: restitution(sys.argv[2]), "sliding": lambda: sliding(*sys.argv[2:3]),
      "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
-     "facet_equivalence": lambda: facet_equivalence(sys.argv[2]),
+     "facet_equivalence": lambda: facet_equivalence(sys.argv[2]), "orbit": orbit,
      "shell": shell, "seam": seam, "kink": kink, "integrator": integrator,
      "collision": lambda: collision(sys.argv[2], sys.argv[3])}[case]()

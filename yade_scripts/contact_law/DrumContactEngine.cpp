@@ -294,10 +294,80 @@ void DrumContactEngine::rebuild()
 		if (sides > 0 && std::hypot(p[0], p[2]) > inradius - rad[i] - skin) nearShell.push_back(i);
 		if (endWalls && std::abs(p[1]) > halfLength - rad[i] - skin) nearEnd.push_back(i);
 	}
+	shellSector.assign(nearShell.size(), -1);
 	for (int i = 0; i < n; i++)
 		refPos[i] = sph[i].x;
 	rebuilds++;
 	listStale = false;
+}
+
+// 3. sphere pairs of the spheres iLo..iHi-1 (body 1 = i, the pair's owner; body 2 = j), into a
+// thread's force buffer and accumulator. Thread t owns a contiguous range of spheres: with the
+// spheres ordered along the axis, a slab of the drum (equal counts; a fixed function of the order
+// and the thread count: deterministic). The geometry is Ig2_Sphere_Sphere_ScGeom's written with
+// scalar lever arms: c = x_1 + a_1 n, a_1 = r_1 - overlap/2, a_2 = dist - a_1, so c - x_1 = a_1 n,
+// c - x_2 = -a_2 n and u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n; torques (c - x_k) x (-+F) only see
+// F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t. Its own function (not inlined), so that its machine
+// code does not change with the code around it.
+__attribute__((noinline)) void DrumContactEngine::pairForces(
+        int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FTv, std::array<Real, 32>& E) const
+{
+	// the law's constants as locals: the force buffer's stores could otherwise alias them, and
+	// they would be read again from the engine after each one
+	const Real kn = this->kn, etaT = this->etaT, mu = this->mu, restitution = this->restitution;
+	const Real etaNPair[3] = { this->etaNPair[0], this->etaNPair[1], this->etaNPair[2] };
+	const bool uniformMass = this->uniformMass;
+	const SphereState* const sph   = this->sph.data();
+	const Real* const        rad   = this->rad.data();
+	const Real* const        mass  = this->mass.data();
+	const char* const        large = this->large.data();
+	const int* const         nbr   = this->nbr.data();
+	const int* const         nbrStart = this->nbrStart.data();
+	ForceTorque* const       FT    = FTv.data();
+	Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
+	int  cnt[3] = { 0, 0, 0 };
+	for (int i = iLo; i < iHi; i++) {
+		const Vector3r x1 = sph[i].x;
+		const Vector3r v1 = sph[i].v;
+		const Vector3r w1 = sph[i].w;
+		const Real     r1 = rad[i];
+		Vector3r       Fi = Vector3r::Zero(), Ti = Vector3r::Zero();
+		for (int e = nbrStart[i]; e < nbrStart[i + 1]; e++) {
+			const int j = nbr[e];
+			Vector3r  d = sph[j].x - x1;
+			if (periodic) d[1] -= period * std::round(d[1] / period);
+			const Real sumR = r1 + sph[j].r;
+			const Real d2   = d.squaredNorm();
+			if (!(d2 < sumR * sumR)) continue;
+			const Real     dist    = std::sqrt(d2);
+			const Vector3r normal  = d * (1 / dist);
+			const Real     overlap = sumR - dist;
+			const Real     a1      = r1 - 0.5 * overlap;
+			const Real     a2      = dist - a1;
+			const Vector3r u       = sph[j].v - v1 - (a1 * w1 + a2 * sph[j].w).cross(normal);
+			const int      cls     = large[i] + large[j];
+			const Real     etaN    = uniformMass ? etaNPair[cls]
+			                                     : schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
+			const auto     c       = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u);
+			const Vector3r nxFt    = normal.cross(c.F_t);
+			Fi -= c.F;
+			FT[j].f += c.F;
+			Ti -= a1 * nxFt;
+			FT[j].t -= a2 * nxFt;
+			eN[cls] += etaN * c.u_n * c.u_n;
+			eT[cls] += c.p_t;
+			eEl += overlap * overlap;
+			cnt[cls]++;
+		}
+		FT[i].f += Fi;
+		FT[i].t += Ti;
+	}
+	for (int k = 0; k < 3; k++) {
+		E[2 * k] += eN[k];
+		E[2 * k + 1] += eT[k];
+		E[kCounts + k] += cnt[k];
+	}
+	E[schaefer::idElastic] += 0.5 * kn * eEl;
 }
 
 void DrumContactEngine::action()
@@ -385,60 +455,8 @@ void DrumContactEngine::action()
 		auto&                     E  = eBuf[t];
 		FT.assign(n, ForceTorque());
 		E.fill(0);
-		// 3. sphere pairs (body 1 = i, the pair's owner; body 2 = j). The geometry is Ig2_Sphere_Sphere_ScGeom's
-		// written with scalar lever arms: c = x_1 + a_1 n, a_1 = r_1 - overlap/2, a_2 = dist - a_1,
-		// so c - x_1 = a_1 n, c - x_2 = -a_2 n and u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n;
-		// torques (c - x_k) x (-+F) only see F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t.
-		{
-			Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
-			int  cnt[3] = { 0, 0, 0 };
-			// thread t owns the pairs of a contiguous range of spheres: with the spheres ordered
-			// along the axis, a slab of the drum (equal counts; a fixed function of the order
-			// and the thread count: deterministic)
-			const int iLo = (int)((long)n * t / nt), iHi = (int)((long)n * (t + 1) / nt);
-			for (int i = iLo; i < iHi; i++) {
-				const Vector3r x1 = sph[i].x;
-				const Vector3r v1 = sph[i].v;
-				const Vector3r w1 = sph[i].w;
-				const Real     r1 = rad[i];
-				Vector3r       Fi = Vector3r::Zero(), Ti = Vector3r::Zero();
-				for (int e = nbrStart[i]; e < nbrStart[i + 1]; e++) {
-					const int j = nbr[e];
-					Vector3r  d = sph[j].x - x1;
-					if (periodic) d[1] -= period * std::round(d[1] / period);
-					const Real sumR = r1 + sph[j].r;
-					const Real d2   = d.squaredNorm();
-					if (!(d2 < sumR * sumR)) continue;
-					const Real     dist    = std::sqrt(d2);
-					const Vector3r normal  = d * (1 / dist);
-					const Real     overlap = sumR - dist;
-					const Real     a1      = r1 - 0.5 * overlap;
-					const Real     a2      = dist - a1;
-					const Vector3r u       = sph[j].v - v1 - (a1 * w1 + a2 * sph[j].w).cross(normal);
-					const int      cls     = large[i] + large[j];
-					const Real     etaN    = uniformMass ? etaNPair[cls]
-					                                     : schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
-					const auto     c       = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u);
-					const Vector3r nxFt    = normal.cross(c.F_t);
-					Fi -= c.F;
-					FT[j].f += c.F;
-					Ti -= a1 * nxFt;
-					FT[j].t -= a2 * nxFt;
-					eN[cls] += etaN * c.u_n * c.u_n;
-					eT[cls] += c.f_t * c.slip;
-					eEl += overlap * overlap;
-					cnt[cls]++;
-				}
-				FT[i].f += Fi;
-				FT[i].t += Ti;
-			}
-			for (int k = 0; k < 3; k++) {
-				E[2 * k] += eN[k];
-				E[2 * k + 1] += eT[k];
-				E[kCounts + k] += cnt[k];
-			}
-			E[schaefer::idElastic] += 0.5 * kn * eEl;
-		}
+		// 3. sphere pairs (pairForces)
+		pairForces((int)((long)n * t / nt), (int)((long)n * (t + 1) / nt), periodic, period, FT, E);
 #pragma omp barrier
 #pragma omp master
 		lap(2);
@@ -454,13 +472,13 @@ void DrumContactEngine::action()
 			FT[i].f += c.F;
 			FT[i].t += arm2.cross(c.F);
 			E[2 * (3 + sp)] += etaN * c.u_n * c.u_n;
-			E[2 * (3 + sp) + 1] += c.f_t * c.slip;
+			E[2 * (3 + sp) + 1] += c.p_t;
 			E[schaefer::idElastic] += 0.5 * kn * overlap * overlap;
 			E[schaefer::workIndex(wallKind, sp)] += c.F.dot(u1);
 			E[kCounts + 3 + 2 * (wallKind - 1) + sp] += 1;
 			if (wallKind == 2) {
 				E[schaefer::endDissIndex(sp)] += etaN * c.u_n * c.u_n;
-				E[schaefer::endDissIndex(sp) + 1] += c.f_t * c.slip;
+				E[schaefer::endDissIndex(sp) + 1] += c.p_t;
 			}
 		};
 		// 4. the shell: closest point of each rectangular strip
@@ -471,11 +489,25 @@ void DrumContactEngine::action()
 			const Real      r = rad[i];
 			const Real      rim = inradius - r; // nearer the axis than this: no strip in reach
 			if (x[0] * x[0] + x[2] * x[2] < rim * rim && rim > 0) continue;
-			Real            alpha = std::atan2(x[2], x[0]) - angle;
-			alpha -= 2 * M_PI * std::floor(alpha / (2 * M_PI));
-			const int k0      = std::min(m - 1, (int)std::floor(alpha / beta));
-			bool           touched = false;
 			const Vector2r p2(x[0], x[2]);
+			// the sphere's sector k0: between the rays through vertices k0 and k0 + 1 (mod m), decided
+			// by which side of each ray the centre lies on, so it is a function of the position and
+			// the polygon alone (the same wherever the search starts: bit-exact resume); the search
+			// starts from the sector of the last step (it moves by at most one in a step), from
+			// atan2 after a list build
+			auto left = [&](int k) { return vert[k][0] * p2[1] - vert[k][1] * p2[0] >= 0; }; // of ray k
+			int  k0   = shellSector[q];
+			if (k0 < 0) {
+				Real alpha = std::atan2(x[2], x[0]) - angle;
+				alpha -= 2 * M_PI * std::floor(alpha / (2 * M_PI));
+				k0 = std::min(m - 1, (int)std::floor(alpha / beta));
+			}
+			for (int walk = 0; walk < m && !left(k0); walk++)
+				k0 = k0 == 0 ? m - 1 : k0 - 1;
+			for (int walk = 0; walk < m && left(k0 + 1 == m ? 0 : k0 + 1); walk++)
+				k0 = k0 + 1 == m ? 0 : k0 + 1;
+			shellSector[q] = k0;
+			bool touched = false;
 			for (int dk = -reach; dk <= reach; dk++) {
 				int k = k0 + dk;
 				if (k < 0) k += m;

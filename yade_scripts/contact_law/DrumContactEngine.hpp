@@ -12,7 +12,8 @@
 //      neighbours), SORTED by j; plus the spheres that may reach the shell (distance from
 //      the axis > inradius - r - skin) or an end wall;
 //   3. sphere pairs: YADE's Ig2_Sphere_Sphere_ScGeom geometry (normal from the owner to
-//      the other sphere, overlap r_1 + r_2 - d, contact point in the middle of the overlap);
+//      the other sphere, overlap r_1 + r_2 - d, contact point in the middle of the overlap),
+//      in a function of its own (pairForces);
 //      periodic scenes (O.periodic) use the minimum image along y, period O.cell.hSize[1,1];
 //   4. the shell: the polygon of `sides` RECTANGULAR strips (vertices on the circle of
 //      radius drumRadius, polar angle of vertex k: phase - omega dt rotationSteps + 2 pi k/sides,
@@ -26,7 +27,11 @@
 //      only when the sphere's centre is outside the polygon; that edge then has one owner
 //      (the strip it ends, not the one it starts). Normal from the wall to the sphere;
 //      contact point in the middle of the overlap; the wall's velocity there is
-//      omega y x c (rigid rotation about the axis);
+//      omega y x c (rigid rotation about the axis). The strips tested for a sphere are those
+//      within reach of its sector (between the rays through two consecutive vertices); the
+//      sector is decided by the side of each ray the centre lies on, so it depends on the
+//      position and the polygon only, and is followed from step to step from the last one
+//      (atan2 only after a list build);
 //      facetTriangles gives instead YADE's facet shell (two triangles per strip, each its own
 //      contact at its closest point), the interaction_loop chain's geometry, for comparisons;
 //   5. end walls (endWalls): planes y = -halfLength, +halfLength turning at omega, with YADE's
@@ -148,8 +153,10 @@ private:
 		Vector3r f = Vector3r::Zero(), t = Vector3r::Zero();
 	};
 	std::vector<SphereState> sph;
+	void pairForces(int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FT, std::array<Real, 32>& E) const;
 	std::vector<Vector3r>    refPos;
 	std::vector<int>      nbrStart, nbr, nearShell, nearEnd;
+	std::vector<int>      shellSector; // per nearShell entry: its sphere's sector at the last step (-1: none yet)
 	// per thread
 	int                                nThreads = 0;
 	std::vector<std::vector<ForceTorque>> ftBuf;

@@ -129,7 +129,7 @@ bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>
 		const Real  dt  = scene->dt;
 		const int   cls = phys.contactClass;
 		scene->energy->energies.add(ids[2 * cls], phys.etaN * c.u_n * c.u_n * dt);
-		scene->energy->energies.add(ids[2 * cls + 1], c.f_t * c.slip * dt);
+		scene->energy->energies.add(ids[2 * cls + 1], c.p_t * dt);
 		scene->energy->energies.add(ids[schaefer::idElastic], 0.5 * phys.kn * overlap * overlap);
 		if (phys.wallSide != 0) {
 			// force on the sphere and the wall's velocity at the contact point
@@ -138,7 +138,7 @@ bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>
 			scene->energy->energies.add(ids[schaefer::workIndex(phys.wallKind, cls - 3)], F_sphere.dot(u_wall) * dt);
 			if (phys.wallKind == 2) {
 				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3)], phys.etaN * c.u_n * c.u_n * dt);
-				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3) + 1], c.f_t * c.slip * dt);
+				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3) + 1], c.p_t * dt);
 			}
 		}
 	}

@@ -82,26 +82,31 @@ namespace schaefer {
 		return -2 * ln_e * std::sqrt(massEff * kn) / std::sqrt(M_PI * M_PI + ln_e * ln_e);
 	}
 	struct Force {
-		Vector3r F;    // total force on body 2 (F_n n + F_t)
-		Vector3r F_t;  // tangential force on body 2
-		Real     f_n;  // signed normal force (> 0 repulsive)
-		Real     f_t;  // magnitude of the tangential force
-		Real     u_n;  // normal relative speed (> 0 separating)
-		Real     slip; // |u_t|
+		Vector3r F;   // total force on body 2 (F_n n + F_t)
+		Vector3r F_t; // tangential force on body 2
+		Real     f_n; // signed normal force (> 0 repulsive)
+		Real     u_n; // normal relative speed (> 0 separating)
+		Real     p_t; // power dissipated by the tangential force, f_t |u_t| >= 0
 	};
-	// eqs. (1)-(3): overlap > 0, unit normal n from body 1 to body 2, u = u_2 - u_1 at the contact point
+	// eqs. (1)-(3): overlap > 0, unit normal n from body 1 to body 2, u = u_2 - u_1 at the contact
+	// point. F_t = -min(eta_t |u_t|, mu |f_n|) u_t / |u_t|, i.e. -eta_t u_t while eta_t |u_t| <= mu |f_n|
+	// (the viscous branch, decided on the squares: it needs neither |u_t| nor a division) and
+	// -mu |f_n| u_t / |u_t| beyond (Coulomb's); the two agree at the switch and give 0 for u_t = 0.
 	__attribute__((always_inline)) inline Force contactForce(Real kn, Real etaN, Real etaT, Real mu, Real overlap, const Vector3r& n, const Vector3r& u)
 	{
 		Force          r;
-		r.u_n            = n.dot(u);
-		const Vector3r u_t = u - r.u_n * n;
-		r.slip           = u_t.norm();
-		r.f_n            = kn * overlap - etaN * r.u_n; // eq. (1), unclamped
-		r.f_t            = 0;
-		r.F_t            = Vector3r::Zero();
-		if (r.slip > 0) {
-			r.f_t = std::min(etaT * r.slip, mu * std::abs(r.f_n)); // eqs. (2)/(3)
-			r.F_t = (-r.f_t / r.slip) * u_t;
+		r.u_n              = n.dot(u);
+		const Vector3r u_t   = u - r.u_n * n;
+		const Real     slip2 = u_t.squaredNorm();
+		r.f_n              = kn * overlap - etaN * r.u_n; // eq. (1), unclamped
+		const Real cap     = mu * std::abs(r.f_n);
+		if (etaT * etaT * slip2 <= cap * cap) { // eq. (2)
+			r.F_t = -etaT * u_t;
+			r.p_t = etaT * slip2;
+		} else { // eq. (3)
+			const Real slip = std::sqrt(slip2);
+			r.F_t           = (-cap / slip) * u_t;
+			r.p_t           = cap * slip;
 		}
 		r.F = r.f_n * n + r.F_t;
 		return r;
