@@ -519,8 +519,8 @@ def write(results, out):
              "change the time scale of segregation and its outcome (compare the scaled_d100 and scaled_d150 rows, D/d ≈ 25 "
              "and 37: the depth and timing of the minima of the order parameters and the period of the fast oscillations); "
              "the paper runs 80–100 revolutions. "
-             "A paper-scale seed costs ~1.7 CPU-hours per revolution on one thread, ~1.2 hours on two "
-             "(BENCHMARKS.md): ~135 CPU-hours for the paper's 80-revolution main run.", "",
+             "A paper-scale seed costs ~1.5 CPU-hours per revolution on one thread, ~0.9 hours on two "
+             "(BENCHMARKS.md): ~120 CPU-hours for the paper's 80-revolution main run.", "",
              "| claim | what the runs show | verdict | figure |", "|---|---|---|---|"]
     here = os.path.dirname(os.path.abspath(out))
     lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} | "
