@@ -275,13 +275,54 @@ def stages_claim(op, paper_second_rev=38.0, within_rev=1.5):
     end = float(op["rev"].max())
     if end < paper_second_rev + 2:
         if first:
-            return {"shows": shows, "verdict": f"partly (a first minimum together; the paper's second, at rev "
-                                              f"{paper_second_rev:.0f}, needs {paper_second_rev + 2:.0f}+ revolutions)"}
-        return {"shows": shows, "verdict": f"not yet (no common minimum with a rise after it in {end:.0f} rev; "
+            return {"shows": shows, "found": found, "verdict": f"partly (a first minimum together; the paper's "
+                                                              f"second, at rev {paper_second_rev:.0f}, needs "
+                                                              f"{paper_second_rev + 2:.0f}+ revolutions)"}
+        return {"shows": shows, "found": found, "verdict": f"not yet (no common minimum with a rise after it in "
+                                                          f"{end:.0f} rev; "
                                            f"the paper's cycles take {paper_second_rev + 2:.0f}+)"}
     common = [r for r in o["minima_rev"] if any(abs(r - q) <= within_rev for q in a["minima_rev"])]
     shows += "; common minima at rev " + (", ".join(f"{r:.1f}" for r in common) or "none")
-    return {"shows": shows, "verdict": "reproduced" if len(common) >= 2 else ("partly" if first else "not")}
+    return {"shows": shows, "found": found,
+            "verdict": "reproduced" if len(common) >= 2 else ("partly" if first else "not")}
+
+
+def seeds_verdict(verdicts):
+    """One verdict for a claim judged seed by seed (the first seed's verdict first): 'reproduced'
+    when at least half of the seeds say so, else 'partly' when at least half say partly or
+    better, else the first seed's; with how many seeds said what."""
+    n = len(verdicts)
+    if n < 2:
+        return verdicts[0] if verdicts else "not yet (no run)"
+    full = sum(v.startswith("reproduced") for v in verdicts)
+    part = full + sum(v.startswith("partly") for v in verdicts)
+    if 2 * full >= n:
+        return f"reproduced ({full} of {n} seeds)"
+    if 2 * part >= n:
+        return f"partly ({part} of {n} seeds partly or better)"
+    return f"{verdicts[0]}; {part} of {n} seeds partly or better"
+
+
+def stages_over_seeds(name, dirs):
+    """The stages claim of each seed with order parameters: the first seed's numbers in full,
+    the others' minima in short, and seeds_verdict over all."""
+    judged = [(d, stages_claim(pd.read_csv(os.path.join(d, "order_parameters.csv")))) for d in dirs
+              if os.path.exists(os.path.join(d, "order_parameters.csv"))]
+    if not judged:
+        return {"shows": "no run", "verdict": f"not yet ({name})"}
+    (d0, r0), others = judged[0], judged[1:]
+    shows = f"{name} {os.path.basename(d0)}: {r0['shows']}"
+
+    def short(d, r):
+        if "found" not in r:
+            return f"{os.path.basename(d)}: {r['shows']}"
+        o, a = r["found"]["phi_o"], r["found"]["phi_a"]
+        return (f"{os.path.basename(d)}: lowest phi_o / phi_a at rev {o['min_rev']:.1f} / {a['min_rev']:.1f}, "
+                f"rises {o['rise']:+.3f} / {a['rise']:+.3f} (+- {o['rise_uncertainty']:.3f} / "
+                f"{a['rise_uncertainty']:.3f}), {r['verdict'].split(' (')[0]}")
+    if others:
+        shows += "; other seeds: " + "; ".join(short(d, r) for d, r in others)
+    return {"shows": shows, "verdict": seeds_verdict([r["verdict"] for _, r in judged])}
 
 
 def oscillation_claim(osc, paper_period_rev=1.5):
@@ -385,12 +426,9 @@ def claims(data, results):
                  "figure": own(run, "fig1_order_parameters.png")})
     # structural stages: minima of phi_o and phi_a together, plateaus
     for name in ("scaled_d100", "scaled_d150"):
-        run = first(name)
-        path = os.path.join(run[0], "order_parameters.csv") if run else None
-        res = (stages_claim(pd.read_csv(path)) if path and os.path.exists(path)
-               else {"shows": "no run", "verdict": f"not yet ({name})"})
+        res = stages_over_seeds(name, [d for d, _, _ in data.get(name, [])])
         rows.append({"claim": f"{name}: phi_o and phi_a reach deep minima together (paper: rev 11 and 38), then a "
-                              "quick rise and a quasi-plateau", "shows": f"{name} seed0: {res['shows']}",
+                              "quick rise and a quasi-plateau", "shows": res["shows"],
                      "verdict": res["verdict"], "figure": shared(f"fig1_{name}.png")})
     # dissipation ~25 % lower in the final state, the small-large class dropping most
     for name in ("scaled_d100", "scaled_d150"):

@@ -215,3 +215,27 @@ def test_dissipation_claims_over_seeds_follow_the_seed_mean():
     assert "mean of 3 seeds" in total["shows"] and "seeds: " in total["shows"]
     assert classes["verdict"] == "reproduced"
     assert reproduction.power_claim([_power_ts(0.4, seed=k) for k in range(3)])["verdict"] == "reproduced"
+
+
+def test_seeds_verdict_is_what_half_of_the_seeds_reach():
+    assert reproduction.seeds_verdict(["reproduced", "reproduced", "not"]) == "reproduced (2 of 3 seeds)"
+    assert reproduction.seeds_verdict(["reproduced", "partly (x)", "not"]).startswith("partly (2 of 3")
+    assert reproduction.seeds_verdict(["not yet (short)", "partly", "not"]) == \
+        "not yet (short); 1 of 3 seeds partly or better"
+    assert reproduction.seeds_verdict(["partly (y)"]) == "partly (y)"
+
+
+def test_stages_over_seeds_judges_each_seed(tmp_path):
+    dirs = []
+    for k, minima in enumerate(([11.0], [12.0], [])):  # two seeds with a first minimum, one flat
+        d = tmp_path / f"seed{k}"
+        d.mkdir()
+        _stages_op(minima, 25, seed=k).to_csv(d / "order_parameters.csv", index=False)
+        dirs.append(str(d))
+    res = reproduction.stages_over_seeds("drum", dirs)
+    assert res["verdict"].startswith("partly (2 of 3 seeds")
+    assert res["shows"].startswith("drum seed0: phi_o lowest at rev 11.")
+    assert "seed1: lowest phi_o / phi_a at rev 12." in res["shows"] and "seed2: " in res["shows"]
+    flat_first = reproduction.stages_over_seeds("drum", dirs[::-1])  # the first seed flat: its verdict leads
+    assert flat_first["verdict"].startswith("partly (2 of 3")
+    assert reproduction.stages_over_seeds("drum", [])["verdict"].startswith("not yet")
