@@ -259,7 +259,8 @@ def stages_claim(op, paper_second_rev=38.0, within_rev=1.5):
     """Numbers and verdict for 'phi_o and phi_a reach deep minima together (rev 11 and 38), rising
     quickly to a quasi-plateau after each' (analysis/stages.py). Partly: a first minimum of both
     within within_rev revolutions, each followed by a rise beyond two uncertainties; the second
-    needs runs past the paper's second minimum; reproduced: two such common minima."""
+    needs runs past the paper's second minimum; reproduced: two deep minima (ones that stand out of
+    the series, stages.py) of phi_o and phi_a within within_rev of each other."""
     found = {c: stages.stage(op, c) for c in ("phi_o", "phi_a")}
     if any(f is None for f in found.values()):
         return {"shows": "runs too short", "verdict": "not yet (longer runs)"}
@@ -282,7 +283,8 @@ def stages_claim(op, paper_second_rev=38.0, within_rev=1.5):
                                                           f"{end:.0f} rev; "
                                            f"the paper's cycles take {paper_second_rev + 2:.0f}+)"}
     common = [r for r in o["minima_rev"] if any(abs(r - q) <= within_rev for q in a["minima_rev"])]
-    shows += "; common minima at rev " + (", ".join(f"{r:.1f}" for r in common) or "none")
+    shows += ("; common deep minima at rev " + ", ".join(f"{r:.1f}" for r in common) if common
+              else "; no common deep minima (none standing out of the series' dips)")
     return {"shows": shows, "found": found,
             "verdict": "reproduced" if len(common) >= 2 else ("partly" if first else "not")}
 

@@ -6,9 +6,11 @@ fast oscillations. Its lowest point after the radial stage (after `after_rev`, a
 `final_rev` before the end) is its candidate minimum; the rise after it is the mean of the
 last `final_rev` revolutions less the averaged series at the minimum, with the uncertainty of
 the two means from the spread of their quarter-revolution block means (the minimum of a noisy
-series lies low by about that much: a rise within two uncertainties is no rise). Minima of a
-long run are the points the averaged series falls to and rises from by more than `prominence`
-(a zigzag walk). The plateau after the first minimum is the span from the first revolution
+series lies low by about that much: a rise within two uncertainties is no rise). The minima
+of a long run are the points the averaged series falls to and rises from by more than two
+uncertainties (a zigzag walk); the deep ones are the few (at most three) that stand out, each
+at least twice as prominent as any other, as the paper's two do in its fig. 1. A fluctuating
+bed with many dips of about the same depth has none. The plateau after the first minimum is the span from the first revolution
 where the averaged series comes within two uncertainties of its final level to the end.
 Plain numpy/pandas.
 """
@@ -39,6 +41,30 @@ def prominent_minima(values, prominence):
     return minima
 
 
+def prominences(values, minima):
+    """How far the series rises on both sides of each minimum before the next (or the series'
+    end): the smaller of the two highest points between it and its neighbouring minima, less
+    its value."""
+    x = np.asarray(values, dtype=float)
+    out = []
+    for k, i in enumerate(minima):
+        lo = minima[k - 1] if k > 0 else 0
+        hi = minima[k + 1] if k + 1 < len(minima) else len(x) - 1
+        out.append(float(min(np.nanmax(x[lo:i + 1]), np.nanmax(x[i:hi + 1])) - x[i]))
+    return out
+
+
+def standing_out(prom, ratio=2.0, at_most=3):
+    """Positions (into prom) of the minima that stand out: the k most prominent, k <= at_most,
+    each at least `ratio` times as prominent as every other one; [] when no such k exists."""
+    order = sorted(range(len(prom)), key=lambda k: -prom[k])
+    p = [prom[k] for k in order] + [0.0]
+    for k in range(1, min(at_most, len(prom)) + 1):
+        if p[k - 1] >= ratio * p[k]:
+            return sorted(order[:k])
+    return []
+
+
 def window_mean(values, rev, sel, block_rev=0.25):
     """Mean of values[sel] and its standard error from block_rev block means."""
     v, r = values[sel], rev[sel]
@@ -49,8 +75,9 @@ def window_mean(values, rev, sel, block_rev=0.25):
 def stage(op, column, window_rev=1.0, after_rev=2.5, final_rev=2.0):
     """The first minimum of one order parameter and what follows it: {"min_rev", "min_value",
     "final_value", "rise", "rise_uncertainty", "plateau_rev" (start, end) or None, "minima_rev"
-    (every minimum more prominent than two uncertainties of the rise)}; None when the run is
-    too short (after_rev + 2 final_rev revolutions needed)."""
+    (the deep minima after after_rev: standing_out among those more prominent than two
+    uncertainties of the rise)}; None when the run is too short (after_rev + 2 final_rev
+    revolutions needed)."""
     rev = op["rev"].to_numpy(dtype=float)
     values = op[column].to_numpy(dtype=float)
     if len(rev) < 16 or rev[-1] < after_rev + 2 * final_rev:
@@ -62,7 +89,9 @@ def stage(op, column, window_rev=1.0, after_rev=2.5, final_rev=2.0):
     final, u_final = window_mean(values, rev, rev > rev[-1] - final_rev)
     u = math.hypot(u_min, u_final)
     near = np.flatnonzero((rev > rev[k]) & (np.abs(smooth - final) < 2 * u))
+    minima = [i for i in prominent_minima(smooth, 2 * u) if rev[i] >= after_rev]
+    deep = [minima[q] for q in standing_out(prominences(smooth, minima))]
     return {"min_rev": float(rev[k]), "min_value": float(smooth[k]), "final_value": final,
             "rise": final - at_min, "rise_uncertainty": u,
             "plateau_rev": (float(rev[near[0]]), float(rev[-1])) if len(near) else None,
-            "minima_rev": [float(rev[i]) for i in prominent_minima(smooth, 2 * u) if rev[i] >= after_rev]}
+            "minima_rev": [float(rev[i]) for i in deep]}

@@ -312,3 +312,18 @@ def test_wall_contact_table_by_hand():
     # last 2 rev: 2.0 ... 4.0
     first, last = contacts.window_means(t, "fraction_on_cylinder_large")
     assert first == pytest.approx((4 * 0.2 + 0.1) / 5) and last == pytest.approx((0.2 + 4 * 0.1) / 5)
+
+
+def test_deep_minima_stand_out_and_shallow_ones_do_not():
+    from analysis import stages
+
+    x = [1.0, 0.5, 1.0, 0.9, 1.0, 0.4, 0.8, 0.75, 0.9]  # minima at 1, 3, 5, 7
+    minima = stages.prominent_minima(x, 0.04)
+    assert minima == [1, 3, 5, 7]
+    # each rises to the lower of the highest points towards its neighbouring minima
+    assert stages.prominences(x, minima) == pytest.approx([0.5, 0.1, 0.4, 0.05])
+    assert stages.standing_out([0.5, 0.1, 0.4, 0.05]) == [0, 2]  # 0.4 >= 2 x 0.1
+    assert stages.standing_out([0.5, 0.3, 0.4, 0.05]) == [0, 1, 2]
+    assert stages.standing_out([0.5, 0.4, 0.3, 0.2, 0.15]) == []  # none twice any other (at most three)
+    assert stages.standing_out([0.3]) == [0]
+    assert stages.standing_out([]) == []

@@ -145,7 +145,7 @@ def test_stages_claim_follows_the_numbers():
     one = reproduction.stages_claim(_stages_op([11.0], 25))
     assert one["verdict"].startswith("partly") and "lowest at rev 11." in one["shows"]
     two = reproduction.stages_claim(_stages_op([11.0, 38.0], 45))
-    assert two["verdict"] == "reproduced" and "common minima at rev 11." in two["shows"]
+    assert two["verdict"] == "reproduced" and "common deep minima at rev 11." in two["shows"]
     flat = reproduction.stages_claim(_stages_op([], 25))
     assert flat["verdict"].startswith("not yet")
     assert reproduction.stages_claim(_stages_op([], 45))["verdict"] == "not"
@@ -239,3 +239,22 @@ def test_stages_over_seeds_judges_each_seed(tmp_path):
     flat_first = reproduction.stages_over_seeds("drum", dirs[::-1])  # the first seed flat: its verdict leads
     assert flat_first["verdict"].startswith("partly (2 of 3")
     assert reproduction.stages_over_seeds("drum", [])["verdict"].startswith("not yet")
+
+
+def test_only_deep_minima_count_as_the_papers_cycles():
+    """Two deep minima (0.1) among shallow dips (0.02): the deep two are the common minima. The
+    shallow dips alone, of depths as in the scaled drum's runs (0.010-0.025 on a 0.04 range),
+    give no two deep common minima."""
+    rev = np.arange(0, 45 + 1e-9, 0.125)
+
+    def series(deep, shallow, depths):
+        phi = 0.9 - sum(0.1 * np.exp(-((rev - m) / 1.5) ** 2) for m in deep)
+        phi -= sum(d * np.exp(-((rev - m) / 1.0) ** 2) for m, d in zip(shallow, depths))
+        phi += np.random.default_rng(1).normal(0, 0.002, len(rev))
+        return pd.DataFrame({"rev": rev, "phi_o": phi, "phi_a": phi - 0.05})
+    shallow, depths = [6.0, 16.0, 22.0, 29.0, 33.0], [0.012, 0.02, 0.025, 0.015, 0.01]
+    both = reproduction.stages_claim(series([11.0, 38.0], shallow, depths))
+    assert both["verdict"] == "reproduced" and both["shows"].endswith("common deep minima at rev 11.1, 38.0")
+    fluctuating = series([], shallow, depths)
+    fluctuating["phi_o"] -= 0.0004 * rev  # a slow drift, as in the runs
+    assert reproduction.stages_claim(fluctuating)["verdict"] != "reproduced"
