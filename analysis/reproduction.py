@@ -349,6 +349,27 @@ def oscillation_claim(osc, paper_period_rev=1.5):
     return {"shows": shows, "verdict": "reproduced" if all(parts) else ("partly" if parts[0] else "not")}
 
 
+def oscillations_over_seeds(name, runs_of_study):
+    """The oscillation claim of each seed (its analysis summary): the first seed's numbers in
+    full, the others' period, significance and phase in short, and seeds_verdict over all."""
+    if not runs_of_study:
+        return {"shows": "no run", "verdict": f"not yet ({name})"}
+    judged = [(d, summary.get("fast_oscillations"), oscillation_claim(summary.get("fast_oscillations")))
+              for d, summary, _ in runs_of_study]
+    (d0, _, r0), others = judged[0], judged[1:]
+    shows = f"{name} {os.path.basename(d0)}: {r0['shows']}"
+
+    def short(d, osc, r):
+        pa = (osc or {}).get("period_a") or {}
+        if not pa.get("period_rev"):
+            return f"{os.path.basename(d)}: no period"
+        return (f"{os.path.basename(d)}: {pa['period_rev']:.2f} rev (p = {pa['p_value']:.3f}), phase "
+                f"{osc.get('phase_a_r_deg', float('nan')):.0f} deg, {r['verdict'].split(' (')[0]}")
+    if others:
+        shows += "; other seeds: " + "; ".join(short(*j) for j in others)
+    return {"shows": shows, "verdict": seeds_verdict([r["verdict"] for _, _, r in judged])}
+
+
 def collect(results):
     out = {}
     for name in STUDIES:
@@ -451,10 +472,9 @@ def claims(data, results):
                      "verdict": classes["verdict"], "figure": shared(f"fig5_{name}.png")})
     # fast oscillations
     for name in ("scaled_d100", "scaled_d150"):
-        run = first(name)
-        res = oscillation_claim(run[1].get("fast_oscillations") if run else None)
+        res = oscillations_over_seeds(name, data.get(name, []))
         rows.append({"claim": f"{name}: fast oscillations of phi_a and phi_r in anti-phase (~1.5 rev), hardly visible "
-                              "in phi_o", "shows": f"{name} seed0: {res['shows']}", "verdict": res["verdict"],
+                              "in phi_o", "shows": res["shows"], "verdict": res["verdict"],
                      "figure": shared(f"fig1_{name}.png")})
     # power delivered mostly at the cylinder, the end walls constant, the drop in the large particles
     # (the contact fractions exist for segments run since they were recorded: scaled_d150 has them all)

@@ -258,3 +258,18 @@ def test_only_deep_minima_count_as_the_papers_cycles():
     fluctuating = series([], shallow, depths)
     fluctuating["phi_o"] -= 0.0004 * rev  # a slow drift, as in the runs
     assert reproduction.stages_claim(fluctuating)["verdict"] != "reproduced"
+
+
+def test_oscillations_over_seeds_judges_each_seed():
+    def osc(period, p, phase, amp_o):
+        return {"fast_oscillations": {"period_a": {"period_rev": period, "p_value": p, "significant": p < 0.05},
+                                      "phase_a_r_deg": phase, "correlation_a_r": -0.3,
+                                      "amplitude_at_period": {"a": 0.005, "r": 0.003, "o": amp_o}}}
+    runs_ = [("r/seed0", osc(1.6, 0.01, -175, 0.0005), None), ("r/seed1", osc(1.4, 0.02, 170, 0.001), None),
+             ("r/seed2", osc(2.0, 0.40, -20, 0.004), None)]
+    res = reproduction.oscillations_over_seeds("drum", runs_)
+    assert res["verdict"] == "reproduced (2 of 3 seeds)"
+    assert res["shows"].startswith("drum seed0: phi_a period 1.60 rev")
+    assert "seed1: 1.40 rev (p = 0.020), phase 170 deg, reproduced" in res["shows"]
+    assert "seed2: 2.00 rev (p = 0.400), phase -20 deg, not" in res["shows"]
+    assert reproduction.oscillations_over_seeds("drum", [])["verdict"].startswith("not yet")
