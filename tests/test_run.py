@@ -114,37 +114,43 @@ def test_same_seed_same_settled_state(smoke_run, tmp_path):
     np.testing.assert_array_equal(a["vel"], b["vel"])
 
 
-def _kill_after_rows(tmp_path, rows, extra_seconds):
-    """Start the smoke run, SIGKILL it once `rows` rows are checkpointed plus `extra_seconds`."""
+def _kill_after_rows(tmp_path, rows, extra_rows):
+    """Start the smoke run; SIGKILL it once `rows` rows are checkpointed and `extra_rows` more
+    rows have been written past that checkpoint (polled every few milliseconds: a row of the
+    smoke drum takes ~40 ms here)."""
     run_dir = tmp_path / "smoke" / "seed0"
     proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
                                     str(tmp_path)], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     deadline = time.time() + 600
     try:
-        while time.time() < deadline:
+        checkpointed = None
+        while time.time() < deadline and proc.poll() is None:
             try:
-                meta = json.load(open(run_dir / "meta.json"))
-                if meta.get("rows_written", 0) >= rows and meta["state"] == "rotating":
+                if checkpointed is None:
+                    meta = json.load(open(run_dir / "meta.json"))
+                    if meta.get("rows_written", 0) >= rows and meta["state"] == "rotating":
+                        checkpointed = meta["rows_written"]
+                if checkpointed is not None and _rows_written(run_dir) >= checkpointed + extra_rows:
                     break
             except (FileNotFoundError, json.JSONDecodeError):
                 pass
-            time.sleep(0.05)
+            time.sleep(0.003)
         else:
-            pytest.fail("the run never reached its first rotating checkpoint")
-        time.sleep(extra_seconds)  # let it write some rows past the checkpoint
+            pytest.fail(f"the run ended or timed out before {rows} rows were checkpointed and {extra_rows} more "
+                        "written")
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     return run_dir
 
 
-@pytest.mark.parametrize("rows, extra_seconds", [(5, 0.3), (10, 0.0)])
-def test_resume_after_kill_repeats_the_uninterrupted_run_bit_for_bit(smoke_run, tmp_path, rows, extra_seconds):
+@pytest.mark.parametrize("rows, extra_rows", [(5, 2), (10, 0)])
+def test_resume_after_kill_repeats_the_uninterrupted_run_bit_for_bit(smoke_run, tmp_path, rows, extra_rows):
     """Killed at some row (SIGKILL), resumed from its checkpoint: the timeseries and every snapshot
     are identical, byte for byte, to those of the run that was never interrupted (one thread,
     fused engine: sorted neighbour lists, the drum's angle from an integer step count)."""
-    run_dir = _kill_after_rows(tmp_path, rows, extra_seconds)
+    run_dir = _kill_after_rows(tmp_path, rows, extra_rows)
     killed = json.load(open(run_dir / "meta.json"))
     assert killed["finished"] is None
     run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
@@ -337,10 +343,12 @@ def test_sigterm_while_settling_pauses_within_seconds_and_resumes_to_the_same_be
     """SIGTERM during settling: exit 0 within a few seconds, state 'paused while settling' with the
     bed kept (settling.npz); the resumed run settles to exactly the bed of an uninterrupted run."""
     ref = tmp_path / "ref"
+    t0 = time.time()
     run_yade("yade_scripts/run_study.py", "demo", "--results", ref, "--revolutions", 0.01)
+    whole = time.time() - t0  # start-up, settling (most of it) and 0.01 rev: a faster machine signals sooner
     results = tmp_path / "cut"
     run_dir = results / "demo" / "seed0"
-    _sigterm_after(_start("demo", results, "--revolutions", "0.01"), run_dir, "settling", 1.0)
+    _sigterm_after(_start("demo", results, "--revolutions", "0.01"), run_dir, "settling", min(1.0, whole / 6))
     meta = json.load(open(run_dir / "meta.json"))
     assert meta["state"] == "paused while settling" and (run_dir / "settling.npz").exists()
     run_yade("yade_scripts/run_study.py", "demo", "--results", results, "--revolutions", 0.01)
@@ -544,7 +552,7 @@ def test_a_run_from_before_the_wall_split_resumes_with_it(smoke_run, tmp_path):
     the split is empty up to the row in progress at the resume and measured after it."""
     import recorders as rec
 
-    run_dir = _kill_after_rows(tmp_path, 5, 0.0)
+    run_dir = _kill_after_rows(tmp_path, 5, 0)
     lines = (run_dir / "timeseries.csv").read_text().splitlines()
     keep = [i for i, c in enumerate(lines[0].split(",")) if c not in rec.WALL_SPLIT]
     (run_dir / "timeseries.csv").write_text("".join(",".join(ln.split(",")[i] for i in keep) + "\n" for ln in lines))
