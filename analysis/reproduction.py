@@ -392,6 +392,8 @@ def claims(data, results):
         return os.path.join(run[0], "figures", stem) if run else ""
 
     main = first("scaled_d100")
+    # each seed's rows, read once for the dissipation and the power claims
+    seeds = {name: seeds_timeseries(data.get(name, [])) for name in ("scaled_d100", "scaled_d150")}
     # radial segregation first: phi_r minimum by ~2.5 rev
     value = unc = None
     if main:
@@ -455,7 +457,7 @@ def claims(data, results):
                      "verdict": res["verdict"], "figure": shared(f"fig1_{name}.png")})
     # dissipation ~25 % lower in the final state, the small-large class dropping most
     for name in ("scaled_d100", "scaled_d150"):
-        dirs, tss = seeds_timeseries(data.get(name, []))
+        dirs, tss = seeds[name]
         if tss:
             total, classes = dissipation_claims(tss)
         else:
@@ -480,12 +482,13 @@ def claims(data, results):
     # (the contact fractions exist for segments run since they were recorded: scaled_d150 has them all)
     for name in ("scaled_d100", "scaled_d150"):
         run = first(name)
-        dirs, tss = seeds_timeseries(data.get(name, []))
+        dirs, tss = seeds[name]
         if tss:
             wall_path = os.path.join(run[0], "wall_contacts.csv")
             res = power_claim(tss, pd.read_csv(wall_path) if os.path.exists(wall_path) else None)
             window = res.get("window")
-            shows, v = f"{name} {seed_words(dirs, window)}: {res['shows']}", res["verdict"]
+            shows = (f"{name} {seed_words(dirs, window)}: " if window else "") + res["shows"]
+            v = res["verdict"]
         else:
             shows, v = "no run", f"not yet ({name})"
         rows.append({"claim": f"{name}: power mostly delivered at the cylinder, end walls about constant, the drop "

@@ -10,8 +10,9 @@ series lies low by about that much: a rise within two uncertainties is no rise).
 of a long run are the points the averaged series falls to and rises from by more than two
 uncertainties (a zigzag walk); the deep ones are the few (at most three) that stand out, each
 at least twice as prominent as any other, as the paper's two do in its fig. 1. A fluctuating
-bed with many dips of about the same depth has none. The plateau after the first minimum is the span from the first revolution
-where the averaged series comes within two uncertainties of its final level to the end.
+bed with many dips of about the same depth has none. The plateau after the first minimum is the
+span from the first revolution where the averaged series comes within two uncertainties of its
+final level to the end.
 Plain numpy/pandas.
 """
 import math
