@@ -39,7 +39,10 @@ def slurm(tmp_path_factory):
 
 def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_path):
     study_file = tmp_path / "arr.toml"
-    study_file.write_text(f'extends = "{ROOT}/studies/demo.toml"\nseeds = [0, 1]\nrevolutions = 1.0\n')
+    # long enough (~1.5 min of the demo drum per seed here) to hit a 1-minute limit with 30 s of
+    # grace even on a machine a few times faster, with both cores free
+    revolutions = 4.0
+    study_file.write_text(f'extends = "{ROOT}/studies/demo.toml"\nseeds = [0, 1]\nrevolutions = {revolutions}\n')
     results = tmp_path / "results"
     env = dict(slurm.env)
     sub = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", str(study_file), "--time", "1",
@@ -63,10 +66,10 @@ def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_
         meta = json.load(open(run_dir / "meta.json"))
         assert meta["state"] == "finished", text[-3000:]
         assert len(meta["sessions"]) >= 2, "the time limit was not hit: no requeue"
-        assert any(s.get("to_rev", 0) < 1.0 for s in meta["sessions"][:-1])
+        assert any(s.get("to_rev", 0) < revolutions for s in meta["sessions"][:-1])
         ts = pd.read_csv(run_dir / "timeseries.csv")
         dt_row = np.diff(ts["t"].to_numpy())
         assert (dt_row > 0).all() and np.allclose(dt_row, dt_row[0], rtol=1e-9)  # no duplicate, no gap
-        assert len(ts) == int(np.ceil(1.0 * p["timeseries_per_rev"] - 1e-6)) or abs(ts["rev"].iloc[-1] - 1.0) < 0.03
+        assert len(ts) == int(np.ceil(revolutions * p["timeseries_per_rev"] - 1e-6)) or abs(ts["rev"].iloc[-1] - revolutions) < 0.03
         assert len(os.listdir(run_dir / "snapshots")) == len(ts) // (p["timeseries_per_rev"] // p["snapshots_per_rev"]) + 1
     assert "restart 1" in text  # requeued tasks ran again
