@@ -3,7 +3,8 @@
 #
 #   ./run_all.sh                         the default job: setup, run the demo study afresh (in .build/),
 #                                        analyse it, check its rows against results/demo/seed0
-#   ./run_all.sh setup                   install packages and build the plugin (no-op when done)
+#   ./run_all.sh setup [--target T]      install packages and build the plugin (no-op when done); T: native
+#                                        (the default: this CPU's vector units) or portable (any x86-64)
 #   ./run_all.sh test                    setup, then the whole test suite
 #   ./run_all.sh run STUDY [--seed K | --all-seeds [-j N]] [--revolutions R] [--max-minutes M]
 #                                        run (or resume) one seed, or every seed of the study (N at
@@ -25,7 +26,7 @@ cd "$(dirname "$0")"
 PY=/usr/bin/python3
 YADE=yade_scripts/yade
 
-setup() { bash yade_scripts/setup.sh; }
+setup() { bash yade_scripts/setup.sh "$@"; }
 
 seeds_of() {  # the seeds listed in a study
   $PY -c 'import sys; sys.path.insert(0, "yade_scripts"); import study
@@ -95,7 +96,7 @@ case "$cmd" in
     $YADE yade_scripts/run_study.py demo --results "$out"
     $PY -m analysis.report "$out/demo/seed0"
     $PY -m analysis.demo_check "$out/demo/seed0" results/demo/seed0 --wall-s $(( $(date +%s) - start )) ;;
-  setup) setup ;;
+  setup) setup "$@" ;;
   test)
     setup
     $PY -m pytest -q tests "$@" ;;

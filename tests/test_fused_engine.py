@@ -214,3 +214,35 @@ def test_own_leapfrog_is_newtons():
     assert res["facet_turn_m"] > 1e-3  # they did turn
     assert res["vel_scale"] > 0.01 and res["ang_vel_scale"] > 1  # the bed really moves
     assert res["pos_max_diff_m"] == 0.0 and res["vel_max_diff"] == 0.0 and res["ang_vel_max_diff"] == 0.0
+
+
+def test_pair_kernel_books_exactly_the_pairs_that_touch():
+    """Pairs in the Verlet list at gaps of -10 um, -1 nm, +1 nm, +10 um and +0.5 mm (ss, sl, ll),
+    approaching: the branch-free compaction of the pair kernel must count, force and book the
+    two overlapping pairs of each class and nothing of the three that do not touch. Elastic
+    energy and normal dissipation against the closed forms k_n delta^2 / 2 and eta_n u_n^2 dt
+    (a non-touching pair booked would add its negative overlap's square and its damping)."""
+    res = case_result("list_margin")
+    pairs, forces, torques = res["pairs"], np.array(res["forces"]), np.array(res["torques"])
+    assert res["list_entries"] == len(pairs)  # every pair in the list, no pair across pairs
+    kn, dt, e = res["kn"], res["dt"], res["restitution"]
+    ln_e = math.log(e)
+    elastic, diss = 0.0, [0.0, 0.0, 0.0]
+    for k, pair in enumerate(pairs):
+        f = forces[2 * k: 2 * k + 2]
+        if pair["gap"] < 0:
+            assert np.linalg.norm(f[0]) > 0, pair
+            np.testing.assert_array_equal(f[0], -f[1])
+            delta = -pair["gap"]
+            m1, m2 = (res["density"] * 4 / 3 * math.pi * r ** 3 for r in (pair["r1"], pair["r2"]))
+            eta_n = -2 * ln_e * math.sqrt(m1 * m2 / (m1 + m2) * kn) / math.sqrt(math.pi ** 2 + ln_e ** 2)
+            elastic += 0.5 * kn * delta ** 2
+            diss[pair["cls"]] += eta_n * (2 * res["speed"]) ** 2 * dt
+        else:
+            assert not f.any() and not torques[2 * k: 2 * k + 2].any(), pair
+    touching = [sum(1 for q in pairs if q["cls"] == c and q["gap"] < 0) for c in range(3)]
+    assert res["counts"][:3] == touching == [2, 2, 2]
+    assert res["energy"]["elastic"] == pytest.approx(elastic, rel=1e-9)
+    for c, name in enumerate(("ss", "sl", "ll")):
+        # u_n of the step: the approach speed, less what one step of the spring changed (< 1e-3 of it)
+        assert res["energy"][f"diss_normal_{name}"] == pytest.approx(diss[c], rel=2e-3), name

@@ -12,6 +12,7 @@ Each case prints one line 'RESULT {json}' with what it measured. Cases:
   seam               a sphere pushed at constant depth across a strip's diagonal, both engines
   kink               a sphere pushed at constant depth across a vertex of the polygon (fused engine)
   integrator         the fused engine's own leapfrog against NewtonIntegrator's, 2000 steps of a turning bed
+  list_margin        sphere pairs just inside and just outside contact, all in the Verlet list: one step
   collision PAIR ENGINE  two spheres (ss, sl, ll) meeting head-on or obliquely in the middle of a drum
                      at rest, no gravity: every booked energy and the kinetic energy lost
 """
@@ -368,6 +369,7 @@ def orbit(speed=1.0, turns=1.2):
     ids = drum_scene(p, ([x], [rs], [0], [v], [(0, 0, 0)]))
     e = O.engines[1]
     e.skin = 2 * p["D"]
+    e.sortEvery = 0  # (every ordering of the spheres rebuilds the list)
     steps = int(turns * 2 * math.pi * R / speed / p["dt"])
     rho, travelled, last = [], 0.0, phi0
     for _ in range(steps // 1000):
@@ -444,10 +446,41 @@ def collision(pair, engine):
     result(pair=pair, engine=type(O.engines[1]).__name__, **out)
 
 
+# pairs of the list_margin case: class, gap between the surfaces [m] (< 0: overlap)
+MARGIN_GAPS = (-1e-5, -1e-9, 1e-9, 1e-5, 5e-4)
+
+
+def list_margin(speed=0.01):
+    """Pairs of spheres (ss, sl, ll) at gaps of MARGIN_GAPS along an oblique line, all within the
+    Verlet skin (in the list), far from each other and from the walls, approaching at 2 * speed, no
+    gravity: one step of the fused engine. Which pairs it counts and books, and every force."""
+    p = dict(PAPER, gravity=0.0)
+    rs, rl = p["radius_small"], p["radius_large"]
+    axis = np.array([1.0, 1.0, 1.0]) / math.sqrt(3)
+    pairs, pos, radius, species, vel = [], [], [], [], []
+    for cls, ((r1, s1), (r2, s2)) in enumerate((((rs, 0), (rs, 0)), ((rs, 0), (rl, 1)), ((rl, 1), (rl, 1)))):
+        for g, gap in enumerate(MARGIN_GAPS):
+            centre = np.array([-0.09 + 0.03 * g, -0.06 + 0.06 * cls, -0.02])
+            d = r1 + r2 + gap
+            pos += [centre - 0.5 * d * axis, centre + 0.5 * d * axis]
+            radius += [r1, r2]
+            species += [s1, s2]
+            vel += [speed * axis, -speed * axis]
+            pairs.append({"cls": cls, "gap": gap, "r1": r1, "r2": r2})
+    ids = drum_scene(p, (np.array(pos), radius, species, np.array(vel), [(0, 0, 0)] * len(pos)))
+    for name in recorders.TRACKED:
+        O.energy[name] = 0.0
+    e = O.engines[1]
+    f, t = one_step_forces(ids)
+    result(pairs=pairs, forces=f.tolist(), torques=t.tolist(), counts=list(e.contactCounts), list_entries=e.listEntries,
+           energy={k: O.energy[k] for k in O.energy.keys() if k in recorders.TRACKED or k == "elastic"}, dt=p["dt"], kn=p["kn"],
+           restitution=p["restitution"], density=p["density"], speed=speed)
+
+
 if __name__ == "__main__":
     case = sys.argv[1]
     {"restitution": lambda: restitution(sys.argv[2]), "sliding": lambda: sliding(*sys.argv[2:3]),
      "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
      "facet_equivalence": lambda: facet_equivalence(sys.argv[2]), "orbit": orbit,
      "shell": shell, "seam": seam, "kink": kink, "integrator": integrator,
-     "collision": lambda: collision(sys.argv[2], sys.argv[3])}[case]()
+     "collision": lambda: collision(sys.argv[2], sys.argv[3]), "list_margin": list_margin}[case]()

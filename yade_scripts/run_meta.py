@@ -59,10 +59,11 @@ def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, s
 NOTED_CHANGES = ("contact_engine", "law_sha256")
 
 
-def new_session(p, from_rev, target_rev, git_commit, law_sha256, threads):
-    """The record of the segment of the run that starts now."""
+def new_session(p, from_rev, target_rev, git_commit, law_sha256, threads, build=None):
+    """The record of the segment of the run that starts now (build: the plugin's target, compiler
+    flags and the CPU, run_study.plugin_build())."""
     return {"started": now(), "from_rev": from_rev, "contact_engine": p["contact_engine"], "target_rev": target_rev,
-            "git_commit": git_commit, "law_sha256": law_sha256, "threads": threads}
+            "git_commit": git_commit, "law_sha256": law_sha256, "threads": threads, "build": build}
 
 
 def changes_since(previous, session):

@@ -51,6 +51,24 @@ def law_sources_sha256():
     return h.hexdigest()
 
 
+def plugin_build():
+    """How the contact-law plugin in use was compiled (contact_law/build.py's stamp: target and
+    compiler flags) and the CPU this run is on."""
+    import json
+
+    try:
+        stamp = json.load(open(os.path.join(ROOT, ".build", "plugin.stamp.json")))
+    except (OSError, ValueError):
+        stamp = {}
+    cpu = None
+    try:
+        cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
+                   None)
+    except OSError:
+        pass
+    return {"target": stamp.get("target"), "flags": stamp.get("flags"), "cpu": cpu}
+
+
 def git_commit():
     try:
         head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
@@ -252,7 +270,7 @@ class Run:
         series = rec.Timeseries(self.folder.timeseries)
         self.meta["state"] = "rotating"
         session = new_session(self.p, self.rev(), self.schedule.target_rev(), git_commit(), law_sources_sha256(),
-                              int(os.environ.get("OMP_NUM_THREADS", "1")))
+                              int(os.environ.get("OMP_NUM_THREADS", "1")), plugin_build())
         previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
         changed = changes_since(previous, session)
         if changed:

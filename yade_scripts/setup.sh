@@ -23,4 +23,4 @@ if [ ${#missing[@]} -gt 0 ]; then
   $sudo apt-get update -q
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q "${missing[@]}"
 fi
-[ "${1:-}" = "liggghts" ] || /usr/bin/python3 "$here/contact_law/build.py"
+[ "${1:-}" = "liggghts" ] || /usr/bin/python3 "$here/contact_law/build.py" "$@"  # [--target native|portable]

@@ -153,16 +153,45 @@ void DrumContactEngine::permute(const std::vector<int>& perm)
 	if (sph.size() == perm.size()) apply(sph); // (scanBodies sets sph up after permuting)
 }
 
-void DrumContactEngine::sortAlongAxis()
+namespace {
+	// bits 0..9 of v spread to bits 0, 3, 6, ..., 27 (for a Morton code of three 10-bit coordinates)
+	uint64_t spread3(uint64_t v)
+	{
+		v &= 0x3ff;
+		v = (v | v << 16) & 0x30000ff;
+		v = (v | v << 8) & 0x300f00f;
+		v = (v | v << 4) & 0x30c30c3;
+		v = (v | v << 2) & 0x9249249;
+		return v;
+	}
+}
+
+void DrumContactEngine::sortSpheres()
 {
 	const int  n        = (int)ids.size();
 	const bool periodic = scene->isPeriodic;
 	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
-	std::vector<std::pair<Real, Body::id_t>> key(n);
+	auto       posOf    = [&](int i) -> Vector3r {
+                Vector3r x = ownsState() ? sph[i].x : states[i]->pos;
+                if (periodic) x[1] -= period * std::floor(x[1] / period);
+                return x;
+	};
+	// cells of edge rMax from the lower corner of the finite positions; the Morton code of a
+	// sphere's cell (y, x, z bits interleaved, y's the most significant of each three) orders the
+	// spheres along a Z-curve: each cell's spheres together, neighbouring cells mostly near
+	Vector3r lo = Vector3r::Constant(std::numeric_limits<Real>::infinity());
 	for (int i = 0; i < n; i++) {
-		Real y = ownsState() ? sph[i].x[1] : states[i]->pos[1];
-		if (periodic) y -= period * std::floor(y / period);
-		key[i] = { std::isfinite(y) ? y : std::numeric_limits<Real>::infinity(), ids[i] };
+		const Vector3r x = posOf(i);
+		if (x.allFinite()) lo = lo.cwiseMin(x);
+	}
+	const Real cell = rMax > 0 ? rMax : Real(1e-3);
+	auto       bin  = [&](Real v, Real v0) -> uint64_t { return (uint64_t)std::min(1023., std::max(0., std::floor((v - v0) / cell))); };
+	std::vector<std::pair<uint64_t, Body::id_t>> key(n);
+	for (int i = 0; i < n; i++) {
+		const Vector3r x = posOf(i);
+		const uint64_t code = x.allFinite() ? (spread3(bin(x[1], lo[1])) << 2 | spread3(bin(x[0], lo[0])) << 1 | spread3(bin(x[2], lo[2])))
+		                                    : std::numeric_limits<uint64_t>::max();
+		key[i] = { code, ids[i] };
 	}
 	std::vector<int> perm(n);
 	for (int i = 0; i < n; i++)
@@ -283,6 +312,9 @@ void DrumContactEngine::rebuild()
 		std::sort(nbr.begin() + nbrStart[i], nbr.end());
 	}
 	nbrStart[n] = (int)nbr.size();
+	nbrOwner.resize(nbr.size());
+	for (int i = 0; i < n; i++)
+		std::fill(nbrOwner.begin() + nbrStart[i], nbrOwner.begin() + nbrStart[i + 1], i);
 	listEntries = (int)nbr.size();
 	// spheres that may reach the shell or an end wall before the next rebuild
 	nearShell.clear();
@@ -301,71 +333,191 @@ void DrumContactEngine::rebuild()
 	listStale = false;
 }
 
-// 3. sphere pairs of the spheres iLo..iHi-1 (body 1 = i, the pair's owner; body 2 = j), into a
-// thread's force buffer and accumulator. Thread t owns a contiguous range of spheres: with the
-// spheres ordered along the axis, a slab of the drum (equal counts; a fixed function of the order
-// and the thread count: deterministic). The geometry is Ig2_Sphere_Sphere_ScGeom's written with
-// scalar lever arms: c = x_1 + a_1 n, a_1 = r_1 - overlap/2, a_2 = dist - a_1, so c - x_1 = a_1 n,
-// c - x_2 = -a_2 n and u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n; torques (c - x_k) x (-+F) only see
-// F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t. Its own function (not inlined), so that its machine
-// code does not change with the code around it.
-__attribute__((noinline)) void DrumContactEngine::pairForces(
-        int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FTv, std::array<Real, 32>& E) const
+void DrumContactEngine::PairBatch::reserve(size_t entries)
 {
-	// the law's constants as locals: the force buffer's stores could otherwise alias them, and
-	// they would be read again from the engine after each one
+	if (i.size() >= entries) return;
+	for (auto* v : { &i, &j, &cls })
+		v->resize(entries);
+	for (auto* v : { &dx, &dy, &dz, &d2, &etaN, &F0, &F1, &F2, &T10, &T11, &T12, &T20, &T21, &T22, &eN, &pT, &ov2 })
+		v->resize(entries);
+}
+
+namespace {
+	// list entries per batch of the pair kernel: the batch's scratch (~25 numbers per entry) stays
+	// in the core's second-level cache
+	constexpr int kBatchEntries = 1024;
+	// Eigen's fixed-size reductions of three terms (dot, squaredNorm) add a_0 + (a_1 + a_2); the
+	// kernel keeps that order and Eigen's cross product's, so that its forces are those of
+	// schaefer::contactForce to the bit (with -ffp-contract=off: no fused multiply-adds)
+	inline Real sum3(Real a0, Real a1, Real a2) { return a0 + (a1 + a2); }
+}
+
+// 3. sphere pairs of the spheres iLo..iHi-1 (body 1 = i, the pair's owner; body 2 = j), into a
+// thread's force buffer and accumulator. Thread t owns a contiguous range of spheres (equal counts;
+// a fixed function of the order and the thread count: deterministic). The geometry is
+// Ig2_Sphere_Sphere_ScGeom's written with scalar lever arms: c = x_1 + a_1 n, a_1 = r_1 - overlap/2,
+// a_2 = dist - a_1, so c - x_1 = a_1 n, c - x_2 = -a_2 n and u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n;
+// torques (c - x_k) x (-+F) only see F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t.
+// The range's list entries (owner i, partner j: nbrOwner, nbr) are taken in batches of
+// kBatchEntries, in three passes each, none with a branch that depends on the data:
+//   1. every entry: the branch vector d, |d|^2 and the class, written at the batch's next free
+//      slot, which advances only when the pair touches (|d| < r_1 + r_2): a compaction without a
+//      jump, so that the ~40 % of the entries that do not touch cost no mispredicted branch;
+//   2. every touching pair: eqs. (1)-(3) (schaefer::contactForce's arithmetic in plain scalars,
+//      both tangential branches computed and one selected), in a loop without branches or
+//      dependencies between iterations, which the compiler vectorises (#pragma omp simd);
+//   3. the pairs' forces and torques added to both spheres, their energies to their class, in the
+//      list's order: a fixed scalar order, so the sums are the same to the bit whatever the
+//      vector width of pass 2 (native and portable builds give the same rows).
+// Its own function (not inlined), so that its machine code does not change with the code around it.
+__attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, bool periodic, Real period,
+                                                             std::vector<ForceTorque>& FTv, std::array<Real, 32>& E,
+                                                             PairBatch& P) const
+{
+	// the law's constants as locals: the stores could otherwise alias them, and they would be read
+	// again from the engine after each one
 	const Real kn = this->kn, etaT = this->etaT, mu = this->mu, restitution = this->restitution;
 	const Real etaNPair[3] = { this->etaNPair[0], this->etaNPair[1], this->etaNPair[2] };
 	const bool uniformMass = this->uniformMass;
-	const SphereState* const sph   = this->sph.data();
-	const Real* const        rad   = this->rad.data();
-	const Real* const        mass  = this->mass.data();
-	const char* const        large = this->large.data();
-	const int* const         nbr   = this->nbr.data();
-	const int* const         nbrStart = this->nbrStart.data();
-	ForceTorque* const       FT    = FTv.data();
-	Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
-	int  cnt[3] = { 0, 0, 0 };
-	for (int i = iLo; i < iHi; i++) {
-		const Vector3r x1 = sph[i].x;
-		const Vector3r v1 = sph[i].v;
-		const Vector3r w1 = sph[i].w;
-		const Real     r1 = rad[i];
-		Vector3r       Fi = Vector3r::Zero(), Ti = Vector3r::Zero();
-		for (int e = nbrStart[i]; e < nbrStart[i + 1]; e++) {
-			const int j = nbr[e];
-			Vector3r  d = sph[j].x - x1;
-			if (periodic) d[1] -= period * std::round(d[1] / period);
-			const Real sumR = r1 + sph[j].r;
-			const Real d2   = d.squaredNorm();
-			if (!(d2 < sumR * sumR)) continue;
-			const Real     dist    = std::sqrt(d2);
-			const Vector3r normal  = d * (1 / dist);
-			const Real     overlap = sumR - dist;
-			const Real     a1      = r1 - 0.5 * overlap;
-			const Real     a2      = dist - a1;
-			const Vector3r u       = sph[j].v - v1 - (a1 * w1 + a2 * sph[j].w).cross(normal);
-			const int      cls     = large[i] + large[j];
-			const Real     etaN    = uniformMass ? etaNPair[cls]
-			                                     : schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
-			const auto     c       = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u);
-			const Vector3r nxFt    = normal.cross(c.F_t);
-			Fi -= c.F;
-			FT[j].f += c.F;
-			Ti -= a1 * nxFt;
-			FT[j].t -= a2 * nxFt;
-			eN[cls] += etaN * c.u_n * c.u_n;
-			eT[cls] += c.p_t;
-			eEl += overlap * overlap;
-			cnt[cls]++;
+	const Real* const  mass  = this->mass.data();
+	const char* const  large = this->large.data();
+	const int* const   nbr   = this->nbr.data();
+	const int* const   owner = this->nbrOwner.data();
+	ForceTorque* const FT    = FTv.data();
+	// the spheres' state as plain doubles: x (0-2), r (3), v (4-6), w (7-9) of sphere k at 10 k
+	static_assert(sizeof(SphereState) == 10 * sizeof(Real) && sizeof(Vector3r) == 3 * sizeof(Real), "SphereState layout");
+	const Real* const S = sph[0].x.data();
+	// energies and counts per class, as scalars (no stores and loads through an indexed array)
+	Real eN0 = 0, eN1 = 0, eN2 = 0, eT0 = 0, eT1 = 0, eT2 = 0, eEl = 0;
+	int  cnt0 = 0, cnt1 = 0, cnt2 = 0;
+	P.reserve(kBatchEntries);
+	int* const  pI  = P.i.data();
+	int* const  pJ  = P.j.data();
+	int* const  pC  = P.cls.data();
+	Real* const dx  = P.dx.data();
+	Real* const dy  = P.dy.data();
+	Real* const dz  = P.dz.data();
+	Real* const d2  = P.d2.data();
+	Real* const eta = P.etaN.data();
+	Real* const F0  = P.F0.data();
+	Real* const F1  = P.F1.data();
+	Real* const F2  = P.F2.data();
+	Real* const T10 = P.T10.data();
+	Real* const T11 = P.T11.data();
+	Real* const T12 = P.T12.data();
+	Real* const T20 = P.T20.data();
+	Real* const T21 = P.T21.data();
+	Real* const T22 = P.T22.data();
+	Real* const pEN = P.eN.data();
+	Real* const pPT = P.pT.data();
+	Real* const pOV = P.ov2.data();
+	const Real  etaT2 = etaT * etaT, minusEtaT = -etaT;
+	const int   eEnd  = nbrStart[iHi];
+	for (int e0 = nbrStart[iLo]; e0 < eEnd; e0 += kBatchEntries) {
+		const int e1 = std::min(eEnd, e0 + kBatchEntries);
+		// pass 1: the touching pairs of the batch, in list order
+		int k = 0;
+		for (int e = e0; e < e1; e++) {
+			const int i = owner[e], j = nbr[e];
+			Real      ex = S[10 * j] - S[10 * i], ey = S[10 * j + 1] - S[10 * i + 1], ez = S[10 * j + 2] - S[10 * i + 2];
+			if (periodic) ey -= period * std::round(ey / period);
+			const Real s   = S[10 * i + 3] + S[10 * j + 3];
+			const Real dd  = sum3(ex * ex, ey * ey, ez * ez);
+			pI[k] = i;
+			pJ[k] = j;
+			const int  cls = large[i] + large[j];
+			pC[k]  = cls;
+			dx[k]  = ex;
+			dy[k]  = ey;
+			dz[k]  = ez;
+			d2[k]  = dd;
+			eta[k] = uniformMass ? etaNPair[cls] : schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
+			k += (dd < s * s) ? 1 : 0; // (a NaN distance does not touch)
 		}
-		FT[i].f += Fi;
-		FT[i].t += Ti;
+		// pass 2: the law, pair by pair, vectorised
+#pragma omp simd
+		for (int q = 0; q < k; q++) {
+			const int  i = pI[q], j = pJ[q];
+			const Real dist    = std::sqrt(d2[q]);
+			const Real inv     = 1 / dist;
+			const Real n0 = dx[q] * inv, n1 = dy[q] * inv, n2 = dz[q] * inv;
+			const Real overlap = (S[10 * i + 3] + S[10 * j + 3]) - dist;
+			const Real a1      = S[10 * i + 3] - 0.5 * overlap;
+			const Real a2      = dist - a1;
+			const Real etaN    = eta[q];
+			// u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n
+			const Real s0 = a1 * S[10 * i + 7] + a2 * S[10 * j + 7];
+			const Real s1 = a1 * S[10 * i + 8] + a2 * S[10 * j + 8];
+			const Real s2 = a1 * S[10 * i + 9] + a2 * S[10 * j + 9];
+			const Real u0 = (S[10 * j + 4] - S[10 * i + 4]) - (s1 * n2 - s2 * n1);
+			const Real u1 = (S[10 * j + 5] - S[10 * i + 5]) - (s2 * n0 - s0 * n2);
+			const Real u2 = (S[10 * j + 6] - S[10 * i + 6]) - (s0 * n1 - s1 * n0);
+			// eqs. (1)-(3) (schaefer::contactForce)
+			const Real un  = sum3(n0 * u0, n1 * u1, n2 * u2);
+			const Real ut0 = u0 - un * n0, ut1 = u1 - un * n1, ut2 = u2 - un * n2;
+			const Real slip2 = sum3(ut0 * ut0, ut1 * ut1, ut2 * ut2);
+			const Real fn    = kn * overlap - etaN * un;
+			const Real cap   = mu * std::abs(fn);
+			// both branches computed (a division by a zero slip gives an inf that is not selected),
+			// one selected: no jump in the loop
+			const bool viscous = etaT2 * slip2 <= cap * cap;
+			const Real slip    = std::sqrt(slip2);
+			const Real gCoul   = -cap / slip;
+			const Real g       = viscous ? minusEtaT : gCoul; // F_t = g u_t
+			const Real Ft0 = g * ut0, Ft1 = g * ut1, Ft2 = g * ut2;
+			const Real pVisc = etaT * slip2, pCoul = cap * slip;
+			pPT[q] = viscous ? pVisc : pCoul;
+			F0[q]  = fn * n0 + Ft0;
+			F1[q]  = fn * n1 + Ft1;
+			F2[q]  = fn * n2 + Ft2;
+			// n x F_t
+			const Real c0 = n1 * Ft2 - n2 * Ft1, c1 = n2 * Ft0 - n0 * Ft2, c2 = n0 * Ft1 - n1 * Ft0;
+			T10[q] = a1 * c0;
+			T11[q] = a1 * c1;
+			T12[q] = a1 * c2;
+			T20[q] = a2 * c0;
+			T21[q] = a2 * c1;
+			T22[q] = a2 * c2;
+			pEN[q] = etaN * un * un;
+			pOV[q] = overlap * overlap;
+		}
+		// pass 3: into both spheres and the classes, in the list's order (adding a zero to the
+		// classes a pair is not of changes nothing)
+		for (int q = 0; q < k; q++) {
+			ForceTorque& A = FT[pI[q]];
+			ForceTorque& B = FT[pJ[q]];
+			A.f[0] -= F0[q];
+			A.f[1] -= F1[q];
+			A.f[2] -= F2[q];
+			B.f[0] += F0[q];
+			B.f[1] += F1[q];
+			B.f[2] += F2[q];
+			A.t[0] -= T10[q];
+			A.t[1] -= T11[q];
+			A.t[2] -= T12[q];
+			B.t[0] -= T20[q];
+			B.t[1] -= T21[q];
+			B.t[2] -= T22[q];
+			const int  c   = pC[q];
+			const Real en  = pEN[q], pt = pPT[q];
+			eN0 += c == 0 ? en : 0;
+			eN1 += c == 1 ? en : 0;
+			eN2 += c == 2 ? en : 0;
+			eT0 += c == 0 ? pt : 0;
+			eT1 += c == 1 ? pt : 0;
+			eT2 += c == 2 ? pt : 0;
+			cnt0 += c == 0;
+			cnt1 += c == 1;
+			cnt2 += c == 2;
+			eEl += pOV[q];
+		}
 	}
-	for (int k = 0; k < 3; k++) {
-		E[2 * k] += eN[k];
-		E[2 * k + 1] += eT[k];
-		E[kCounts + k] += cnt[k];
+	const Real eN[3] = { eN0, eN1, eN2 }, eT[3] = { eT0, eT1, eT2 };
+	const int  cnt[3] = { cnt0, cnt1, cnt2 };
+	for (int c = 0; c < 3; c++) {
+		E[2 * c] += eN[c];
+		E[2 * c + 1] += eT[c];
+		E[kCounts + c] += cnt[c];
 	}
 	E[schaefer::idElastic] += 0.5 * kn * eEl;
 }
@@ -384,16 +536,18 @@ void DrumContactEngine::action()
 		nThreads = nt;
 		ftBuf.assign(nt, {});
 		eBuf.assign(nt, {});
+		pairBatch.assign(nt, {});
 	}
 	const bool periodic = scene->isPeriodic;
 	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
 	if (facetTriangles && (periodic || axialRings < 1))
 		throw std::invalid_argument("DrumContactEngine: facetTriangles needs a walled drum (not periodic) and axialRings >= 1 (axialRings = "
 		                            + std::to_string(axialRings) + ")");
-	// 0. every sortEvery steps, spheres ordered along the axis: each thread's contiguous range
-	// is then a slab of the drum, whose partners are mostly its own (in its own cache)
+	// 0. every sortEvery steps, spheres ordered along a Z-curve of their cells: a sphere's partners
+	// then lie near it in memory (in the core's first-level cache), and each thread's contiguous
+	// range is a compact block of the bed
 	if (sortEvery > 0 && (stepsSinceSort < 0 || stepsSinceSort >= sortEvery)) {
-		sortAlongAxis();
+		sortSpheres();
 		stepsSinceSort = 0;
 	}
 	stepsSinceSort++;
@@ -408,6 +562,10 @@ void DrumContactEngine::action()
 	Real maxDisp2 = 0;
 	int  bad      = 0;
 	const bool gather   = !ownsState();
+	if (!gather && displacementKnown) { // measured by the last step's integration
+		maxDisp2 = nextMaxDisp2;
+		bad      = nextNonFinite;
+	} else
 #pragma omp parallel for schedule(static) reduction(max : maxDisp2) reduction(+ : bad)
 	for (int i = 0; i < n; i++) {
 		if (gather) {
@@ -447,16 +605,18 @@ void DrumContactEngine::action()
 		reach++;
 
 	const Real W = omega; // the walls' angular velocity (0, W, 0)
+	Real       nextDisp2 = 0;
+	int        nextBad   = 0;
 
 #pragma omp parallel num_threads(nt)
 	{
 		const int              t = threadId();
 		std::vector<ForceTorque>& FT = ftBuf[t];
 		auto&                     E  = eBuf[t];
-		FT.assign(n, ForceTorque());
+		if (FT.size() != (size_t)n) FT.assign(n, ForceTorque()); // (zeroed again as they are summed, step 6)
 		E.fill(0);
 		// 3. sphere pairs (pairForces)
-		pairForces((int)((long)n * t / nt), (int)((long)n * (t + 1) / nt), periodic, period, FT, E);
+		pairForces((int)((long)n * t / nt), (int)((long)n * (t + 1) / nt), periodic, period, FT, E, pairBatch[t]);
 #pragma omp barrier
 #pragma omp master
 		lap(2);
@@ -579,12 +739,15 @@ void DrumContactEngine::action()
 		// the bodies get the state on the last step of O.run(n) (and at every O.step()), when
 		// Python may look at them next
 		const bool sync = scene->iter + 1 >= scene->stopAtIter;
-#pragma omp for schedule(static)
+		// (the largest displacement since the last build, for the next step's decision to rebuild)
+#pragma omp for schedule(static) reduction(max : nextDisp2) reduction(+ : nextBad)
 		for (int i = 0; i < n; i++) {
 			Vector3r f = ftBuf[0][i].f, tq = ftBuf[0][i].t;
+			ftBuf[0][i] = ForceTorque();
 			for (int k = 1; k < nt; k++) {
 				f += ftBuf[k][i].f;
 				tq += ftBuf[k][i].t;
+				ftBuf[k][i] = ForceTorque();
 			}
 			if (integrate) {
 				SphereState& p = sph[i];
@@ -592,6 +755,8 @@ void DrumContactEngine::action()
 				p.x += p.v * dt;
 				p.w += dt * tq.cwiseQuotient(inertia[i]);
 				if (sync) putState(i);
+				if (!p.x.allFinite()) nextBad++;
+				else nextDisp2 = std::max(nextDisp2, (p.x - refPos[i]).squaredNorm());
 			} else {
 				if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
 				if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
@@ -600,6 +765,9 @@ void DrumContactEngine::action()
 	}
 
 	lap(5);
+	nextMaxDisp2      = nextDisp2;
+	nextNonFinite     = nextBad;
+	displacementKnown = integrate;
 	std::array<Real, 32> sum = eBuf[0];
 	for (int k = 1; k < nt; k++)
 		for (int a = 0; a < 32; a++)

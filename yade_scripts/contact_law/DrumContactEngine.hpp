@@ -13,7 +13,9 @@
 //      the axis > inradius - r - skin) or an end wall;
 //   3. sphere pairs: YADE's Ig2_Sphere_Sphere_ScGeom geometry (normal from the owner to
 //      the other sphere, overlap r_1 + r_2 - d, contact point in the middle of the overlap),
-//      in a function of its own (pairForces);
+//      in a function of its own (pairForces): batches of list entries in three passes, a
+//      branch-free compaction of the touching pairs, the law over them in a loop the compiler
+//      vectorises, their sums in the list's order (same bits whatever the vector width);
 //      periodic scenes (O.periodic) use the minimum image along y, period O.cell.hSize[1,1];
 //   4. the shell: the polygon of `sides` RECTANGULAR strips (vertices on the circle of
 //      radius drumRadius, polar angle of vertex k: phase - omega dt rotationSteps + 2 pi k/sides,
@@ -50,9 +52,10 @@
 // requestRebuild(): a script that sets a sphere's position or velocity between runs must call
 // requestRebuild(), as it must when it replaces a State.
 //
-// Order: every sortEvery steps the spheres are ordered along the axis (their y, ties by body
-// id), so that the contiguous range of spheres each thread takes is a slab of the drum whose
-// partners mostly lie in the same range (in that thread's cache) and near in memory.
+// Order: every sortEvery steps the spheres are ordered along a Z-curve of their cells (Morton
+// code of cells of edge rMax, ties by body id), so that a sphere's partners lie near it in memory
+// (its list, positions and force-buffer entries in the first-level cache) and the contiguous range
+// of spheres each thread takes is a compact block of the bed.
 // Determinism: contacts are summed in a fixed order (sphere index in the engine's order, then
 // sorted neighbours, then shell strips, then end walls), per thread over a fixed partition of
 // the spheres (equal contiguous index ranges), and the thread buffers are added in thread
@@ -98,10 +101,10 @@ public:
 		((Vector3r, gravity, Vector3r::Zero(), , "Gravitational acceleration for integrate [m/s^2]."))
 		((bool, bookEnergies, true, , "Book the law's energies into O.energy every step, also when O.trackEnergy is False (the fused chain turns it off: NewtonIntegrator's own energy terms are not needed and cost time). The elastic energy is set, not added."))
 		((Real, skin, 1e-3, , "Verlet skin [m]: the list holds pairs closer than r_i + r_j + skin and is rebuilt when a sphere has moved skin/2."))
-		((long, sortEvery, 50000, , "Order the spheres along the axis (y, ties by body id) every this many steps (0: keep the order): each thread's contiguous range of spheres is then a slab of the drum, and partners are near in memory."))
+		((long, sortEvery, 2000, , "Order the spheres along a Z-curve (Morton code of their cells of edge rMax, ties by body id) every this many steps (0: keep the order): a sphere's partners are then near it in memory, and each thread's contiguous range of spheres is a compact block of the bed. Every ordering rebuilds the list."))
 		((long, stepsSinceSort, -1, , "Steps since the spheres were last ordered (-1: order them at the next step). Part of the run's state with `order`: a checkpoint saves both, a resume restores them."))
 		((std::vector<int>, order, , , "Body ids of the spheres in the engine's order (the order forces are summed in). Set it, then requestRebuild(), to resume a run: a permutation of the spheres is adopted at the next step, anything else is replaced by body order."))
-		((long, sorts, 0, Attr::readonly, "Orderings along the axis so far."))
+		((long, sorts, 0, Attr::readonly, "Orderings of the spheres (sortEvery) so far."))
 		((std::vector<int>, contactCounts, std::vector<int>(7, 0), Attr::readonly, "Contacts at the last step: ss, sl, ll, small-cylinder, large-cylinder, small-end wall, large-end wall."))
 		((std::vector<int>, spheresOnWalls, std::vector<int>(4, 0), Attr::readonly, "Spheres touching, at the last step: the cylinder (small, large), an end wall (small, large)."))
 		((int, nSpheres, 0, Attr::readonly, "Spheres handled."))
@@ -119,7 +122,7 @@ public:
 private:
 	void scanBodies();
 	void permute(const std::vector<int>& perm); // per-sphere arrays: new k <- old perm[k]
-	void sortAlongAxis();
+	void sortSpheres();
 	bool listStale = true;
 	// distance from the axis to the middle of each strip (0 without a shell)
 	Real inradiusOfShell() const { return sides > 0 ? drumRadius * std::cos(M_PI / sides) : 0; }
@@ -130,6 +133,11 @@ private:
 	long                     turnedFrom = 0;
 
 	bool                  rescan = true;
+	// with integrate: the largest squared displacement since the last build and the non-finite
+	// positions, measured as the spheres are moved (the next step need not visit them again)
+	bool                  displacementKnown = false;
+	Real                  nextMaxDisp2      = 0;
+	int                   nextNonFinite     = 0;
 	bool                  haveState = false; // sph holds the spheres' state of this step
 	bool                  ownsState() const { return integrate && haveState; }
 	void                  putState(size_t i); // the engine's state of sphere i to its body
@@ -153,9 +161,20 @@ private:
 		Vector3r f = Vector3r::Zero(), t = Vector3r::Zero();
 	};
 	std::vector<SphereState> sph;
-	void pairForces(int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FT, std::array<Real, 32>& E) const;
+	// The pair kernel's scratch, one per thread (pairForces): a batch of list entries' touching
+	// pairs, found by a branch-free compaction (pass 1), their forces computed element by element in
+	// a loop the compiler vectorises (pass 2), and added to the spheres in the list's order (pass 3).
+	struct PairBatch {
+		std::vector<int>  i, j, cls;                 // pair: owner, partner, class (0 ss, 1 sl, 2 ll)
+		std::vector<Real> dx, dy, dz, d2, etaN;      // pass 1: branch vector (owner to partner), |d|^2, eta_n
+		std::vector<Real> F0, F1, F2, T10, T11, T12, T20, T21, T22, eN, pT, ov2; // pass 2: F on 2, a_1 n x F_t, a_2 n x F_t, energies
+		void reserve(size_t entries);
+	};
+	std::vector<PairBatch> pairBatch;
+	void pairForces(int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FT, std::array<Real, 32>& E,
+	                PairBatch& P) const;
 	std::vector<Vector3r>    refPos;
-	std::vector<int>      nbrStart, nbr, nearShell, nearEnd;
+	std::vector<int>      nbrStart, nbr, nbrOwner, nearShell, nearEnd; // nbrOwner: the owner i of each list entry
 	std::vector<int>      shellSector; // per nearShell entry: its sphere's sector at the last step (-1: none yet)
 	// per thread
 	int                                nThreads = 0;

@@ -46,7 +46,9 @@ FEATURE_DEFINES = {
     "OPENMP": ["-DYADE_OPENMP", "-fopenmp"],
     "GTS": ["-DYADE_GTS"],
     "QT5": ["-DYADE_OPENGL", "-DYADE_QT5"],
-    "CGAL": ["-DYADE_CGAL", "-DCGAL_DISABLE_ROUNDING_MATH_CHECK", "-frounding-math"],
+    # (no -frounding-math: the plugin has no CGAL code, and the flag keeps sqrt a library call,
+    # which stops the pair kernel from being vectorised)
+    "CGAL": ["-DYADE_CGAL", "-DCGAL_DISABLE_ROUNDING_MATH_CHECK"],
     "PFVFLOW": ["-DFLOW_ENGINE"],
     "LINSOLV": ["-DLINSOLV"],
     "MPI": ["-DYADE_MPI"],
@@ -160,10 +162,20 @@ def _sha256(path):
     return h.hexdigest()
 
 
-def compile_flags(yade, headers):
-    # -O3 -fno-math-errno: inlined sqrt, same IEEE results; no -march (no FMA contraction), so a
-    # run gives the same bits on any x86-64 machine
-    flags = ["-std=gnu++17", "-O3", "-fno-math-errno", "-fPIC", "-shared", "-DEIGEN_DONT_VECTORIZE", "-DEIGEN_DONT_ALIGN",
+# The instruction set the plugin is compiled for (`build.py --target`, `./run_all.sh setup --target`):
+# "native", the CPU it is built on (its vector units: the pair kernel's pass 2 is vectorised), or
+# "portable", any x86-64 (a cluster whose login and compute nodes differ). Both give the same rows
+# to the bit: no fused multiply-adds (-ffp-contract=off) and no reassociation, and every sum is
+# taken in a fixed scalar order (DrumContactEngine.cpp), so the vector width changes no result.
+TARGETS = {"native": ["-march=native"], "portable": ["-march=x86-64", "-mtune=generic"]}
+
+
+def compile_flags(yade, headers, target="native"):
+    # -O3 -fno-math-errno: inlined sqrt, same IEEE results; -fno-trapping-math: the kernel may compute
+    # both branches of a select (no FP exceptions are looked at); -ffp-contract=off: no FMA
+    # contraction on FMA machines, so native and portable builds give the same bits
+    flags = ["-std=gnu++17", "-O3", "-fno-math-errno", "-fno-trapping-math", "-ffp-contract=off", *TARGETS[target],
+             "-fPIC", "-shared", "-DEIGEN_DONT_VECTORIZE", "-DEIGEN_DONT_ALIGN",
              "-DEIGEN_DISABLE_UNALIGNED_ARRAY_ASSERT", "-DYADE_REAL_BIT=64", "-DYADE_REAL_DEC=15",
              "-DMAX_LOG_LEVEL=4", "-DBOOST_BIND_GLOBAL_PLACEHOLDERS", "-DBOOST_ALLOW_DEPRECATED_HEADERS"]
     unknown = [f for f in yade["features"] if f not in FEATURE_DEFINES and f not in IGNORED_FEATURES]
@@ -193,7 +205,46 @@ def make_prefix(yade, plugin_dir):
     return os.path.join(libdir, plugin_dir)
 
 
-def main():
+def cpu_model(cpuinfo="/proc/cpuinfo"):
+    """The CPU's model name (as the kernel reports it), or the machine type."""
+    try:
+        for line in open(cpuinfo):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+    return platform.machine()
+
+
+def read_stamp(path=None):
+    """What the plugin in place was built from (plugin.stamp.json), or None."""
+    path = path or os.path.join(BUILD, "plugin.stamp.json")
+    try:
+        return json.load(open(path))
+    except (OSError, ValueError):
+        return None
+
+
+def choose_target(argv, stamp):
+    """--target T, else $DRUM_BUILD_TARGET, else the target of the plugin in place, else native."""
+    target = None
+    args = list(argv)
+    while args:
+        a = args.pop(0)
+        if a == "--target" and args:
+            target = args.pop(0)
+        elif a.startswith("--target="):
+            target = a.split("=", 1)[1]
+        else:
+            fail(f"unknown argument {a!r} (usage: build.py [--target {'|'.join(TARGETS)}])")
+    target = target or os.environ.get("DRUM_BUILD_TARGET") or (stamp or {}).get("target") or "native"
+    if target not in TARGETS:
+        fail(f"--target = {target!r}: must be one of {', '.join(TARGETS)}")
+    return target
+
+
+def main(argv=()):
     yade = installed_yade()
     if yade["version"] not in HEADER_SOURCES:
         fail(f"no compatible headers are known for YADE {yade['version']} "
@@ -202,16 +253,23 @@ def main():
     out_dir = make_prefix(yade, "drum_segregation")
     plugin = os.path.join(out_dir, PLUGIN_NAME)
     stamp_path = os.path.join(BUILD, "plugin.stamp.json")
+    previous = read_stamp(stamp_path)
+    target = choose_target(argv, previous)
     h = hashlib.sha256()
     for s in SOURCES:
         h.update(open(s, "rb").read())
-    stamp = {"yade": yade, "headers": upstream, "sources_sha256": h.hexdigest()}
-    if os.path.exists(plugin) and os.path.exists(stamp_path) and json.load(open(stamp_path)) == stamp:
+    headers_dir = os.path.join(BUILD, "yade-headers", upstream)
+    flags = compile_flags(yade, headers_dir, target)
+    stamp = {"yade": yade, "headers": upstream, "sources_sha256": h.hexdigest(), "target": target,
+             "flags": [f for f in flags if f.startswith(("-O", "-f", "-m"))],
+             "cpu": cpu_model() if target == "native" else None}  # a native build is redone on another CPU
+    if os.path.exists(plugin) and previous == stamp:
         return
     headers = fetch_headers(upstream, sha256)
     os.makedirs(out_dir, exist_ok=True)
-    cmd = ["g++", *compile_flags(yade, headers), *COMPILED, "-o", plugin + ".part"]
-    print(f"building the contact-law plugin for YADE {yade['version']} (headers {upstream}) ...", flush=True)
+    cmd = ["g++", *compile_flags(yade, headers, target), *COMPILED, "-o", plugin + ".part"]
+    print(f"building the contact-law plugin for YADE {yade['version']} (headers {upstream}, target {target}: "
+          f"{' '.join(TARGETS[target])}) ...", flush=True)
     r = subprocess.run(cmd)
     if r.returncode != 0:
         fail("compilation failed: " + " ".join(cmd))
@@ -221,4 +279,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])
