@@ -378,3 +378,11 @@ def main(argv=None):
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def large_fraction_by_eighth(snapshot, L):
+    """Fraction of large particles in each eighth of the drum's length (y from -L/2 to L/2)."""
+    y, large = snapshot["pos"][:, 1], snapshot["species"] == 1
+    edges = np.linspace(-L / 2, L / 2, 9)
+    idx = np.clip(np.digitize(y, edges) - 1, 0, 7)
+    return np.array([large[idx == k].mean() if (idx == k).any() else np.nan for k in range(8)])

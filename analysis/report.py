@@ -7,7 +7,9 @@ For each run folder it writes, beside the simulation's outputs:
                          and their quarter-revolution running means
 - analysis.json          energy balance, dissipation drop, angle of repose, fast oscillations
 - dissipation_smoothed.csv, power_smoothed.csv   quarter-revolution running means [W]
-- repose_profile.csv     angle of repose per slice along the axis
+- repose_profile.csv     angle of repose per slice along the axis (mean over the last two revolutions)
+- bed_profiles.csv       per snapshot: the angle of repose per slice, the fraction of large particles
+                         per eighth of the length (rows keyed by snapshot, as order_parameters.csv)
 - wall_contacts.csv      per snapshot: contacts per class, spheres touching the cylinder and the end
                          walls per species, coordination (runs with the fused engine)
 - figures/*.png          fig1 order parameters, fig2 bed views, fig5 dissipation, fig6 power,
@@ -26,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from analysis import contacts, energy, figures, oscillations, repose, runs
-from analysis.order_parameters import geometry_of, last_revolution_summary, order_parameters
+from analysis.order_parameters import geometry_of, large_fraction_by_eighth, last_revolution_summary, order_parameters
 
 FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
            "fig_repose_profile.png")
@@ -36,33 +38,47 @@ def _mtime(path):
     return os.path.getmtime(path) if os.path.exists(path) else 0.0
 
 
-def update_order_parameters(run_dir, params, rebuild=False):
-    """Order parameters of the snapshots in order_parameters.csv, keyed by snapshot (index and
-    time): rows whose snapshot is gone or has another time (regenerated after a resume) and
-    everything after them are recomputed; rebuild=True recomputes all. Returns the table."""
+def update_order_parameters(run_dir, params, rebuild=False, written=None):
+    """Order parameters of the snapshots in order_parameters.csv, keyed by snapshot (the file's
+    number, and its time): rows whose snapshot has another time (regenerated after a resume) and
+    everything after them, and rows at or past `written` (the snapshots the run has written; cut
+    back by a resume), are recomputed or dropped; rows of snapshots that a thinned folder no longer
+    holds are kept as they were computed. rebuild=True recomputes every snapshot on disk. Returns
+    the table."""
     path = os.path.join(run_dir, "order_parameters.csv")
-    snaps = runs.snapshot_paths(run_dir)
-    old = pd.read_csv(path) if os.path.exists(path) and not rebuild else pd.DataFrame()
+    present = {runs.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
+    written = max(present, default=-1) + 1 if written is None else written
+    old = pd.read_csv(path, float_precision="round_trip") if os.path.exists(path) else pd.DataFrame()
     if len(old) and "phi_o_random" not in old.columns:
         old = pd.DataFrame()  # made before the per-snapshot grids with wall layers: rebuild
-    keep = 0
-    for i in range(min(len(old), len(snaps))):
-        with np.load(snaps[i]) as s:
-            t_row, t_snap = float(old.loc[i, "t"]), float(s["t"])
-            same = int(old.loc[i, "snapshot"]) == i and abs(t_row - t_snap) <= 1e-12 * max(1.0, abs(t_snap))
-        if not same:
+    kept = []
+    for _, row in (old.sort_values("snapshot").iterrows() if len(old) else ()):
+        k = int(row["snapshot"])
+        if k >= written:
             break
-        keep += 1
-    old = old.iloc[:keep]
+        if k in present:
+            if rebuild:
+                continue
+            with np.load(present[k]) as s:
+                t_snap = float(s["t"])
+            if abs(float(row["t"]) - t_snap) > 1e-12 * max(1.0, abs(t_snap)):
+                break  # regenerated: this row and the later ones are redone
+        kept.append(row)
+    old = pd.DataFrame(kept)
+    done = set(old["snapshot"].astype(int)) if len(old) else set()
     geo = geometry_of(params)
     rows = []
-    for i, sp in enumerate(snaps[len(old):], start=len(old)):
+    for k, sp in sorted(present.items()):
+        if k in done or k >= written:
+            continue
         s = runs.load_snapshot(sp)
         res = order_parameters(s["pos"], s["species"], params["D"], params["L"], params["cell_target"], geometry=geo)
-        rows.append({"snapshot": i, "t": float(s["t"]), "rev": float(s["rev"]), **res})
+        rows.append({"snapshot": k, "t": float(s["t"]), "rev": float(s["rev"]), **res})
     table = pd.concat([old.drop(columns=[c for c in old.columns if c.endswith("_smooth")]), pd.DataFrame(rows)],
                       ignore_index=True) if rows or len(old) else pd.DataFrame()
     if len(table):
+        table["snapshot"] = table["snapshot"].astype(int)
+        table = table.sort_values("snapshot").reset_index(drop=True)
         smooth = energy.running_mean(table, ["phi_o", "phi_r", "phi_a"], 0.25)
         for c in ("phi_o", "phi_r", "phi_a"):
             table[f"{c}_smooth"] = smooth[c]
@@ -71,18 +87,63 @@ def update_order_parameters(run_dir, params, rebuild=False):
     return table
 
 
-def repose_summary(snaps, params, window_rev=2.0):
-    """Mean angle-of-repose profile over the loaded snapshots of the last window_rev revolutions
-    (after rev 0.5)."""
-    if not snaps:
+def nearest_snapshot(snaps, k):
+    """The loaded snapshot of a run whose number is nearest to k (snaps: {number: snapshot})."""
+    return snaps[min(snaps, key=lambda j: (abs(j - k), j))]
+
+
+def update_snapshot_table(run_dir, name, snaps, written, row_of):
+    """A table with a row per snapshot (row_of(snapshot) -> dict), keyed by snapshot number: rows of
+    the snapshots on disk made from them, the rows of a thinned folder's deleted snapshots kept
+    as they were (those at or past `written` dropped). snaps: {number: snapshot}."""
+    path = os.path.join(run_dir, name)
+    rows = pd.DataFrame([{"snapshot": k, **row_of(s)} for k, s in sorted(snaps.items())])
+    if os.path.exists(path):
+        old = pd.read_csv(path, float_precision="round_trip")
+        if "snapshot" in old.columns:
+            old = old[~old["snapshot"].isin(list(snaps)) & (old["snapshot"] < written)]
+            rows = pd.concat([old, rows], ignore_index=True) if len(old) else rows
+    if len(rows):
+        rows = rows.sort_values("snapshot").reset_index(drop=True)
+    return rows
+
+
+def bed_row(params):
+    """row_of for bed_profiles.csv: the angle of repose per slice along the axis (repose.py) and the
+    fraction of large particles per eighth of the length (what the snapshots' claims need)."""
+    def row(s):
+        out = {"rev": float(s["rev"])}
+        prof = repose.repose_profile(s["pos"], s["radius"], params["L"])
+        for k, r in prof.iterrows():
+            out.update({f"y_{k}": r["y"], f"angle_deg_{k}": r["angle_deg"], f"angle_se_deg_{k}": r["angle_se_deg"],
+                        f"points_{k}": r["points"]})
+        for k, f in enumerate(large_fraction_by_eighth(s, params["L"])):
+            out[f"large_fraction_{k}"] = f
+        return out
+    return row
+
+
+def profiles_of(bed):
+    """The per-slice repose profiles (DataFrames y, angle_deg, angle_se_deg, points) of the rows of
+    bed_profiles.csv."""
+    slices = sorted(int(c[2:]) for c in bed.columns if c.startswith("y_"))
+    return [pd.DataFrame({"y": [r[f"y_{k}"] for k in slices], "angle_deg": [r[f"angle_deg_{k}"] for k in slices],
+                          "angle_se_deg": [r[f"angle_se_deg_{k}"] for k in slices],
+                          "points": [r[f"points_{k}"] for k in slices]}) for _, r in bed.iterrows()]
+
+
+def repose_summary(bed, L, window_rev=2.0):
+    """Mean angle-of-repose profile over the snapshots of the last window_rev revolutions (after
+    rev 0.5), from the rows of bed_profiles.csv."""
+    if not len(bed):
         return None, {}
-    last = float(snaps[-1]["rev"])
-    chosen = [s for s in snaps if float(s["rev"]) >= max(0.5, last - window_rev)] or snaps[-1:]
-    profiles = [repose.repose_profile(s["pos"], s["radius"], params["L"]) for s in chosen]
-    profile = repose.mean_profile(profiles)
-    diff, unc = repose.end_minus_middle(profile, params["L"])
+    last = float(bed["rev"].iloc[-1])
+    chosen = bed[bed["rev"] >= max(0.5, last - window_rev)]
+    chosen = chosen if len(chosen) else bed.iloc[-1:]
+    profile = repose.mean_profile(profiles_of(chosen))
+    diff, unc = repose.end_minus_middle(profile, L)
     return profile, {"end_minus_middle_deg": diff, "uncertainty_deg": unc,
-                     "from_rev": float(chosen[0]["rev"]), "to_rev": float(chosen[-1]["rev"]),
+                     "from_rev": float(chosen["rev"].iloc[0]), "to_rev": float(chosen["rev"].iloc[-1]),
                      "snapshots": len(chosen)}
 
 
@@ -125,10 +186,16 @@ def analyse_run(run_dir, force=False):
         if all(os.path.exists(os.path.join(fig_dir, f)) for f in previous.get("figures", FIGURES)):
             print(f"{run_dir}: up to date")
             return previous
-    op = update_order_parameters(run_dir, params, rebuild=force or not same_code)
+    written = runs.snapshots_written(run_dir, meta)
+    op = update_order_parameters(run_dir, params, rebuild=force or not same_code, written=written)
     ts = runs.load_timeseries(run_dir)
-    snaps = [runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)]  # read once, used below
-    profile, repose_info = repose_summary(snaps, params)
+    snaps = {runs.snapshot_index(p): runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)
+             if runs.snapshot_index(p) < written}  # read once, used below
+    last = [snaps[k] for k in sorted(snaps)]
+    bed = update_snapshot_table(run_dir, "bed_profiles.csv", snaps, written, bed_row(params))
+    if len(bed):
+        bed.to_csv(os.path.join(run_dir, "bed_profiles.csv"), index=False)
+    profile, repose_info = repose_summary(bed, params["L"])
     bidisperse = meta.get("n_small", 1) > 0 and meta.get("n_large", 1) > 0
     summary = {
         "run": os.path.relpath(run_dir, runs.ROOT) if run_dir.startswith(runs.ROOT) else run_dir,
@@ -149,20 +216,26 @@ def analyse_run(run_dir, force=False):
     made = {}
     if bidisperse and len(op):
         made["fig1_order_parameters.png"] = figures.fig1_order_parameters(op)
+    shown = {}  # figure -> the snapshot numbers it shows (a thinned folder keeps them)
     if snaps:
-        made["fig2_bed_views.png"] = figures.fig_bed_views(snaps[-1])
-    if bidisperse and len(op) >= 3:
+        made["fig2_bed_views.png"] = figures.fig_bed_views(last[-1])
+        shown["fig2_bed_views.png"] = [max(snaps)]
+    if bidisperse and len(op) >= 3 and snaps:
         # the paper's fig. 2: the bed at the deepest minimum of phi_o; fig. 4: front views half an
-        # oscillation apart around the largest excursion of the detrended phi_a
+        # oscillation apart around the largest excursion of the detrended phi_a (the nearest
+        # snapshot on disk to the row's)
         k_min = int(op["phi_o_smooth"].idxmin())
-        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(snaps[k_min])
+        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(nearest_snapshot(snaps, int(op.loc[k_min, "snapshot"])))
+        shown["fig2_bed_views_min_phi_o.png"] = [int(op.loc[k_min, "snapshot"])]
         period = (summary["fast_oscillations"] or {}).get("period_rev_a")
         step = float(np.median(np.diff(op["rev"])))
         half = int(round(0.5 * period / step)) if period and np.isfinite(period) else 1
         k = int(np.argmax(np.abs(oscillations.detrend(op["phi_a"].to_numpy(), op["rev"].to_numpy()))))
         k = min(max(k, half), len(op) - 1 - half) if len(op) > 2 * half else len(op) // 2
         ks = sorted({max(0, k - half), k, min(len(op) - 1, k + half)})
-        made["fig4_front_views.png"] = figures.fig4_front_views([snaps[i] for i in ks])
+        made["fig4_front_views.png"] = figures.fig4_front_views(
+            [nearest_snapshot(snaps, int(op.loc[i, "snapshot"])) for i in ks])
+        shown["fig4_front_views.png"] = [int(op.loc[i, "snapshot"]) for i in ks]
     if len(ts):
         for name, table in (("dissipation_smoothed.csv", energy.dissipation_table(ts)),
                             ("power_smoothed.csv", energy.power_table(ts))):
@@ -172,7 +245,7 @@ def analyse_run(run_dir, force=False):
         if by_wall is not None:
             made["fig5_wall_dissipation.png"] = by_wall
         made["fig6_power.png"] = figures.fig6_power(ts)
-    walls = contacts.contact_table(snaps)
+    walls = update_snapshot_table(run_dir, "wall_contacts.csv", snaps, written, contacts.snapshot_row)
     if len(walls) and walls["contacts_ss"].notna().any():
         walls.to_csv(os.path.join(run_dir, "wall_contacts.csv"), index=False)
         if len(ts):
@@ -190,6 +263,7 @@ def analyse_run(run_dir, force=False):
         open(os.path.join(fig_dir, "fig1_order_parameters.png.txt"), "w").write(
             "one species only: the order parameters are undefined\n")
     summary["figures"] = sorted(made)
+    summary["figure_snapshots"] = shown
     with open(out_json + ".part", "w") as f:
         json.dump(clean(summary), f, indent=1)
         f.write("\n")

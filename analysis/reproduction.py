@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from analysis import compare, contacts, energy, report, runs, stages  # noqa: E402
+from analysis.order_parameters import large_fraction_by_eighth  # noqa: E402,F401 (the claims' name for it)
 
 STUDIES = ("scaled_d100", "scaled_d150", "seeds_d100", "periodic", "mono_small", "mono_large", "paper")
 
@@ -49,14 +50,6 @@ def verdict(value, uncertainty, threshold, larger_is_reproduced=True, needed=Non
     if margin < -2 * u:
         return "not"
     return "partly"
-
-
-def large_fraction_by_eighth(snapshot, L):
-    """Fraction of large particles in each eighth of the drum's length (y from -L/2 to L/2)."""
-    y, large = snapshot["pos"][:, 1], snapshot["species"] == 1
-    edges = np.linspace(-L / 2, L / 2, 9)
-    idx = np.clip(np.digitize(y, edges) - 1, 0, 7)
-    return np.array([large[idx == k].mean() if (idx == k).any() else np.nan for k in range(8)])
 
 
 def draw_seed_band(ax, tables, column, color, label):
@@ -409,9 +402,8 @@ def claims(data, results):
     # axial segregation with large particles at the end walls
     value = unc = None
     if main:
-        snaps = runs.snapshot_paths(main[0])
-        L = runs.load_meta(main[0])["params"]["L"]
-        fr = np.array([large_fraction_by_eighth(runs.load_snapshot(p), L) for p in snaps[-16:]])
+        bed = pd.read_csv(os.path.join(main[0], "bed_profiles.csv"))  # a row per snapshot (report.py)
+        fr = bed[[f"large_fraction_{k}" for k in range(8)]].to_numpy()[-16:]
         ends, middle = fr[:, [0, 7]].mean(axis=1), fr[:, [3, 4]].mean(axis=1)
         diff = ends - middle
         value, unc = float(diff.mean()), float(diff.std(ddof=1) / np.sqrt(len(diff)))
@@ -582,8 +574,8 @@ def write(results, out):
              "change the time scale of segregation and its outcome (compare the scaled_d100 and scaled_d150 rows, D/d ≈ 25 "
              "and 37: the depth and timing of the minima of the order parameters and the period of the fast oscillations); "
              "the paper runs 80–100 revolutions. "
-             "A paper-scale seed costs ~1.5 CPU-hours per revolution on one thread, ~0.9 hours on two "
-             "(BENCHMARKS.md): ~120 CPU-hours for the paper's 80-revolution main run.", "",
+             "A paper-scale seed costs ~0.95 CPU-hours per revolution on one thread, ~0.55 hours on two "
+             "(BENCHMARKS.md): ~75 CPU-hours for the paper's 80-revolution main run.", "",
              "| claim | what the runs show | verdict | figure |", "|---|---|---|---|"]
     here = os.path.dirname(os.path.abspath(out))
     lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} | "

@@ -43,6 +43,22 @@ def snapshot_paths(run_dir):
     return sorted(glob.glob(os.path.join(run_dir, "snapshots", "snap_*.npz")))
 
 
+def snapshot_index(path):
+    """The number of a snapshot file (snap_NNNNNN.npz): its place in the run's sequence, which a
+    thinned folder (analysis.thin) no longer holds in full."""
+    return int(os.path.basename(path)[5:11])
+
+
+def snapshots_written(run_dir, meta=None):
+    """How many snapshots the run has written (meta.json's snapshots_written; else one past the
+    highest file on disk)."""
+    meta = meta if meta is not None else load_meta(run_dir)
+    if isinstance(meta.get("snapshots_written"), int):
+        return meta["snapshots_written"]
+    paths = snapshot_paths(run_dir)
+    return snapshot_index(paths[-1]) + 1 if paths else 0
+
+
 def load_snapshot(path):
     with np.load(path) as s:
         return {k: s[k] for k in s.files}

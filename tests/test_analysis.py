@@ -327,3 +327,42 @@ def test_deep_minima_stand_out_and_shallow_ones_do_not():
     assert stages.standing_out([0.5, 0.4, 0.3, 0.2, 0.15]) == []  # none twice any other (at most three)
     assert stages.standing_out([0.3]) == [0]
     assert stages.standing_out([]) == []
+
+
+def test_a_thinned_folder_gives_the_numbers_of_the_full_one(tmp_path):
+    """analysis.thin keeps one snapshot per revolution, the last one and the figures'; analysing the
+    thinned folder again, even from scratch, gives every row and number of the full folder (rows
+    are keyed by snapshot number, the rows of deleted snapshots are kept; the angle of repose of
+    the last two revolutions comes from bed_profiles.csv)."""
+    import shutil
+    from analysis import thin
+
+    def segregating(pos, rev):  # large particles drift to the ends: the order parameters move
+        rng = np.random.default_rng(int(rev * 8))
+        p_large = 1 / 9 * (1 + np.clip(rev / 3, 0, 1) * np.sign(np.abs(pos[:, 1]) - 0.05))
+        return (rng.uniform(size=len(pos)) < p_large).astype(np.int8)
+
+    full = str(tmp_path / "full" / "synthetic" / "seed0")
+    write_run(full, n_snapshots=41, n=1500, species_fn=segregating)
+    for path in sorted(os.listdir(os.path.join(full, "snapshots"))):  # the fused engine's contact fields
+        f = os.path.join(full, "snapshots", path)
+        s = dict(np.load(f))
+        k = int(path[5:11])
+        s.update(contacts=np.array([900 + k, 300, 40, 60 - k % 5, 9, 12, 3]), spheres_on_cylinder=np.array([55, 8 + k % 3]),
+                 spheres_on_end_walls=np.array([12, 3]))
+        np.savez(f, **s)
+    before = report.analyse_run(full)
+    thinned = str(tmp_path / "thinned" / "synthetic" / "seed0")
+    shutil.copytree(full, thinned)
+    kept, deleted = thin.thin(thinned)
+    figs = {k for ks in before["figure_snapshots"].values() for k in ks}
+    assert set(kept) == {0, 8, 16, 24, 32, 40} | figs and len(deleted) >= 41 - 6 - 4
+    assert not any(os.path.exists(os.path.join(thinned, "snapshots", f"snap_{k:06d}.npz")) for k in deleted)
+    after = report.analyse_run(thinned, force=True)
+    for name in ("order_parameters.csv", "wall_contacts.csv", "bed_profiles.csv"):
+        a, b = pd.read_csv(os.path.join(full, name)), pd.read_csv(os.path.join(thinned, name))
+        assert len(a) == 41
+        pd.testing.assert_frame_equal(a, b)
+    for key in ("order_parameters", "fast_oscillations", "repose", "wall_contacts", "dissipation_drop_first_to_last"):
+        assert json.dumps(after[key], sort_keys=True) == json.dumps(before[key], sort_keys=True), key
+    assert thin.main([thinned, "--last-revs", "-1"]) == 2

@@ -95,7 +95,7 @@ def parse_args(argv):
 
 # for the size estimate of --max-particles (BENCHMARKS.md: paper scale, one thread; YADE's
 # bodies, the engine's arrays and placement, measured ~2.5 KiB per particle at 42k)
-US_PER_PARTICLE_STEP = 0.17
+US_PER_PARTICLE_STEP = 0.11
 BYTES_PER_PARTICLE = 2500
 
 

@@ -1,0 +1,91 @@
+"""Thin a run folder's snapshots before it is committed: keep what the analysis reads again.
+
+    /usr/bin/python3 -m analysis.thin RUN_DIR [--last-revs R] [--dry-run]
+    (./run_all.sh thin RUN_DIR ...)
+
+A paper-scale snapshot is ~1.4 MB (42k particles); eight a revolution would put ~900 MB into
+the repository over 80 revolutions. So a large folder is committed thinned:
+
+1. every snapshot is analysed first (analysis.report: order_parameters.csv, wall_contacts.csv,
+   bed_profiles.csv, the figures), so every analysis row exists before any snapshot is deleted;
+2. kept: one snapshot per revolution (numbers that are multiples of snapshots_per_rev), every
+   snapshot of the last `--last-revs` revolutions (default 0: none more), the last one, and those
+   the figures show (analysis.json "figure_snapshots");
+3. the others are deleted. Their rows stay in the three tables, and a
+   later analysis keeps them (rows are keyed by snapshot number): the thinned folder gives the
+   same numbers. The run still resumes from its checkpoint.
+
+A folder that a run is writing (run.lock held) is refused (exit 2), nothing deleted. Plain
+Python, no YADE.
+"""
+import argparse
+import fcntl
+import json
+import os
+import sys
+
+from analysis import report, runs
+
+LOCK_NAME = "run.lock"  # yade_scripts/runlock.py's
+
+
+def being_written(run_dir):
+    """True when a run holds the folder's lock."""
+    path = os.path.join(run_dir, LOCK_NAME)
+    if not os.path.exists(path):
+        return False
+    with open(path) as f:
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+    return False
+
+
+def snapshots_to_keep(numbers, per_rev, figure_snapshots, last_revs=0.0):
+    """The snapshot numbers a thinned folder keeps (see the module's docstring)."""
+    if not numbers:
+        return set()
+    last = max(numbers)
+    keep = {k for k in numbers if k % per_rev == 0 or k >= last - last_revs * per_rev}
+    keep |= {k for ks in figure_snapshots.values() for k in ks if k in numbers}
+    return keep
+
+
+def thin(run_dir, last_revs=0.0, dry_run=False):
+    """Analyse, then delete the snapshots a thinned folder does not keep. Returns (kept, deleted)."""
+    summary = report.analyse_run(run_dir)
+    meta = runs.load_meta(run_dir)
+    per_rev = int(meta["params"]["snapshots_per_rev"])
+    paths = {runs.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
+    keep = snapshots_to_keep(set(paths), per_rev, summary.get("figure_snapshots") or {}, last_revs)
+    deleted = sorted(set(paths) - keep)
+    if not dry_run:
+        for k in deleted:
+            os.remove(paths[k])
+    return sorted(keep), deleted
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python3 -m analysis.thin", description=__doc__.split("\n\n")[0])
+    ap.add_argument("run_dir")
+    ap.add_argument("--last-revs", type=float, default=0.0, help="also keep every snapshot of these last revolutions")
+    ap.add_argument("--dry-run", action="store_true", help="say what would be deleted, delete nothing")
+    args = ap.parse_args(argv)
+    if not os.path.exists(os.path.join(args.run_dir, "meta.json")):
+        print(f"thin: {args.run_dir}: not a run folder (no meta.json)", file=sys.stderr)
+        return 2
+    if not args.last_revs >= 0:
+        print(f"thin: --last-revs = {args.last_revs}: must be >= 0", file=sys.stderr)
+        return 2
+    if being_written(args.run_dir):
+        print(f"thin: {args.run_dir} is being written by a run (run.lock held); nothing was deleted", file=sys.stderr)
+        return 2
+    kept, deleted = thin(args.run_dir, args.last_revs, args.dry_run)
+    print(json.dumps({"run": args.run_dir, "kept": len(kept), "deleted": len(deleted), "dry_run": args.dry_run}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
