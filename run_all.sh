@@ -6,9 +6,10 @@
 #   ./run_all.sh setup [--target T]      install packages and build the plugin (no-op when done); T: native
 #                                        (the default: this CPU's vector units) or portable (any x86-64)
 #   ./run_all.sh test                    setup, then the whole test suite
-#   ./run_all.sh run STUDY [--seed K | --all-seeds [-j N]] [--revolutions R] [--max-minutes M]
-#                                        run (or resume) one seed, or every seed of the study (N at
-#                                        once; a failing seed does not stop the others; summary at the end)
+#   ./run_all.sh run STUDY [--seed K [-j T] | --all-seeds [-j N]] [--revolutions R] [--max-minutes M]
+#                                        run (or resume) one seed on T threads, or every seed of the study
+#                                        (N at once, one thread each; a failing seed does not stop the
+#                                        others; summary at the end)
 #   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
@@ -49,10 +50,10 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
     esac
     shift
   done
-  if [ "$all" = 0 ]; then
-    exec $YADE yade_scripts/run_study.py "$study" "${rest[@]}"  # exec: signals reach the simulation
-  fi
   [[ "$jobs" =~ ^[1-9][0-9]*$ ]] || { echo "run_all.sh: -j $jobs: must be a whole number >= 1" >&2; exit 2; }
+  if [ "$all" = 0 ]; then  # one seed: -j N is its threads (OpenMP)
+    exec $YADE -j "$jobs" yade_scripts/run_study.py "$study" "${rest[@]}"  # exec: signals reach the simulation
+  fi
   local seeds; seeds=$(seeds_of "$study")
   local name; name=$(basename "$study" .toml)
   local logs; logs=$(mktemp -d)
