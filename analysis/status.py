@@ -1,4 +1,6 @@
-"""State of every run (or of one study's runs): settled? revolutions done? finished?
+"""State of every run (or of one study's runs): settled? revolutions done? finished? how fast
+(the last session's revolutions per hour of wall time), how long to the target, and the CPU-hours
+that takes at the last session's thread count.
 
     /usr/bin/python3 -m analysis.status [STUDY ...] [--results DIR]
 """
@@ -31,6 +33,11 @@ def speed_and_eta(meta):
     return rate, max(0.0, target - meta.get("revolutions_done", 0)) / rate
 
 
+def duration(hours):
+    """Minutes up to two hours, hours up to two days, days beyond."""
+    return f"{60 * hours:.0f} min" if hours < 2 else f"{hours:.1f} h" if hours < 48 else f"{hours / 24:.1f} d"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m analysis.status", description=__doc__.split("\n\n")[0])
     ap.add_argument("studies", nargs="*")
@@ -47,13 +54,16 @@ def main(argv=None):
             sessions = m.get("sessions") or [{}]
             target = sessions[-1].get("target_rev", target)
             rate, eta = speed_and_eta(m)
+            threads = sessions[-1].get("threads") or 1
             rows.append((m["study"], f"seed{m['seed']}", m.get("state", "?"), f"{m.get('revolutions_done', 0):.2f}",
                          f"{target:.4g}", m["n_small"] + m["n_large"], "" if closure is None else f"{closure:+.1e}",
-                         "" if rate is None else f"{rate:.2f}", "" if eta is None else f"{60 * eta:.0f} min"))
+                         "" if rate is None else f"{rate:.2f}", "" if eta is None else duration(eta),
+                         "" if eta is None else f"{eta * threads:.3g}"))
     if not rows:
         print("status: no runs" + (f" of {', '.join(args.studies)}" if args.studies else ""), file=sys.stderr)
         return 2
-    head = ("study", "run", "state", "rev done", "rev target", "particles", "energy balance", "rev/h", "ETA")
+    head = ("study", "run", "state", "rev done", "rev target", "particles", "energy balance", "rev/h", "ETA",
+            "CPU-h left")
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
     for r in [head] + rows:
         print("  ".join(str(v).ljust(w) for v, w in zip(r, widths)))
