@@ -39,9 +39,10 @@ def slurm(tmp_path_factory):
 
 def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_path):
     study_file = tmp_path / "arr.toml"
-    # long enough (~1.5 min of the demo drum per seed here) to hit a 1-minute limit with 30 s of
-    # grace even on a machine a few times faster, with both cores free
-    revolutions = 4.0
+    # long enough (~2 min of the demo drum per seed here, ~19 s a revolution with the three-pass
+    # kernel) to hit a 1-minute limit with 30 s of grace even on a machine three times faster,
+    # with both cores free
+    revolutions = 6.0
     study_file.write_text(f'extends = "{ROOT}/studies/demo.toml"\nseeds = [0, 1]\nrevolutions = {revolutions}\n')
     results = tmp_path / "results"
     env = dict(slurm.env)
