@@ -527,6 +527,36 @@ def literal_vs_merged(data):
     return rows
 
 
+# The paper's claims at its own scale (D/d = 75) and the revolution each needs before it can be judged
+PAPER_SCALE_CLAIMS = (
+    ("radial segregation first: phi_r has its minimum by ~2.5 revolutions", 5.0),
+    ("the end walls' angle of repose 4-6 deg above the middle's", 2.5),
+    ("early dissipation flat despite considerable changes in the individual contributions", 8.0),
+    ("fast oscillations of phi_a and phi_r, period ~1.5 rev", 10.0),
+    ("first minimum of phi_o and phi_a at rev 11", 15.0),
+    ("dissipation relaxes between rev 8 and 30 (~25 % lower)", 30.0),
+    ("power to the large particles at the cylinder falls as they leave it", 30.0),
+    ("second cycle: phi_o minimum at rev 38; minimal-dissipation final state", 45.0),
+)
+
+
+def paper_scale_rows(run):
+    """The paper-scale section: each claim, the revolution it needs, and what the paper run shows
+    so far (run: (run_dir, analysis summary, row) of paper seed0, or None)."""
+    done = float(run[1].get("revolutions_done") or 0) if run else 0.0
+    rows = []
+    for claim, needs in PAPER_SCALE_CLAIMS:
+        shows = "no run" if not run else f"not yet (rev {done:.2f} of {needs:g})"
+        if run and done >= needs:
+            shows = f"rev {done:.2f}: ready to be judged"
+            rep = run[1].get("repose") or {}
+            if "angle of repose" in claim and rep.get("end_minus_middle_deg") is not None:
+                shows = (f"end - middle {rep['end_minus_middle_deg']:+.1f} +- {rep['uncertainty_deg']:.1f} deg "
+                         f"(rev {rep['from_rev']:.1f}-{rep['to_rev']:.1f})")
+        rows.append({"claim": claim, "needs": needs, "shows": shows})
+    return rows
+
+
 def write(results, out):
     data = collect(results)
     fig_dir = os.path.join(results, "reproduction")
@@ -581,6 +611,12 @@ def write(results, out):
     lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} | "
               + (f"`{os.path.relpath(c['figure'], here)}`" if c.get("figure") else "") + " |"
               for c in claims(data, results)]
+    paper = data.get("paper", [None])[0]
+    lines += ["", "## At the paper's scale (D/d = 75, 41,769 particles)", "",
+              "paper seed0, the campaign's run (`./run_all.sh run paper`): each claim, the revolution it needs "
+              "before it can be judged, and where the run is.", "",
+              "| claim | needs rev | paper seed0 |", "|---|---|---|"]
+    lines += [f"| {r['claim']} | {r['needs']:g} | {r['shows']} |" for r in paper_scale_rows(paper)]
     lines += ["", "## Runs", "", "| study | seed | state | revolutions | energy closure |", "|---|---|---|---|---|"]
     for _, r in table.iterrows():
         lines.append(f"| {r['study']} | {r['seed']} | {r['state']} | {r['revolutions_done']:.2f} | "

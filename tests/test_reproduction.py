@@ -273,3 +273,15 @@ def test_oscillations_over_seeds_judges_each_seed():
     assert "seed1: 1.40 rev (p = 0.020), phase 170 deg, reproduced" in res["shows"]
     assert "seed2: 2.00 rev (p = 0.400), phase -20 deg, not" in res["shows"]
     assert reproduction.oscillations_over_seeds("drum", [])["verdict"].startswith("not yet")
+
+
+def test_paper_scale_rows_wait_for_the_revolutions_each_claim_needs():
+    summary = {"revolutions_done": 3.0, "repose": {"end_minus_middle_deg": 4.6, "uncertainty_deg": 0.7,
+                                                  "from_rev": 1.0, "to_rev": 3.0}}
+    rows = {r["claim"]: r for r in reproduction.paper_scale_rows(("run", summary, {}))}
+    assert len(rows) == len(reproduction.PAPER_SCALE_CLAIMS)
+    angle = next(r for c, r in rows.items() if "angle of repose" in c)
+    assert angle["shows"].startswith("end - middle +4.6 +- 0.7 deg")
+    first_min = next(r for c, r in rows.items() if "rev 11" in c)
+    assert first_min["shows"] == "not yet (rev 3.00 of 15)"
+    assert all(r["shows"] == "no run" for r in reproduction.paper_scale_rows(None))
