@@ -60,6 +60,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from analysis import runs
+
 PHIS = ("phi_o", "phi_r", "phi_a")
 TOLERANCE = 0.05  # relative, of the mean occupancy of filled cells
 # grid origins as fractions of a cell (x, y, z): a fixed 8-point low-discrepancy set
@@ -354,15 +356,7 @@ def main(argv=None):
     except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
         print(f"order_parameters: cannot read {args.snapshot}: {type(e).__name__}: {e}", file=sys.stderr)
         return 2
-    problem = None
-    if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) == 0:
-        problem = f"pos has shape {pos.shape}: needs (N, 3) with N >= 1"
-    elif species.shape != (len(pos),):
-        problem = f"species has shape {species.shape}: needs ({len(pos)},)"
-    elif not np.isfinite(pos).all():
-        problem = f"{int((~np.isfinite(pos)).any(axis=1).sum())} particle(s) with NaN or infinite positions"
-    elif not np.isin(species, (0, 1)).all():
-        problem = f"species values {sorted(set(np.unique(species).tolist()) - {0, 1})}: only 0 (small) and 1 (large)"
+    problem = runs.snapshot_problem(pos, species)
     if problem:
         print(f"order_parameters: {args.snapshot}: {problem}", file=sys.stderr)
         return 2

@@ -59,8 +59,7 @@ def update_order_parameters(run_dir, params, rebuild=False, written=None):
         if k in present:
             if rebuild:
                 continue
-            with np.load(present[k]) as s:
-                t_snap = float(s["t"])
+            t_snap = float(runs.load_snapshot(present[k])["t"])
             if abs(float(row["t"]) - t_snap) > 1e-12 * max(1.0, abs(t_snap)):
                 break  # regenerated: this row and the later ones are redone
         kept.append(row)
@@ -169,6 +168,8 @@ def analysis_version():
 
 def analyse_run(run_dir, force=False):
     meta = runs.load_meta(run_dir)
+    if "params" not in meta:
+        raise runs.RunDataError(f"{os.path.join(run_dir, 'meta.json')}: no 'params' table (the resolved study)")
     params = meta["params"]
     inputs = max(_mtime(os.path.join(run_dir, "timeseries.csv")), _mtime(os.path.join(run_dir, "meta.json")),
                  max([_mtime(p) for p in runs.snapshot_paths(run_dir)] or [0.0]))
@@ -285,7 +286,11 @@ def main(argv=None):
               + f" under {args.results}", file=sys.stderr)
         return 2
     for d in dirs:
-        analyse_run(d, args.force)
+        try:
+            analyse_run(d, args.force)
+        except runs.RunDataError as e:
+            print(f"report: {e}; nothing more of {d} was analysed", file=sys.stderr)
+            return 2
     return 0
 
 

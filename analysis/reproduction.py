@@ -557,6 +557,79 @@ def paper_scale_rows(run):
     return rows
 
 
+# The drums of the scale table (REPRODUCTION.md), smallest first; seed0 of each, all read with the
+# same windows and definitions
+SCALE_STUDIES = ("scaled_d100", "scaled_d150", "paper")
+SCALE_WINDOW_REV = 2.0  # the first and the last windows of the energy changes
+OSCILLATIONS_NEED_REV = dict(PAPER_SCALE_CLAIMS)["fast oscillations of phi_a and phi_r, period ~1.5 rev"]
+
+
+def fmt_change(first, last, unc):
+    """'+4.3 +- 3.3 %' of a window_change result, or why there is none."""
+    if not np.isfinite(first):
+        return f"needs {2 * SCALE_WINDOW_REV:g} rev"
+    return f"{100 * (last - first) / first:+.1f} +- {100 * unc / abs(first):.1f} %"
+
+
+def scale_row(run):
+    """One drum of the scale table from (run_dir, analysis summary, row) of its seed0: D/d (d the
+    small diameter), particles, revolutions, the deepest phi_o and phi_a (quarter-revolution means)
+    and their revolutions, phi_r's minimum in the first 5 revolutions, the change of the total
+    dissipation and of the power to the large particles at the cylinder from the first 2 to the
+    last 2 revolutions, the end - middle angle of repose and the phi_a oscillation period."""
+    run_dir, summary, _ = run
+    meta = runs.load_meta(run_dir)
+    p = meta["params"]
+    op_path = os.path.join(run_dir, "order_parameters.csv")
+    op = pd.read_csv(op_path) if os.path.exists(op_path) else pd.DataFrame()
+    row = {"study": meta["study"], "D/d": p["D"] / (2 * p["radius_small"]), "particles": meta["n_small"] + meta["n_large"],
+           "rev": float(meta.get("revolutions_done") or 0)}
+    for phi in ("phi_o", "phi_a"):
+        col = f"{phi}_smooth" if f"{phi}_smooth" in op else phi
+        if len(op):
+            k = op[col].idxmin()
+            row[phi] = f"{op.loc[k, col]:.3f} at rev {op.loc[k, 'rev']:.1f}" + \
+                (" (still falling)" if op.loc[k, "rev"] > row["rev"] - 0.25 else "")
+    early = op[op["rev"] <= 5] if len(op) else op
+    if len(early) > 4:
+        col = "phi_r_smooth" if "phi_r_smooth" in op else "phi_r"
+        k = early[col].idxmin()
+        row["phi_r_early"] = f"rev {early.loc[k, 'rev']:.2f}" + ("" if row["rev"] >= 5 else f" (of {row['rev']:.1f})")
+    ts = runs.load_timeseries(run_dir)
+    if len(ts):
+        row["dissipation"] = fmt_change(*window_change(energy.dissipation_table(ts), "diss_total", SCALE_WINDOW_REV))
+        row["power_cyl_large"] = fmt_change(*window_change(energy.power_table(ts), "power_cyl_large",
+                                                           SCALE_WINDOW_REV))
+    rep = summary.get("repose") or {}
+    if rep.get("end_minus_middle_deg") is not None:
+        row["end_minus_middle"] = f"{rep['end_minus_middle_deg']:+.1f} +- {rep['uncertainty_deg']:.1f} deg"
+    pa = (summary.get("fast_oscillations") or {}).get("period_a") or {}
+    row["period_a"] = (f"needs {OSCILLATIONS_NEED_REV:g} rev" if row["rev"] < OSCILLATIONS_NEED_REV
+                       else f"{pa['period_rev']:.2f} rev (p = {pa['p_value']:.2f})" if pa.get("period_rev")
+                       else f"none ({pa.get('reason') or 'too short'})")
+    return row
+
+
+SCALE_COLUMNS = (("D/d", "D/d"), ("particles", "particles"), ("rev", "rev reached"), ("phi_o", "deepest phi_o"),
+                 ("phi_a", "deepest phi_a"), ("phi_r_early", "phi_r minimum (first 5 rev)"),
+                 ("dissipation", "total dissipation, first 2 -> last 2 rev"),
+                 ("power_cyl_large", "power to the large at the cylinder, first 2 -> last 2 rev"),
+                 ("end_minus_middle", "end - middle angle of repose (last 2 rev)"),
+                 ("period_a", "phi_a oscillation period"))
+
+
+def scale_lines(data):
+    """The scale table (markdown lines): one row per drum of SCALE_STUDIES that has a run."""
+    rows = [scale_row(data[name][0]) for name in SCALE_STUDIES if data.get(name)]
+    lines = ["| study | " + " | ".join(title for _, title in SCALE_COLUMNS) + " |",
+             "|---" * (len(SCALE_COLUMNS) + 1) + "|"]
+    for r in rows:
+        cells = [f"{r['D/d']:.3g}", f"{r['particles']:,}", f"{r['rev']:.2f}"] + \
+                [str(r.get(key, "")) for key, _ in SCALE_COLUMNS[3:]]
+        lines.append(f"| {r['study']} seed0 | " + " | ".join(cells) + " |")
+    return lines
+
+
 def write(results, out):
     data = collect(results)
     fig_dir = os.path.join(results, "reproduction")
@@ -617,6 +690,12 @@ def write(results, out):
               "before it can be judged, and where the run is.", "",
               "| claim | needs rev | paper seed0 |", "|---|---|---|"]
     lines += [f"| {r['claim']} | {r['needs']:g} | {r['shows']} |" for r in paper_scale_rows(paper)]
+    lines += ["", "## How the phenomena grow with the drum", "",
+              "seed0 of each drum, the same windows and definitions (quarter-revolution means of the order "
+              "parameters; energy changes from the first to the last 2 revolutions reached, with block-mean "
+              "uncertainties; the paper's drum as far as its run has got). Paper: phi_r minimum by ~2.5 rev, "
+              "phi_o/phi_a minima at rev 11 and 38, dissipation ~25 % lower at the end, the end walls' angle "
+              "4-6 deg above the middle, phi_a period ~1.5 rev.", ""] + scale_lines(data)
     lines += ["", "## Runs", "", "| study | seed | state | revolutions | energy closure |", "|---|---|---|---|---|"]
     for _, r in table.iterrows():
         lines.append(f"| {r['study']} | {r['seed']} | {r['state']} | {r['revolutions_done']:.2f} | "
@@ -647,4 +726,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(runs.cli("reproduction", main))

@@ -4,9 +4,11 @@ results/<study>/seed<k>/
     meta.json, timeseries.csv, snapshots/snap_NNNNNN.npz      (written by the simulation)
     order_parameters.csv, analysis.json, figures/*.png         (written by analysis.report)
 """
+import fcntl
 import glob
 import json
 import os
+import zipfile
 
 import numpy as np
 import pandas as pd
@@ -27,9 +29,56 @@ def run_dirs(study, results=RESULTS, seed=None):
     return sorted(dirs, key=lambda d: int(os.path.basename(d)[4:]))
 
 
+class RunDataError(ValueError):
+    """A file of a run folder that the analysis cannot use (unreadable, cut short, NaN positions);
+    the message names the file and what is wrong. The command-line tools exit 2 on it."""
+
+
+def cli(prog, main):
+    """Run a command-line main(); a RunDataError ends it with its message and exit 2 (no traceback)."""
+    import sys
+
+    try:
+        return main()
+    except RunDataError as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return 2
+
+
 def load_meta(run_dir):
-    with open(os.path.join(run_dir, "meta.json")) as f:
-        return json.load(f)
+    path = os.path.join(run_dir, "meta.json")
+    try:
+        with open(path) as f:
+            meta = json.load(f)
+    except ValueError as e:
+        raise RunDataError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("params", {}), dict):
+        raise RunDataError(f"{path}: not a table with a 'params' table (got {str(meta)[:60]})")
+    return meta
+
+
+LOCK_NAME = "run.lock"  # yade_scripts/runlock.py's: held (flock) by the process writing the folder
+
+
+def lock_holder(run_dir):
+    """Who writes the folder now: the lock file's record (host, pid, since) when a process holds
+    the lock, else None. Probes with a non-blocking shared lock, dropped at once (a run that starts
+    in that instant waits for it: runlock.acquire retries for a second)."""
+    path = os.path.join(run_dir, LOCK_NAME)
+    try:
+        f = open(path)
+    except OSError:
+        return None
+    with f:
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                return json.loads(f.read() or "{}")
+            except ValueError:
+                return {}
+        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+    return None
 
 
 def load_timeseries(run_dir):
@@ -37,6 +86,24 @@ def load_timeseries(run_dir):
     if not os.path.exists(path):
         return pd.DataFrame()
     return pd.read_csv(path)
+
+
+def last_row_time(run_dir):
+    """t [s] of the last complete row of timeseries.csv (read from the file's end), or None."""
+    path = os.path.join(run_dir, "timeseries.csv")
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 8192))
+            lines = f.read().split(b"\n")
+    except OSError:
+        return None
+    for line in reversed(lines[1:-1]):  # complete lines only (not the first: a header or a part line)
+        try:
+            return float(line.split(b",", 1)[0])
+        except ValueError:
+            return None
+    return None
 
 
 def snapshot_paths(run_dir):
@@ -59,9 +126,34 @@ def snapshots_written(run_dir, meta=None):
     return snapshot_index(paths[-1]) + 1 if paths else 0
 
 
+def snapshot_problem(pos, species):
+    """What makes positions and species unusable for the analysis, or None: not (N, 3) with
+    N >= 1, species of another length, NaN or infinite positions, species other than 0 and 1."""
+    pos, species = np.asarray(pos), np.asarray(species)
+    if pos.ndim != 2 or pos.shape[1] != 3 or len(pos) == 0:
+        return f"pos has shape {pos.shape}: needs (N, 3) with N >= 1"
+    if species.shape != (len(pos),):
+        return f"species has shape {species.shape}: needs ({len(pos)},)"
+    if not np.isfinite(pos).all():
+        return f"{int((~np.isfinite(pos)).any(axis=1).sum())} particle(s) with NaN or infinite positions"
+    if not np.isin(species, (0, 1)).all():
+        return f"species values {sorted(set(np.unique(species).tolist()) - {0, 1})}: only 0 (small) and 1 (large)"
+    return None
+
+
 def load_snapshot(path):
-    with np.load(path) as s:
-        return {k: s[k] for k in s.files}
+    """A snapshot's arrays; RunDataError naming the file when it cannot be read (cut short, not an
+    npz, no pos/species/t) or its positions or species are unusable (snapshot_problem)."""
+    try:
+        with np.load(path) as s:
+            snap = {k: s[k] for k in s.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise RunDataError(f"{path}: unreadable ({type(e).__name__}: {e})") from None
+    missing = [k for k in ("pos", "species", "t") if k not in snap]
+    problem = f"no {', '.join(missing)}" if missing else snapshot_problem(snap["pos"], snap["species"])
+    if problem:
+        raise RunDataError(f"{path}: {problem}")
+    return snap
 
 
 def figures_dir(run_dir):

@@ -27,10 +27,44 @@ def speed_and_eta(meta):
         hours = (datetime.datetime.fromisoformat(meta.get("updated", s["started"])) - start).total_seconds() / 3600
         revs = meta.get("revolutions_done", 0) - s.get("from_rev", 0)
     rate = revs / hours if hours > 0 and revs > 0 else None
-    target = s.get("target_rev", meta["params"].get("revolutions"))
+    target = meta.get("target_rev", s.get("target_rev", meta["params"].get("revolutions")))
     if rate is None or meta.get("state") == "finished":
         return rate, 0.0 if meta.get("state") == "finished" else None
     return rate, max(0.0, target - meta.get("revolutions_done", 0)) / rate
+
+
+LIVE_STATES = ("settling", "rotating")  # what meta.json says while a process writes the folder
+
+
+def status_row(run_dir):
+    """One line of the table. The state is meta.json's, checked against the folder's lock: a run
+    whose meta.json says it is settling or rotating but whose lock no process holds (killed, or
+    its node lost) is "stopped (no process)", with the time of its last row; a failed run says why
+    (meta.json "failure_kind"); an unreadable meta.json is named, and the other runs still shown."""
+    try:
+        m = runs.load_meta(run_dir)
+        if not isinstance(m, dict) or not isinstance(m.get("params"), dict):
+            raise ValueError("no 'params' table")
+        state = str(m.get("state", "?"))
+        live = runs.lock_holder(run_dir) is not None
+        if state in LIVE_STATES and not live:
+            t = runs.last_row_time(run_dir) if state == "rotating" else m.get("settle_time_s")
+            state = "stopped (no process)" + ("" if t is None else f" at t = {t:.4g} s")
+        elif state == "failed" and m.get("failure_kind"):
+            state = f"failed: {m['failure_kind']}"
+        sessions = m.get("sessions") or [{}]
+        target = m.get("target_rev", sessions[-1].get("target_rev", m["params"].get("revolutions", float("nan"))))
+        closure = (m.get("energy_closure") or {}).get("relative_error")
+        rate, eta = speed_and_eta(m) if live or m.get("state") not in LIVE_STATES else (None, None)
+        threads = sessions[-1].get("threads") or 1
+        return (m.get("study", "?"), f"seed{m.get('seed', '?')}", state, f"{m.get('revolutions_done', 0):.2f}",
+                f"{target:.4g}", m.get("n_small", 0) + m.get("n_large", 0),
+                "" if closure is None else f"{closure:+.1e}", "" if rate is None else f"{rate:.2f}",
+                "" if eta is None else duration(eta), "" if eta is None else f"{eta * threads:.3g}")
+    except (OSError, ValueError, TypeError, KeyError, AttributeError) as e:
+        parent, seed = os.path.split(os.path.normpath(run_dir))
+        return (os.path.basename(parent), seed, f"meta.json unreadable ({type(e).__name__}: {str(e)[:50]})",
+                "", "", "", "", "", "", "")
 
 
 def duration(hours):
@@ -48,17 +82,7 @@ def main(argv=None):
     rows = []
     for study in dict.fromkeys(studies):
         for d in runs.run_dirs(study, args.results):
-            m = runs.load_meta(d)
-            target = m["params"].get("revolutions", float("nan"))
-            closure = (m.get("energy_closure") or {}).get("relative_error")
-            sessions = m.get("sessions") or [{}]
-            target = sessions[-1].get("target_rev", target)
-            rate, eta = speed_and_eta(m)
-            threads = sessions[-1].get("threads") or 1
-            rows.append((m["study"], f"seed{m['seed']}", m.get("state", "?"), f"{m.get('revolutions_done', 0):.2f}",
-                         f"{target:.4g}", m["n_small"] + m["n_large"], "" if closure is None else f"{closure:+.1e}",
-                         "" if rate is None else f"{rate:.2f}", "" if eta is None else duration(eta),
-                         "" if eta is None else f"{eta * threads:.3g}"))
+            rows.append(status_row(d))
     if not rows:
         print("status: no runs" + (f" of {', '.join(args.studies)}" if args.studies else ""), file=sys.stderr)
         return 2

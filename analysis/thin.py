@@ -11,37 +11,21 @@ the repository over 80 revolutions. So a large folder is committed thinned:
 2. kept: one snapshot per revolution (numbers that are multiples of snapshots_per_rev), every
    snapshot of the last `--last-revs` revolutions (default 0: none more), the last one, and those
    the figures show (analysis.json "figure_snapshots");
-3. the others are deleted. Their rows stay in the three tables, and a
-   later analysis keeps them (rows are keyed by snapshot number): the thinned folder gives the
-   same numbers. The run still resumes from its checkpoint.
+3. the others are deleted, and meta.json's "thinned_snapshots" ([first, last] ranges) says which:
+   a resumed run accepts their absence, while it refuses a folder that lost any other snapshot.
+   Their rows stay in the three tables, and a later analysis keeps them (rows are keyed by
+   snapshot number): the thinned folder gives the same numbers. The run still resumes from its
+   checkpoint.
 
 A folder that a run is writing (run.lock held) is refused (exit 2), nothing deleted. Plain
 Python, no YADE.
 """
 import argparse
-import fcntl
 import json
 import os
 import sys
 
 from analysis import report, runs
-
-LOCK_NAME = "run.lock"  # yade_scripts/runlock.py's
-
-
-def being_written(run_dir):
-    """True when a run holds the folder's lock."""
-    path = os.path.join(run_dir, LOCK_NAME)
-    if not os.path.exists(path):
-        return False
-    with open(path) as f:
-        try:
-            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return True
-        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
-    return False
-
 
 def snapshots_to_keep(numbers, per_rev, figure_snapshots, last_revs=0.0):
     """The snapshot numbers a thinned folder keeps (see the module's docstring)."""
@@ -64,7 +48,41 @@ def thin(run_dir, last_revs=0.0, dry_run=False):
     if not dry_run:
         for k in deleted:
             os.remove(paths[k])
+        record_thinned(run_dir, meta, set(paths) - set(deleted))
     return sorted(keep), deleted
+
+
+def ranges(numbers):
+    """[[first, last], ...] of the runs of consecutive numbers in a set."""
+    out = []
+    for k in sorted(numbers):
+        if out and k == out[-1][1] + 1:
+            out[-1][1] = k
+        else:
+            out.append([k, k])
+    return out
+
+
+def record_thinned(run_dir, meta, present):
+    """meta.json "thinned_snapshots": the snapshots written and no longer on disk whose analysis
+    rows exist (a resumed run accepts their absence: run_study.thinned_snapshots). One missing
+    without a row was lost, not thinned: it is named and not recorded."""
+    import pandas as pd
+
+    written = runs.snapshots_written(run_dir, meta)
+    op = pd.read_csv(os.path.join(run_dir, "order_parameters.csv"))
+    analysed = set(op["snapshot"].astype(int))
+    absent = set(range(written)) - present
+    lost = sorted(absent - analysed)
+    if lost:
+        print(f"thin: WARNING: {run_dir}: snapshots {lost} are missing and were never analysed: lost, not thinned",
+              file=sys.stderr)
+    meta["thinned_snapshots"] = ranges(absent & analysed)
+    path = os.path.join(run_dir, "meta.json")
+    with open(path + ".part", "w") as f:
+        json.dump(meta, f, indent=1)
+        f.write("\n")
+    os.replace(path + ".part", path)
 
 
 def main(argv=None):
@@ -79,10 +97,14 @@ def main(argv=None):
     if not args.last_revs >= 0:
         print(f"thin: --last-revs = {args.last_revs}: must be >= 0", file=sys.stderr)
         return 2
-    if being_written(args.run_dir):
+    if runs.lock_holder(args.run_dir) is not None:
         print(f"thin: {args.run_dir} is being written by a run (run.lock held); nothing was deleted", file=sys.stderr)
         return 2
-    kept, deleted = thin(args.run_dir, args.last_revs, args.dry_run)
+    try:
+        kept, deleted = thin(args.run_dir, args.last_revs, args.dry_run)
+    except runs.RunDataError as e:
+        print(f"thin: {e}; nothing was deleted", file=sys.stderr)
+        return 2
     print(json.dumps({"run": args.run_dir, "kept": len(kept), "deleted": len(deleted), "dry_run": args.dry_run}))
     return 0
 

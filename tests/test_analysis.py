@@ -158,10 +158,18 @@ def test_status_lists_runs_with_their_progress(tmp_path, capsys):
     from analysis import status
     write_run(str(tmp_path / "synthetic" / "seed0"), n_snapshots=9, finished=False)
     write_run(str(tmp_path / "synthetic" / "seed1"), n_snapshots=9, seed=1)
-    assert status.main(["--results", str(tmp_path)]) == 0
+    import fcntl
+
+    # seed0's meta.json says rotating: so it is while a process holds its lock, else it stopped
+    with open(tmp_path / "synthetic" / "seed0" / "run.lock", "w") as lock:
+        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        assert status.main(["--results", str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].split()[:4] == ["synthetic", "seed0", "rotating", "1.00"]
     assert lines[2].split()[:3] == ["synthetic", "seed1", "finished"]
+    assert status.main(["--results", str(tmp_path)]) == 0
+    last_row = pd.read_csv(tmp_path / "synthetic" / "seed0" / "timeseries.csv")["t"].iloc[-1]
+    assert f"stopped (no process) at t = {last_row:.4g} s" in capsys.readouterr().out.splitlines()[1]
     assert status.main(["other", "--results", str(tmp_path)]) == 2
 
 

@@ -285,3 +285,30 @@ def test_paper_scale_rows_wait_for_the_revolutions_each_claim_needs():
     first_min = next(r for c, r in rows.items() if "rev 11" in c)
     assert first_min["shows"] == "not yet (rev 3.00 of 15)"
     assert all(r["shows"] == "no run" for r in reproduction.paper_scale_rows(None))
+
+
+def test_scale_row_reads_a_drum_with_the_same_windows_and_definitions(tmp_path):
+    """Known answers on a synthetic 10-revolution run: the deepest phi_o and phi_a where the
+    series put them, phi_r's early minimum, the total dissipation and the power to the large
+    particles at the cylinder falling linearly by 25 % over the run (first 2 -> last 2 rev:
+    mean of 1 - r/40 over each window), the angle and period read from the summary."""
+    import synthetic
+
+    run_dir = tmp_path / "seed0"
+    synthetic.write_run(str(run_dir), n_snapshots=81, snapshots_per_rev=8)
+    rev = np.arange(81) / 8
+    pd.DataFrame({"rev": rev, "phi_o_smooth": 0.9 + 0.01 * (rev - 6) ** 2, "phi_a_smooth": 0.8 + 0.01 * (rev - 7.5) ** 2,
+                  "phi_r_smooth": 0.95 + 0.01 * (rev - 2.5) ** 2}).to_csv(run_dir / "order_parameters.csv", index=False)
+    summary = {"repose": {"end_minus_middle_deg": 4.24, "uncertainty_deg": 0.31},
+               "fast_oscillations": {"period_a": {"period_rev": 1.52, "p_value": 0.012}}}
+    row = reproduction.scale_row((str(run_dir), summary, {}))
+    assert row["D/d"] == pytest.approx(75) and row["rev"] == pytest.approx(10)
+    assert row["phi_o"] == "0.900 at rev 6.0" and row["phi_a"] == "0.800 at rev 7.5"
+    assert row["phi_r_early"] == "rev 2.50"
+    rows = np.arange(1, 401) / 40
+    first, last = ((1 - rows[sel] / 40).mean() for sel in (rows <= 2, rows > 8))
+    assert row["dissipation"].startswith(f"{100 * (last - first) / first:+.1f} +- ")
+    assert row["power_cyl_large"].startswith(f"{100 * (last - first) / first:+.1f} +- ")
+    assert row["end_minus_middle"] == "+4.2 +- 0.3 deg" and row["period_a"] == "1.52 rev (p = 0.01)"
+    lines = reproduction.scale_lines({"paper": [(str(run_dir), summary, {})]})
+    assert len(lines) == 3 and lines[2].startswith("| synthetic seed0 | 75 | ")

@@ -434,7 +434,7 @@ def test_a_damaged_checkpoint_falls_back_to_the_previous_one_and_repeats_the_run
     (run_dir / "checkpoint.prev.npz").write_bytes(b"junk")
     before = (run_dir / "timeseries.csv").read_bytes()
     proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.2, check=False)
-    assert proc.returncode == 2 and "no readable checkpoint" in proc.stderr
+    assert proc.returncode == 2 and "no checkpoint to resume from" in proc.stderr and "unreadable" in proc.stderr
     assert (run_dir / "timeseries.csv").read_bytes() == before
 
 

@@ -37,13 +37,25 @@ def slurm(tmp_path_factory):
     s.stop()
 
 
+def _metas(results, seeds):
+    metas = {}
+    for seed in seeds:
+        try:
+            metas[seed] = json.load(open(results / "arr" / f"seed{seed}" / "meta.json"))
+        except (OSError, ValueError):
+            pass
+    return metas
+
+
 def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_path):
+    """Two seeds of the demo drum, a 1-minute limit with 30 s of grace: each task is stopped by
+    SLURM's warning, checkpoints and is requeued. Once both seeds have rotated and paused, the
+    study's `revolutions` (not physics: a run may be extended or shortened between segments) is
+    set a little past where they are, so the requeued tasks finish: two or three tasks per seed on
+    a machine of any speed, instead of as many as 6 revolutions need."""
     study_file = tmp_path / "arr.toml"
-    # long enough (~2 min of the demo drum per seed here, ~19 s a revolution with the three-pass
-    # kernel) to hit a 1-minute limit with 30 s of grace even on a machine three times faster,
-    # with both cores free
-    revolutions = 6.0
-    study_file.write_text(f'extends = "{ROOT}/studies/demo.toml"\nseeds = [0, 1]\nrevolutions = {revolutions}\n')
+    base = f'extends = "{ROOT}/studies/demo.toml"\nseeds = [0, 1]\n'
+    study_file.write_text(base + "revolutions = 6.0\n")  # more than a 30 s task does anywhere
     results = tmp_path / "results"
     env = dict(slurm.env)
     sub = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", str(study_file), "--time", "1",
@@ -51,14 +63,21 @@ def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_
                          cwd=ROOT, env=env, timeout=600)
     assert sub.returncode == 0 and "Submitted batch job" in sub.stdout, sub.stdout + sub.stderr
     job = sub.stdout.split()[-1]
-    deadline = time.time() + 900
+    deadline = time.time() + 1200
+    revolutions = None
     while time.time() < deadline:
         q = subprocess.run(["squeue", "-h", "-j", job], capture_output=True, text=True, env=env).stdout.strip()
         if not q:
             break
+        metas = _metas(results, (0, 1))
+        if revolutions is None and len(metas) == 2 and all(m["state"] == "paused" and m.get("sessions")
+                                                           for m in metas.values()):
+            revolutions = round(max(m["revolutions_done"] for m in metas.values()) + 0.3, 3)
+            study_file.write_text(base + f"revolutions = {revolutions}\n")
         time.sleep(3)
     else:
         pytest.fail(f"the array {job} did not end: {q}")
+    assert revolutions is not None, "the seeds never paused on the time limit"
     p = study.load(str(study_file))[1]
     logs = sorted((results / "slurm-logs").glob("*.log"))
     text = "".join(open(f).read() for f in logs)

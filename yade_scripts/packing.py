@@ -1,9 +1,7 @@
 """Particle counts and the seeded, randomly mixed initial placement (plain numpy).
 
-Counts: the bed's solid volume is V_s = fill_fraction * dense_packing_fraction * V_drum
-(the bed fills fill_fraction of the drum when densely packed). A bidisperse bed is made
-of n_large units of (1 large + number_ratio small) spheres, n_large = round(V_s / v_unit);
-a monodisperse bed has round(V_s / v) spheres of its one species.
+Counts: study.particle_counts (the study's validation needs them: a bed of no particles is
+refused there); re-exported here.
 
 Placement: random sequential addition (no overlaps) of the large spheres first, then the
 small ones, in the lower part of the drum whose volume is V_s / placement_solid_fraction
@@ -14,25 +12,9 @@ import math
 
 import numpy as np
 
-from study import StudyError, max_radius
+from study import StudyError, max_radius, particle_counts, sphere_volume  # noqa: F401 (used here and re-exported)
 
 SMALL, LARGE = 0, 1
-
-
-def sphere_volume(r):
-    return 4.0 / 3.0 * math.pi * r ** 3
-
-
-def particle_counts(p):
-    """(n_small, n_large) for a resolved study."""
-    solid = p["fill_fraction"] * p["dense_packing_fraction"] * math.pi * (p["D"] / 2) ** 2 * p["L"]
-    if p["species"] == "small":
-        return int(round(solid / sphere_volume(p["radius_small"]))), 0
-    if p["species"] == "large":
-        return 0, int(round(solid / sphere_volume(p["radius_large"])))
-    unit = sphere_volume(p["radius_large"]) + p["number_ratio"] * sphere_volume(p["radius_small"])
-    n_large = int(round(solid / unit))
-    return p["number_ratio"] * n_large, n_large
 
 
 def solid_volume(radius):

@@ -35,12 +35,19 @@ def atomic_write(path, write):
     """write(tmp) then rename over path; the file and its folder are fsynced, so after a crash of
     the node the path holds the old or the new content, complete."""
     tmp = path + ".part"
-    write(tmp)
-    fd = os.open(tmp, os.O_RDONLY)
     try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
+        write(tmp)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError as e:  # e.g. a full disk: no partial file is left, and the error names the file
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        if e.filename is None:
+            e.filename = path
+        raise
     os.replace(tmp, path)
     fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
     try:
@@ -57,10 +64,33 @@ def write_json(path, data):
     atomic_write(path, w)
 
 
+def write_json_in_place(path, data):
+    """Overwrite an existing JSON file in place, in the blocks it already has: the last resort
+    when the disk is too full for atomic_write's temporary file (not atomic: a crash during it can
+    leave the file garbled)."""
+    text = (json.dumps(data, indent=1, sort_keys=False) + "\n").encode()
+    fd = os.open(path, os.O_WRONLY)
+    try:
+        view = memoryview(text)
+        while view:
+            view = view[os.write(fd, view):]
+        os.ftruncate(fd, len(text))
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def save_npz(path, **arrays):
+    """Compressed npz, made in memory and then written (a write error, e.g. a full disk, then
+    leaves no half-closed archive behind: atomic_write removes the partial file)."""
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+
     def w(tmp):
         with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
+            f.write(buf.getbuffer())
     atomic_write(path, w)
 
 
@@ -144,6 +174,27 @@ class Timeseries:
             atomic_write(path, lambda tmp: open(tmp, "w").writelines(
                 [",".join(COLUMNS) + "\n"] + [ln.rstrip("\n") + pad + "\n" for ln in lines[1:]]))
 
+    @staticmethod
+    def misfits(path, n_rows):
+        """Why the file cannot continue after row n_rows: missing (when rows are due), a header that
+        is not a start of COLUMNS, fewer than n_rows complete rows (a line cut short, or with another
+        number of fields). [] when it can; lines after row n_rows are not looked at."""
+        name = os.path.basename(path)
+        if not os.path.exists(path):
+            return [f"{name} is missing (the checkpoint follows {n_rows} rows)"] if n_rows > 0 else []
+        with open(path) as f:
+            header = f.readline()
+            columns = header.rstrip("\n").split(",")
+            if not header.endswith("\n") or columns != COLUMNS[:len(columns)] or len(columns) < 2:
+                return [f"{name}: its header {header.strip()[:80]!r} is not a start of the contract's columns"]
+            for k in range(1, n_rows + 1):
+                line = f.readline()
+                if not line.endswith("\n") or line.count(",") != len(columns) - 1:
+                    what = "missing" if not line else "cut short" if not line.endswith("\n") else \
+                        f"of {line.count(',') + 1} fields, not {len(columns)}"
+                    return [f"{name}: row {k} (line {k + 1}) is {what}; the checkpoint follows {n_rows} rows"]
+        return []
+
     def truncate(self, n_rows):
         with open(self.path) as f:
             lines = f.readlines()
@@ -153,10 +204,23 @@ class Timeseries:
             atomic_write(self.path, lambda tmp: open(tmp, "w").writelines(lines[: n_rows + 1]))
 
     def append(self, row):
-        with open(self.path, "a") as f:
-            f.write(",".join(f"{row[c]:.17g}" if c in ("t", "rev") else f"{row[c]:.10g}" for c in COLUMNS) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        """Add a row; if it cannot be written whole (a full disk), the file is cut back to where it was."""
+        line = (",".join(f"{row[c]:.17g}" if c in ("t", "rev") else f"{row[c]:.10g}" for c in COLUMNS) + "\n").encode()
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+        try:
+            end = os.fstat(fd).st_size
+            try:
+                view = memoryview(line)
+                while view:
+                    view = view[os.write(fd, view):]
+                os.fsync(fd)
+            except OSError as e:
+                os.ftruncate(fd, end)
+                if e.filename is None:
+                    e.filename = self.path
+                raise
+        finally:
+            os.close(fd)
 
 
 def make_row(t, omega, dt_row, cum_now, cum_before, mech):

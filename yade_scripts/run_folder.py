@@ -10,7 +10,8 @@ import recorders as rec
 
 
 class RunFolderDamaged(RuntimeError):
-    """The folder cannot be continued (no readable checkpoint); nothing in it was changed."""
+    """The folder cannot be continued (no checkpoint that can be read and that its outputs fit);
+    nothing in it was changed."""
 
 
 class RunFolder:
@@ -41,10 +42,12 @@ class RunFolder:
     def has_checkpoint(self):
         return os.path.exists(self.checkpoint) or os.path.exists(self.prev_checkpoint)
 
-    def load_checkpoint(self, label):
-        """The latest readable checkpoint: checkpoint.npz, or, when it is missing or damaged,
-        checkpoint.prev.npz (the one before; rows and snapshots after it are cut on resume).
-        Raises RunFolderDamaged when neither can be read."""
+    def load_checkpoint(self, label, thinned=()):
+        """The latest checkpoint that can be read and that the folder's outputs fit (misfits()):
+        checkpoint.npz, or, when it is missing, damaged or ahead of the outputs (a row cut short,
+        a snapshot lost), checkpoint.prev.npz (the one before; rows and snapshots after it are cut
+        on resume and written again). Raises RunFolderDamaged, naming every problem, when neither
+        will do. thinned: snapshot numbers deliberately removed (meta.json "thinned_snapshots")."""
         problems = []
         for path in (self.checkpoint, self.prev_checkpoint):
             if not os.path.exists(path):
@@ -61,12 +64,42 @@ class RunFolder:
             except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
                 problems.append(f"{os.path.basename(path)} unreadable ({type(e).__name__}: {e})")
                 continue
+            misfits = self.misfits(int(ck["rows"]), int(ck["snaps"]), thinned)
+            if misfits:
+                problems.append(f"{os.path.basename(path)} (row {int(ck['rows'])}, snapshot {int(ck['snaps'])}) does "
+                                f"not fit the folder: {'; '.join(misfits)}")
+                continue
             if problems:
                 print(f"{label}: WARNING: {'; '.join(problems)}: resuming from "
                       f"{os.path.basename(path)} (row {int(ck['rows'])})", flush=True)
             return ck
-        raise RunFolderDamaged(f"{self.dir}: no readable checkpoint ({'; '.join(problems)}); nothing was changed. "
-                               "Move the folder aside to start afresh.")
+        raise RunFolderDamaged(f"{self.dir}: no checkpoint to resume from ({'; '.join(problems)}); nothing was "
+                               "changed. Restore the files named (e.g. from a copy or git), or move the folder aside "
+                               "to start afresh.")
+
+    def misfits(self, rows, snaps, thinned=()):
+        """What keeps the folder from continuing a checkpoint of `rows` rows and `snaps` snapshots:
+        timeseries.csv missing, its header not the contract's, fewer than `rows` complete rows;
+        a snapshot below `snaps` missing (and not thinned) or unreadable; settled.npz missing.
+        [] when it fits."""
+        out = rec.Timeseries.misfits(self.timeseries, rows)
+        thinned = set(thinned)
+        for k in range(snaps):
+            path = self.snapshot(k)
+            name = os.path.join("snapshots", os.path.basename(path))
+            if not os.path.exists(path):
+                if k not in thinned:
+                    out.append(f"{name} is missing")
+                continue
+            try:
+                with zipfile.ZipFile(path) as z:
+                    if "pos.npy" not in z.namelist():
+                        raise ValueError("no pos")
+            except (OSError, ValueError, zipfile.BadZipFile) as e:
+                out.append(f"{name} is damaged ({type(e).__name__}: {e})")
+        if snaps > 0 and not os.path.exists(self.settled):
+            out.append(f"{os.path.basename(self.settled)} is missing")
+        return out
 
     def has_trajectory_data(self):
         """Rows or snapshots on disk (they belong to a trajectory that only its checkpoint continues)."""

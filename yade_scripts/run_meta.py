@@ -49,6 +49,7 @@ def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, s
         "solid_volume_m3": solid_volume,
         "fill_fraction_dense": solid_volume / p["dense_packing_fraction"] / study.drum_volume(p),
         "started": now(), "finished": None, "state": "settling", "revolutions_done": 0.0,
+        "target_rev": schedule.target_rev(),
         "energy_closure": None, "output": {"rows_per_rev": p["timeseries_per_rev"], "dt_row_s": schedule.dt_row,
                                            "rows_per_snapshot": schedule.rows_per_snap},
         "produced_by": "yade_scripts/run_study.py", "sessions": [],

@@ -12,16 +12,20 @@ so do SIGTERM and SIGINT (e.g. a batch system's warning before the end of a job)
 about a second of wall time, at any phase and scale, with a checkpoint (inside an output
 row if need be; the resumed run is the same to the bit). --checkpoint-minutes adds
 checkpoints on a wall-clock interval.
-Exit codes: 0 done or paused, 2 bad input (nothing is written), 3 the run folder is being
-written by another run (runlock.py; nothing is written), 4 the state turned NaN or infinite
-(state "failed" in meta.json, the last good checkpoint kept).
+Exit codes (EXIT below; the README's Safety section says what each guarantees): 0 done or
+paused, 2 bad input or a damaged folder (nothing is written), 3 the run folder is being written
+by another run (runlock.py; nothing is written), 4 the state turned NaN or infinite, 5 the run
+folder could not be written (disk full, or another I/O error); 4 and 5 leave state "failed" in
+meta.json with the reason, and the last good checkpoint and every row before it as they were.
 """
 import argparse
+import errno
 import math
 import os
 import subprocess
 import sys
 import time
+import zipfile
 
 HERE = os.path.dirname(os.path.abspath(sys.argv[0]))  # under "yade -x", __file__ is the launcher
 sys.path.insert(0, HERE)
@@ -99,9 +103,13 @@ US_PER_PARTICLE_STEP = 0.11
 BYTES_PER_PARTICLE = 2500
 
 
+# exit codes (the module's docstring, README "Safety")
+EXIT = {"done": 0, "bad input": 2, "busy": 3, "not finite": 4, "disk full": 5, "write error": 5}
+
+
 def bad_input(msg):
     print(f"run_study.py: {msg}", file=sys.stderr)
-    sys.exit(2)
+    sys.exit(EXIT["bad input"])
 
 
 class Run:
@@ -132,7 +140,13 @@ class Run:
         """Continue a settling that was paused (settling.npz: the bed and the steps settled so far)."""
         import scene
 
-        s = np.load(self.folder.settling)
+        try:
+            s = dict(np.load(self.folder.settling))
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            bad_input(f"{self.folder.settling} is damaged ({type(e).__name__}: {e}); nothing was changed. Move it "
+                      "aside to settle afresh.")
+        self.meta.update(state="settling", updated=now())  # settling again, from where it was kept
+        self.folder.write_meta(self.meta)
         rotation = scene.build(self.p)
         self.radius, self.species = s["radius"], s["species"].astype(np.int8)
         self.ids = scene.add_spheres(s["pos"], self.radius, self.species, s["vel"], s["ang_vel"])
@@ -172,21 +186,28 @@ class Run:
         return True
 
     def settle(self, steps_done=0):
-        """Settle (settling.drop); on a stop request keep the bed and the steps done in settling.npz
-        and return None, else (time settled, largest speed)."""
-        import scene
-
+        """Settle (settling.drop), keeping the bed in settling.npz every --checkpoint-minutes of wall
+        time (a kill loses at most that much settling); on a stop request keep it there and return
+        None, else (time settled, largest speed)."""
         p = self.p
-        steps_done, speed, settled = settling.drop(p, self.ids, self.stopper, steps_done)
+        steps_done, speed, settled = settling.drop(p, self.ids, self.stopper, steps_done,
+                                                   keep=lambda steps: self.keep_settling(steps, "settling"),
+                                                   keep_every_s=60 * self.checkpoint_minutes)
         if settled:
             return steps_done * p["dt"], speed
-        arrays = rec.sphere_arrays(self.ids)
-        rec.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
-                     species=self.species, settle_steps=steps_done, **scene.engine_state(p))
-        self.meta.update(state="paused while settling", settle_time_s=steps_done * p["dt"], updated=now())
-        self.folder.write_meta(self.meta)
+        self.keep_settling(steps_done, "paused while settling")
         print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s", flush=True)
         return None
+
+    def keep_settling(self, steps_done, state):
+        """settling.npz: the bed and the steps settled so far (resume_settling continues from it)."""
+        import scene
+
+        arrays = rec.sphere_arrays(self.ids)
+        rec.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
+                     species=self.species, settle_steps=steps_done, **scene.engine_state(self.p))
+        self.meta.update(state=state, settle_time_s=steps_done * self.p["dt"], updated=now())
+        self.folder.write_meta(self.meta)
 
     def resume(self, ck):
         """Continue from a checkpoint (RunFolder.load_checkpoint())."""
@@ -253,9 +274,14 @@ class Run:
         self.snaps += 1
 
     def checkpoint(self, arrays, state=None, mech=None):
-        """Save the state, and in meta.json the progress and the energy balance since t = 0."""
-        self.folder.keep_previous_checkpoint()
-        self.save_state(self.folder.checkpoint, arrays)
+        """Save the state, and in meta.json the progress and the energy balance since t = 0. At the
+        step of the last checkpoint (a pause or the end right after a snapshot row) only meta.json
+        is written: checkpoint.prev.npz stays the one before, so a damaged last row or snapshot can
+        still be written again from it."""
+        if self.steps != getattr(self, "checkpointed_steps", None):
+            self.folder.keep_previous_checkpoint()
+            self.save_state(self.folder.checkpoint, arrays)
+            self.checkpointed_steps = self.steps
         mech = mech or rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
         self.meta.update(revolutions_done=self.rev(), energy_closure=rec.energy_closure(self.cumulative(), mech,
                                                                                       self.mech_start),
@@ -279,14 +305,17 @@ class Run:
                   flush=True)
             session["changed"] = changed
         self.meta["sessions"].append(session)
+        self.meta["updated"] = now()
+        self.folder.write_meta(self.meta)  # the state says "rotating" from the start of the session
         wall0 = time.time()
         progress = Progress(self, wall0)
         last_checkpoint = time.time()
         while self.rows < self.schedule.n_rows_target:
             # back here at least every few seconds, for the wall-clock checkpoints
-            self.steps += self.stopper.run(self.schedule.iter_per_row - self.steps % self.schedule.iter_per_row,
-                                           budget_s=min(5.0, 60 * self.checkpoint_minutes))
-            if self.steps % self.schedule.iter_per_row == 0:  # a row is complete
+            done = self.stopper.run(self.schedule.iter_per_row - self.steps % self.schedule.iter_per_row,
+                                    budget_s=min(5.0, 60 * self.checkpoint_minutes))
+            self.steps += done
+            if done and self.steps % self.schedule.iter_per_row == 0:  # a row is complete (not one already counted)
                 self.rows += 1
                 cum = self.cumulative()
                 arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
@@ -322,13 +351,38 @@ class Run:
             print(f"{self.name}/seed{self.seed}: paused at rev {self.rev():.3f}", flush=True)
         return 0
 
-    def fail(self, why):
-        """Stop as failed: meta.json says when and why; the checkpoint and data stay as they were."""
-        self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), failed=why)
-        self.meta.update(state="failed", failure=why, updated=now())
-        self.folder.write_meta(self.meta)
+    def fail(self, why, kind="not finite"):
+        """Stop as failed: meta.json says when and why (failure, failure_kind: a key of EXIT); the
+        checkpoint and data stay as they were. Returns the exit code."""
+        if self.meta["sessions"] and "ended" not in self.meta["sessions"][-1]:
+            self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), failed=why)
+        self.meta.update(state="failed", failure=why, failure_kind=kind, updated=now())
         print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
-        return 4
+        self.folder.write_meta(self.meta)
+        return EXIT[kind]
+
+    def fail_to_write(self, e):
+        """Stop as failed after a write error (a full disk): the partial file is already gone
+        (recorders.atomic_write, Timeseries.append); a checkpoint.npz that was being replaced is
+        put back from checkpoint.prev.npz; meta.json says why, if it can still be written."""
+        if not os.path.exists(self.folder.checkpoint) and os.path.exists(self.folder.prev_checkpoint):
+            os.replace(self.folder.prev_checkpoint, self.folder.checkpoint)
+        kind = "disk full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else "write error"
+        where = f" at t = {self.t():.6g} s, rev {self.rev():.4f}" if hasattr(self, "steps") else " while settling"
+        why = (f"{kind}: {e.strerror or e} writing {e.filename or 'the run folder'}{where}; the last checkpoint "
+               "and every row and snapshot before it are kept: make room and run again to resume")
+        if not hasattr(self, "meta"):
+            print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
+            return EXIT["disk full"]
+        try:
+            return self.fail(why, kind)
+        except OSError:  # no room for meta.json's temporary file: overwrite it in its own blocks
+            try:
+                rec.write_json_in_place(self.folder.meta, self.meta)
+            except OSError as e2:
+                print(f"{self.name}/seed{self.seed}: meta.json could not be updated either ({e2.strerror or e2}); "
+                      "its state is stale", file=sys.stderr, flush=True)
+            return EXIT[kind]
 
 
 def main(argv):
@@ -352,6 +406,11 @@ def main(argv):
                   f"revolution; above --max-particles = {args.max_particles:,} (raise it to run this)")
     if args.max_minutes is not None and not args.max_minutes > 0:
         bad_input(f"--max-minutes = {args.max_minutes}: must be > 0")
+    if not (args.checkpoint_minutes > 0 and math.isfinite(args.checkpoint_minutes)):
+        bad_input(f"--checkpoint-minutes = {args.checkpoint_minutes}: must be a finite number > 0")
+    for folder in (args.results, os.path.join(args.results, name)):
+        if os.path.exists(folder) and not os.path.isdir(folder):
+            bad_input(f"--results = {args.results}: {folder} is a file, not a folder")
     run_dir = os.path.join(args.results, name, f"seed{seed}")
     run = Run(name, params, chain, seed, run_dir, target)
     run.stopper = Stopper(args.max_minutes)
@@ -360,8 +419,9 @@ def main(argv):
         import json
         try:
             meta = json.load(open(run.folder.meta))
-            meta["params"]
-        except (ValueError, KeyError, TypeError) as e:
+            if not isinstance(meta, dict) or not isinstance(meta.get("params"), dict):
+                raise TypeError(f"no 'params' table (got {str(meta)[:60]})")
+        except (OSError, ValueError, KeyError, TypeError) as e:
             bad_input(f"{run.folder.meta} is damaged ({type(e).__name__}: {e}); nothing was changed. Restore it, or "
                       "move the folder aside to start afresh.")
         changed = study.physics_changes(meta["params"], params)
@@ -369,35 +429,54 @@ def main(argv):
             diff = ", ".join(f"{k}: {meta['params'].get(k)!r} -> {params.get(k)!r}" for k in changed)
             bad_input(f"{run_dir} was produced by other parameters ({diff}); nothing was changed. "
                       "Use another study name or --results folder.")
-        lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
-        meta = json.load(open(run.folder.meta))  # as it is now that this process owns the folder
-        if run.folder.has_checkpoint():
-            try:
-                ck = run.folder.load_checkpoint(f"{run.name}/seed{run.seed}")
-            except RunFolderDamaged as e:
-                bad_input(str(e))
-            if int(ck["rows"]) >= run.schedule.n_rows_target:
-                print(f"{name}/seed{seed}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
-                return 0
-            run.meta = meta
-            run.meta["params"] = params  # non-physics keys (engine, revolutions, ...) as now
-            run.meta["finished"] = None
-            run.resume(ck)
-        elif os.path.exists(run.folder.settling):  # paused while settling
-            run.meta = meta
-            if not run.resume_settling():
-                return 0
-        elif run.folder.has_trajectory_data():
-            bad_input(f"{run_dir}: meta.json, rows or snapshots exist but checkpoint.npz is missing: this folder "
-                      "holds a trajectory that cannot be continued; nothing was changed. Move it aside to start "
-                      "afresh, or restore its checkpoint.npz.")
-        elif not start_fresh(run):  # died while placing or settling before its first settling checkpoint
-            return 0
-    else:
-        lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
-        if not start_fresh(run):
-            return 0
+    lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
+    try:
+        return proceed(run, params)
+    except OSError as e:  # a full disk (or another I/O error) while writing the folder
+        return run.fail_to_write(e)
+
+
+def proceed(run, params):
+    """With the folder's lock held: resume the run from its checkpoint or settling, or start it
+    afresh; then rotate to the target. Returns the exit code."""
+    import json
+
+    label = f"{run.name}/seed{run.seed}"
+    if not os.path.exists(run.folder.meta):
+        return run.rotate() if start_fresh(run) else EXIT["done"]
+    meta = json.load(open(run.folder.meta))  # as it is now that this process owns the folder
+    meta["target_rev"] = run.schedule.target_rev()
+    for key in ("failure", "failure_kind"):  # an earlier failure stays in its session's record
+        meta.pop(key, None)
+    if run.folder.has_checkpoint():
+        try:
+            ck = run.folder.load_checkpoint(label, thinned_snapshots(meta))
+        except RunFolderDamaged as e:
+            bad_input(str(e))
+        if int(ck["rows"]) >= run.schedule.n_rows_target:
+            print(f"{label}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
+            return EXIT["done"]
+        run.meta = meta
+        run.meta["params"] = params  # non-physics keys (engine, revolutions, ...) as now
+        run.meta["finished"] = None
+        run.resume(ck)
+    elif os.path.exists(run.folder.settling):  # paused while settling
+        run.meta = meta
+        if not run.resume_settling():
+            return EXIT["done"]
+    elif run.folder.has_trajectory_data():
+        bad_input(f"{run.dir}: meta.json, rows or snapshots exist but checkpoint.npz is missing: this folder "
+                  "holds a trajectory that cannot be continued; nothing was changed. Move it aside to start "
+                  "afresh, or restore its checkpoint.npz.")
+    elif not start_fresh(run):  # died while placing or settling before its first settling checkpoint
+        return EXIT["done"]
     return run.rotate()
+
+
+def thinned_snapshots(meta):
+    """The snapshot numbers analysis.thin removed from the folder (meta.json "thinned_snapshots":
+    [first, last] ranges)."""
+    return {k for first, last in meta.get("thinned_snapshots") or () for k in range(first, last + 1)}
 
 
 def start_fresh(run):
@@ -415,7 +494,11 @@ def take_lock(run_dir):
         return runlock.acquire(run_dir)
     except runlock.RunFolderBusy as e:
         print(f"run_study.py: {e}", file=sys.stderr)
-        sys.exit(3)
+        sys.exit(EXIT["busy"])
+    except OSError as e:  # the folder cannot be made: nothing was written
+        print(f"run_study.py: cannot make the run folder {run_dir} ({e.strerror or e}); nothing was written",
+              file=sys.stderr)
+        sys.exit(EXIT["disk full"] if e.errno in (errno.ENOSPC, errno.EDQUOT) else EXIT["bad input"])
 
 
 if __name__ == "__main__":

@@ -12,8 +12,12 @@ import fcntl
 import json
 import os
 import socket
+import time
 
 LOCK_NAME = "run.lock"
+# `status` and `thin` probe the lock with a shared lock they drop at once: a run that starts in
+# that instant tries again, for up to a second, before it says the folder is busy
+PROBE_RETRIES, PROBE_WAIT_S = 10, 0.1
 
 
 class RunFolderBusy(RuntimeError):
@@ -26,9 +30,14 @@ def acquire(run_dir):
     os.makedirs(run_dir, exist_ok=True)
     path = os.path.join(run_dir, LOCK_NAME)
     f = open(path, "a+")
-    try:
-        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
+    for attempt in range(PROBE_RETRIES + 1):
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            break
+        except BlockingIOError:
+            if attempt < PROBE_RETRIES:  # perhaps only `status` probing the lock for an instant
+                time.sleep(PROBE_WAIT_S)
+    else:
         f.seek(0)
         try:
             holder = json.loads(f.read() or "{}")

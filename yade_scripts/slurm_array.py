@@ -7,8 +7,10 @@ time limit, requeue until the run is finished.
 
 SLURM sends SIGTERM to the batch shell `--grace-seconds` before the limit (`--signal=B:TERM@`);
 the shell passes it to the run, which checkpoints within seconds and exits (state "paused");
-the shell then requeues its own array task unless the run is finished or failed, and the
-requeued task resumes from the checkpoint. Plain Python (study.py only).
+the shell then requeues its own array task only if the run paused (exit 0, state "paused" or
+"paused while settling"), and the requeued task resumes from the checkpoint. A run that
+finished, or that cannot go on (bad input or a damaged folder, exit 2; folder locked, 3; failed,
+4 or 5), ends its task with its exit code and a line in the log. Plain Python (study.py only).
 """
 import argparse
 import os
@@ -45,11 +47,12 @@ wait $pid || rc=$?
 if kill -0 $pid 2>/dev/null; then rc=0; wait $pid || rc=$?; fi   # woken by the trap: wait for the pause
 state=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["state"])' \\
         {results}/{name}/seed$seed/meta.json 2>/dev/null || echo unknown)
-echo "seed $seed: exit $rc, state $state"
-case "$state" in
-  finished|failed) exit $rc ;;
-  *) scontrol requeue "${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"; exit 0 ;;
-esac
+if [ "$rc" = 0 ] && [ "${{state#paused}}" != "$state" ]; then   # paused on the signal: go on in a new task
+  echo "seed $seed: exit 0, $state: requeued"
+  scontrol requeue "${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"; exit 0
+fi
+echo "seed $seed: exit $rc, state $state: not requeued"   # finished, or cannot go on (run_study.py's exit codes)
+exit $rc
 """
 
 

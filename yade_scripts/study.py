@@ -28,6 +28,10 @@ def _fraction(v):
     return 0 < v < 1
 
 
+# the most sides (or rings) a drum may have: the paper's drum needs 96 sides for a sagitta of
+# 0.08 mm; 4096 sides of a 0.3 m drum leave 4e-8 m. More only costs memory (facets, strips).
+MAX_SEGMENTS = 4096
+
 # key: (type, check, what the check means, doc)
 SCHEMA = {
     "description": (str, None, "", "one line saying what the study is for"),
@@ -37,8 +41,10 @@ SCHEMA = {
     "omega": (float, _positive, "> 0", "angular speed of drum and end walls about +y [rad/s]"),
     "boundary": (str, lambda v: v in ("walls", "periodic"), "one of 'walls', 'periodic'",
                  "'walls': flat end walls rotating with the drum; 'periodic': periodic along the axis"),
-    "cylinder_segments": (int, lambda v: v >= 12, ">= 12", "sides of the polygon that approximates the cylinder"),
-    "axial_segments": (int, lambda v: v >= 1, ">= 1", "facet rings along the axis (periodic needs >= 4)"),
+    "cylinder_segments": (int, lambda v: 12 <= v <= MAX_SEGMENTS, f"in [12, {MAX_SEGMENTS}]",
+                          "sides of the polygon that approximates the cylinder"),
+    "axial_segments": (int, lambda v: 1 <= v <= MAX_SEGMENTS, f"in [1, {MAX_SEGMENTS}]",
+                       "facet rings along the axis (periodic needs >= 4)"),
     # particles
     "species": (str, lambda v: v in ("bidisperse", "small", "large"), "one of 'bidisperse', 'small', 'large'",
                 "bidisperse mixture, or a monodisperse bed of one species"),
@@ -94,7 +100,7 @@ def _read(path):
             return tomllib.load(f)
     except FileNotFoundError:
         raise StudyError(f"study file not found: {path}") from None
-    except tomllib.TOMLDecodeError as e:
+    except (tomllib.TOMLDecodeError, ValueError) as e:  # ValueError: e.g. an integer of > 4300 digits
         raise StudyError(f"{path}: not valid TOML: {e}") from None
 
 
@@ -135,7 +141,11 @@ def validate(params, where="study"):
             raise StudyError(f"{where}: unknown key '{key}' (= {value!r}); known keys: {', '.join(sorted(SCHEMA))}")
         typ, check, meaning, _ = SCHEMA[key]
         if typ is float and type(value) is int:
-            value = params[key] = float(value)
+            try:
+                value = params[key] = float(value)
+            except OverflowError:
+                raise StudyError(f"{where}: {key} = an integer of {value.bit_length()} bits: must be a finite "
+                                 "number (too large for a float)") from None
         if type(value) is not typ:
             raise StudyError(f"{where}: {key} = {value!r}: must be of type {typ.__name__}")
         if typ is float and not math.isfinite(value):
@@ -157,8 +167,19 @@ def validate(params, where="study"):
     if p["boundary"] == "periodic" and p["axial_segments"] < 4:
         raise StudyError(f"{where}: axial_segments = {p['axial_segments']!r}: a periodic drum needs >= 4 "
                          "(no facet may span more than a quarter of the periodic cell)")
-    solid = p["fill_fraction"] * p["dense_packing_fraction"] * drum_volume(p)
-    room = placement_room(p)
+    try:
+        solid = p["fill_fraction"] * p["dense_packing_fraction"] * drum_volume(p)
+        room = placement_room(p)
+        counts = particle_counts(p)
+    except (OverflowError, ZeroDivisionError) as e:
+        raise StudyError(f"{where}: D = {p['D']!r}, L = {p['L']!r}, radius_small = {p['radius_small']!r}, "
+                         f"radius_large = {p['radius_large']!r}: the drum's volume or particle count is not a "
+                         f"finite number ({e})") from None
+    present = {"bidisperse": (0, 1), "small": (0,), "large": (1,)}[p["species"]]
+    if any(counts[i] < 1 for i in present):
+        raise StudyError(f"{where}: fill_fraction = {p['fill_fraction']!r}: the bed would hold {counts[0]} small and "
+                         f"{counts[1]} large particles (species = {p['species']!r}, number_ratio = "
+                         f"{p['number_ratio']!r}); a {p['species']} bed needs at least one of each of its species")
     if solid / room > p["placement_solid_fraction"]:
         raise StudyError(f"{where}: fill_fraction = {p['fill_fraction']!r}: the bed does not fit; its solid volume "
                          f"{solid:.4g} m^3 is {solid / room:.3f} of the drum's room for particle centres "
@@ -181,6 +202,25 @@ def physics_changes(old, new):
     """Keys whose values differ between two resolved studies, ignoring NOT_PHYSICS keys."""
     keys = (set(old) | set(new)) - set(NOT_PHYSICS)
     return sorted(k for k in keys if old.get(k, DEFAULTS_OF_OLDER_RUNS.get(k)) != new.get(k, DEFAULTS_OF_OLDER_RUNS.get(k)))
+
+
+def sphere_volume(r):
+    return 4.0 / 3.0 * math.pi * r ** 3
+
+
+def particle_counts(p):
+    """(n_small, n_large) of a study: the bed's solid volume is fill_fraction *
+    dense_packing_fraction * V_drum; a bidisperse bed is made of n_large units of (1 large +
+    number_ratio small) spheres, n_large = round(V_s / v_unit); a monodisperse bed has
+    round(V_s / v) spheres of its one species."""
+    solid = p["fill_fraction"] * p["dense_packing_fraction"] * drum_volume(p)
+    if p["species"] == "small":
+        return int(round(solid / sphere_volume(p["radius_small"]))), 0
+    if p["species"] == "large":
+        return 0, int(round(solid / sphere_volume(p["radius_large"])))
+    unit = sphere_volume(p["radius_large"]) + p["number_ratio"] * sphere_volume(p["radius_small"])
+    n_large = int(round(solid / unit))
+    return p["number_ratio"] * n_large, n_large
 
 
 def max_radius(p):

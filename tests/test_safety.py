@@ -1,0 +1,395 @@
+"""Nothing silent, nothing lost: a damaged folder, a full disk, a dead run, bad numbers. Each
+ends in a clear message naming the file, key or value, a documented exit code (run_study.EXIT)
+and meta.json saying what happened; nothing written before is lost or changed; no traceback."""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import recorders as rec
+import runlock
+import slurm_array
+import study
+from conftest import ROOT, YADE, run_yade
+
+PY = "/usr/bin/python3"
+
+
+@pytest.fixture(scope="module")
+def half_run(tmp_path_factory):
+    """The smoke study run to half its length (rev 0.05 of 0.1): a folder to damage, resume and
+    compare with the uninterrupted smoke_run."""
+    results = tmp_path_factory.mktemp("half")
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", results, "--revolutions", 0.05)
+    return results / "smoke" / "seed0"
+
+
+def _copy(run_dir, tmp_path):
+    results = tmp_path / "results"
+    shutil.copytree(run_dir, results / "smoke" / "seed0")
+    return results, results / "smoke" / "seed0"
+
+
+def _files(run_dir):
+    return {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file() and p.name != "run.lock"}
+
+
+def _resume(results, *extra):
+    return run_yade("yade_scripts/run_study.py", "smoke", "--results", results, *extra, check=False)
+
+
+def _refused_untouched(results, run_dir, *needles):
+    """The resume exits 2 naming what is wrong (every needle in stderr), no traceback, nothing changed."""
+    before = _files(run_dir)
+    proc = _resume(results)
+    assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    for needle in needles:
+        assert needle in proc.stderr, (needle, proc.stderr)
+    assert _files(run_dir) == before
+
+
+# -- 1. timeseries.csv ----------------------------------------------------------------------------
+
+def test_a_row_cut_mid_line_is_written_again_from_the_checkpoint_before(half_run, smoke_run, tmp_path):
+    """The last row cut short (as `truncate -s -200`): the checkpoint after it does not fit the
+    folder, so the run resumes from the one before, saying so, and ends with exactly the rows of
+    the uninterrupted run (no glued line)."""
+    results, run_dir = _copy(half_run, tmp_path)
+    ts = run_dir / "timeseries.csv"
+    os.truncate(ts, ts.stat().st_size - 200)
+    proc = _resume(results)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "WARNING" in proc.stdout and "timeseries.csv: row 10 (line 11) is cut short" in proc.stdout
+    assert "resuming from checkpoint.prev.npz" in proc.stdout
+    assert ts.read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+
+
+@pytest.mark.parametrize("damage, needle", [
+    ("delete", "timeseries.csv is missing"),
+    ("header", "timeseries.csv: its header"),
+    ("cut early", "timeseries.csv: row 2 (line 3) is cut short"),
+])
+def test_a_timeseries_that_no_checkpoint_fits_is_refused_untouched(half_run, tmp_path, damage, needle):
+    results, run_dir = _copy(half_run, tmp_path)
+    ts = run_dir / "timeseries.csv"
+    if damage == "delete":
+        ts.unlink()
+    elif damage == "header":
+        ts.write_text(ts.read_text().replace("diss_ss", "dissipation_ss", 1))
+    else:
+        lines = ts.read_text().splitlines(keepends=True)
+        ts.write_text("".join(lines[:2]) + lines[2][:20])
+    _refused_untouched(results, run_dir, needle, "no checkpoint to resume from")
+    assert ts.exists() or damage == "delete"  # a deleted file is not made again as a header
+
+
+# -- 2. snapshots and settled.npz -------------------------------------------------------------------
+
+@pytest.mark.parametrize("damage, needle", [
+    ("delete", "snapshots/snap_000001.npz is missing"),
+    ("truncate", "snapshots/snap_000001.npz is damaged"),
+    ("settled", "settled.npz is missing"),
+])
+def test_a_lost_or_damaged_snapshot_is_refused_naming_it(half_run, tmp_path, damage, needle):
+    results, run_dir = _copy(half_run, tmp_path)
+    snap = run_dir / "snapshots" / "snap_000001.npz"
+    if damage == "delete":
+        snap.unlink()
+    elif damage == "truncate":
+        os.truncate(snap, snap.stat().st_size // 2)
+    else:
+        (run_dir / "settled.npz").unlink()
+    _refused_untouched(results, run_dir, needle)
+
+
+def test_the_last_snapshot_lost_is_written_again(half_run, smoke_run, tmp_path):
+    """The snapshot of the last checkpoint lost: the run resumes from the checkpoint before and
+    writes it again, the same to the bit."""
+    results, run_dir = _copy(half_run, tmp_path)
+    last = sorted((run_dir / "snapshots").iterdir())[-1]
+    last.unlink()
+    proc = _resume(results)
+    assert proc.returncode == 0 and f"snapshots/{last.name} is missing" in proc.stdout
+    a, b = np.load(last), np.load(os.path.join(smoke_run, "snapshots", last.name))
+    np.testing.assert_array_equal(a["pos"], b["pos"])
+
+
+def test_a_thinned_folder_resumes_and_a_lost_snapshot_is_still_refused(half_run, smoke_run, tmp_path):
+    """analysis.thin records what it removed (meta.json thinned_snapshots, only snapshots with an
+    analysis row); the run resumes over those gaps to the rows of the uninterrupted run. A snapshot
+    removed by hand is not one of them."""
+    from analysis import report, thin
+
+    results, run_dir = _copy(half_run, tmp_path)
+    report.analyse_run(str(run_dir))
+    (run_dir / "snapshots" / "snap_000001.npz").unlink()  # as thin removes one (the smoke drum's are all kept)
+    thin.record_thinned(str(run_dir), json.load(open(run_dir / "meta.json")), {0, 2})
+    assert json.load(open(run_dir / "meta.json"))["thinned_snapshots"] == [[1, 1]]
+    spare = tmp_path / "spare"
+    shutil.copytree(results, spare)
+    (spare / "smoke" / "seed0" / "snapshots" / "snap_000000.npz").unlink()  # not thinned: lost
+    _refused_untouched(spare, spare / "smoke" / "seed0", "snap_000000.npz is missing")
+    assert _resume(results).returncode == 0
+    assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+
+
+def test_analysis_of_a_damaged_snapshot_names_it_and_exits_2(tmp_path):
+    """A snapshot cut short, or with NaN positions: analyse, vtk and thin say which file and what,
+    exit 2, no traceback."""
+    run_dir = tmp_path / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+    snap = run_dir / "snapshots" / "snap_000003.npz"
+    s = dict(np.load(snap))
+    s["pos"][5, 0] = np.nan
+    np.savez(snap, **s)
+    for args in (["analysis.report", str(run_dir), "--force"], ["analysis.thin", str(run_dir)]):
+        out = subprocess.run([PY, "-m", *args], capture_output=True, text=True, cwd=ROOT)
+        assert out.returncode == 2 and "snap_000003.npz: 1 particle(s) with NaN" in out.stderr, out.stderr
+        assert "Traceback" not in out.stderr
+    assert snap.exists() and len(list((run_dir / "snapshots").iterdir())) > 8  # thin deleted nothing
+    os.truncate(snap, 1000)
+    for args in (["analysis.report", str(run_dir)], ["analysis.vtk_export", str(run_dir), "--out", str(tmp_path / "v")]):
+        out = subprocess.run([PY, "-m", *args], capture_output=True, text=True, cwd=ROOT)
+        assert out.returncode == 2 and "snap_000003.npz: unreadable" in out.stderr, out.stderr
+        assert "Traceback" not in out.stderr
+
+
+@pytest.mark.parametrize("snapshots", [1, 2, 6, 7, 8])
+def test_analysis_of_a_young_run(tmp_path, snapshots):
+    """A run of less than a revolution (1-8 snapshots of the demo drum) is analysed: every figure
+    that its data allow, one order-parameter row per snapshot."""
+    from analysis import report
+    import pandas as pd
+
+    run_dir = tmp_path / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+    meta = json.load(open(run_dir / "meta.json"))
+    per_snap = meta["output"]["rows_per_snapshot"]
+    for p in (run_dir / "snapshots").iterdir():
+        if int(p.name[5:11]) >= snapshots:
+            p.unlink()
+    for name in os.listdir(run_dir):
+        if name.endswith(".csv") and name != "timeseries.csv" or name == "analysis.json":
+            os.remove(run_dir / name)
+    lines = (run_dir / "timeseries.csv").read_text().splitlines(keepends=True)
+    (run_dir / "timeseries.csv").write_text("".join(lines[: 1 + (snapshots - 1) * per_snap]))
+    meta.update(snapshots_written=snapshots, rows_written=(snapshots - 1) * per_snap, state="paused",
+                revolutions_done=(snapshots - 1) / meta["params"]["snapshots_per_rev"])
+    (run_dir / "meta.json").write_text(json.dumps(meta))
+    summary = report.analyse_run(str(run_dir))
+    assert len(pd.read_csv(run_dir / "order_parameters.csv")) == snapshots
+    assert "fig1_order_parameters.png" in summary["figures"]
+
+
+# -- 3. a full disk ---------------------------------------------------------------------------------
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A tmpfs of 100 KiB (a smoke run needs ~140 KiB); skipped where it cannot be mounted."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=100k", "tmpfs", str(mnt)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("a small tmpfs cannot be mounted here (root and mount needed)")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_a_full_disk_stops_as_failed_and_resumes_once_there_is_room(small_disk, smoke_run):
+    proc = _resume(small_disk)
+    assert proc.returncode == 5, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr and "disk full" in proc.stderr
+    run_dir = small_disk / "smoke" / "seed0"
+    meta = json.load(open(run_dir / "meta.json"))
+    assert meta["state"] == "failed" and meta["failure_kind"] == "disk full"
+    assert "make room and run again" in meta["failure"]
+    assert not [p for p in run_dir.rglob("*.part")]  # no partial file left
+    assert not rec.Timeseries.misfits(str(run_dir / "timeseries.csv"), meta["rows_written"])
+    status = subprocess.run([PY, "-m", "analysis.status", "--results", str(small_disk)], capture_output=True,
+                            text=True, cwd=ROOT)
+    assert "failed: disk full" in status.stdout
+    subprocess.run(["mount", "-o", "remount,size=10m", str(small_disk)], check=True)
+    assert _resume(small_disk).returncode == 0
+    assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+    assert json.load(open(run_dir / "meta.json"))["state"] == "finished"
+
+
+# -- 4. wall-clock budgets and a stop that is pending at a row boundary ---------------------------
+
+@pytest.mark.parametrize("minutes", ["0", "-1", "nan"])
+def test_a_checkpoint_interval_that_is_not_positive_is_refused(tmp_path, minutes):
+    proc = _resume(tmp_path, "--checkpoint-minutes", minutes)
+    assert proc.returncode == 2 and f"--checkpoint-minutes = {float(minutes)}" in proc.stderr
+    assert not (tmp_path / "smoke").exists()
+
+
+def test_a_stop_pending_when_rotation_resumes_adds_no_row(half_run, smoke_run, tmp_path):
+    """Resumed on a row boundary with a stop already due (--max-minutes 1e-9): paused with the
+    rows it had, and the next resume ends with exactly the uninterrupted rows (no duplicate)."""
+    results, run_dir = _copy(half_run, tmp_path)
+    before = (run_dir / "timeseries.csv").read_bytes()
+    proc = _resume(results, "--max-minutes", "1e-9")
+    assert proc.returncode == 0 and json.load(open(run_dir / "meta.json"))["state"] == "paused"
+    assert (run_dir / "timeseries.csv").read_bytes() == before
+    assert _resume(results).returncode == 0
+    assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+
+
+# -- 5. status --------------------------------------------------------------------------------------
+
+def _status(results):
+    out = subprocess.run([PY, "-m", "analysis.status", "--results", str(results)], capture_output=True, text=True,
+                         cwd=ROOT)
+    assert "Traceback" not in out.stderr
+    return out
+
+
+def test_status_reads_the_lock_a_killed_run_is_stopped_and_a_garbled_meta_is_named(half_run, tmp_path):
+    results = tmp_path / "results"
+    run_dir = results / "smoke" / "seed0"
+    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
+                                    str(results), "--revolutions", "1"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline:
+            try:
+                if json.load(open(run_dir / "meta.json"))["state"] == "rotating" and \
+                        len((run_dir / "timeseries.csv").read_text().splitlines()) > 3:
+                    break
+            except (OSError, ValueError, KeyError):
+                pass
+            time.sleep(0.05)
+        live = _status(results).stdout
+        assert "rotating" in live and "stopped" not in live and "1" in live.splitlines()[1].split()[4]
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert json.load(open(run_dir / "meta.json"))["state"] == "rotating"
+    dead = _status(results).stdout.splitlines()[1]
+    assert "stopped (no process) at t = " in dead
+    # one garbled meta.json among the runs: named, the others still shown
+    shutil.copytree(half_run, results / "smoke" / "seed7")
+    (results / "smoke" / "seed7" / "meta.json").write_text("{garbled")
+    out = _status(results)
+    assert out.returncode == 0 and "meta.json unreadable" in out.stdout and "stopped (no process)" in out.stdout
+
+
+def test_status_of_a_run_paused_while_settling_shows_the_revolutions_given(tmp_path):
+    results = tmp_path / "results"
+    proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", results, "--revolutions", 0.03,
+                    "--max-minutes", 1e-9)
+    assert proc.returncode == 0
+    row = _status(results).stdout.splitlines()[1]
+    assert "paused while settling" in row and " 0.03 " in row
+
+
+# -- 6. SLURM: requeue only a run that paused ------------------------------------------------------
+
+@pytest.mark.parametrize("why, code", [("other physics", 2), ("locked", 3)])
+def test_the_array_task_of_a_run_that_cannot_go_on_ends_with_its_code_not_requeued(tmp_path, why, code):
+    """The array script, run as SLURM would run a task (a stand-in scontrol that records calls):
+    a seed refused (exit 2) or locked (exit 3) ends the task with that code and a log line."""
+    results = tmp_path / "results"
+    run_dir = results / "smoke" / "seed0"
+    run_dir.mkdir(parents=True)
+    p = study.load("smoke")[1]
+    lock = None
+    if why == "other physics":
+        (run_dir / "meta.json").write_text(json.dumps({"params": dict(p, kn=1.0), "state": "paused"}))
+    else:
+        lock = runlock.acquire(str(run_dir))
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    calls = tmp_path / "scontrol.calls"
+    (bin_dir / "scontrol").write_text(f"#!/bin/sh\necho \"$@\" >> {calls}\n")
+    (bin_dir / "scontrol").chmod(0o755)
+    script = slurm_array.script("smoke", seeds=[0], results=str(results))
+    env = dict(os.environ, PATH=f"{bin_dir}:{os.environ['PATH']}", SLURM_ARRAY_TASK_ID="0", SLURM_ARRAY_JOB_ID="7")
+    try:
+        out = subprocess.run(["bash", "-c", script], capture_output=True, text=True, env=env, timeout=300)
+    finally:
+        if lock:
+            lock.close()
+    assert out.returncode == code, out.stdout + out.stderr
+    assert f"exit {code}" in out.stdout and "not requeued" in out.stdout
+    assert not calls.exists()
+
+
+# -- 7. bad numbers and bad places: messages, not tracebacks ------------------------------------
+
+@pytest.mark.parametrize("line, needle", [
+    ("D = 1e300", "the drum's volume or particle count is not a finite number"),
+    ("D = " + "9" * 401, f"D = an integer of {int('9' * 401).bit_length()} bits: must be a finite number"),
+    ("number_ratio = 1000000\nfill_fraction = 1e-9", "the bed would hold 0 small and 0 large particles"),
+    ("cylinder_segments = 100000000", "cylinder_segments = 100000000: must be in [12, 4096]"),
+    ("axial_segments = 100000000", "axial_segments = 100000000: must be in [1, 4096]"),
+])
+def test_absurd_numbers_are_refused_before_anything_is_written(tmp_path, line, needle):
+    study_file = tmp_path / "absurd.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\n{line}\n')
+    with pytest.raises(study.StudyError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+        study.load(str(study_file))
+    proc = run_yade("yade_scripts/run_study.py", study_file, "--results", tmp_path / "r", check=False)
+    assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_results_that_is_a_file_is_refused(tmp_path):
+    not_a_folder = tmp_path / "results"
+    not_a_folder.write_text("x")
+    proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", not_a_folder, check=False)
+    assert proc.returncode == 2 and "is a file, not a folder" in proc.stderr and "Traceback" not in proc.stderr
+    assert not_a_folder.read_text() == "x"
+
+
+def test_a_meta_json_whose_params_are_not_a_table_is_refused_everywhere(tmp_path):
+    run_dir = tmp_path / "smoke" / "seed0"
+    run_dir.mkdir(parents=True)
+    (run_dir / "meta.json").write_text('{"params": 5}')
+    proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, check=False)
+    assert proc.returncode == 2 and "meta.json is damaged" in proc.stderr and "Traceback" not in proc.stderr
+    out = subprocess.run([PY, "-m", "analysis.report", str(run_dir)], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "'params' table" in out.stderr and "Traceback" not in out.stderr
+    assert (run_dir / "meta.json").read_text() == '{"params": 5}'
+
+
+# -- 8. settling checkpoints on the wall clock -------------------------------------------------------
+
+def test_a_kill_while_settling_loses_at_most_the_checkpoint_interval(smoke_run, tmp_path):
+    """--checkpoint-minutes also keeps the settling bed (settling.npz, state "settling"); SIGKILL
+    after one such checkpoint, and the resumed run settles to exactly the uninterrupted bed."""
+    results = tmp_path / "results"
+    run_dir = results / "smoke" / "seed0"
+    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
+                                    str(results), "--checkpoint-minutes", "0.002"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 300
+        kept = None
+        while time.time() < deadline and proc.poll() is None:
+            try:
+                kept = int(np.load(run_dir / "settling.npz")["settle_steps"])
+                if json.load(open(run_dir / "meta.json"))["state"] == "settling":
+                    break
+            except (OSError, ValueError, KeyError, EOFError):
+                pass
+            time.sleep(0.01)
+        else:
+            pytest.fail("no settling checkpoint before the bed settled")
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert kept and kept > 0
+    out = run_yade("yade_scripts/run_study.py", "smoke", "--results", results)
+    assert "settling resumed at t = " in out.stdout
+    a, b = np.load(run_dir / "settled.npz"), np.load(os.path.join(smoke_run, "settled.npz"))
+    np.testing.assert_array_equal(a["pos"], b["pos"])
+    assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
