@@ -59,7 +59,7 @@ def update_order_parameters(run_dir, params, rebuild=False, written=None):
         if k in present:
             if rebuild:
                 continue
-            t_snap = float(runs.load_snapshot(present[k])["t"])
+            t_snap = runs.snapshot_time(present[k])
             if abs(float(row["t"]) - t_snap) > 1e-12 * max(1.0, abs(t_snap)):
                 break  # regenerated: this row and the later ones are redone
         kept.append(row)
@@ -265,10 +265,7 @@ def analyse_run(run_dir, force=False):
             "one species only: the order parameters are undefined\n")
     summary["figures"] = sorted(made)
     summary["figure_snapshots"] = shown
-    with open(out_json + ".part", "w") as f:
-        json.dump(clean(summary), f, indent=1)
-        f.write("\n")
-    os.replace(out_json + ".part", out_json)
+    runs.write_json(out_json, clean(summary))
     print(f"{summary['run']}: analysed to rev {meta.get('revolutions_done', 0):.2f} ({', '.join(made)})")
     return summary
 

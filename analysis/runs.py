@@ -57,6 +57,14 @@ def load_meta(run_dir):
     return meta
 
 
+def write_json(path, data):
+    """JSON as the run folder keeps it (indent 1, a final newline), written to path.part and renamed."""
+    with open(path + ".part", "w") as f:
+        json.dump(data, f, indent=1)
+        f.write("\n")
+    os.replace(path + ".part", path)
+
+
 LOCK_NAME = "run.lock"  # yade_scripts/runlock.py's: held (flock) by the process writing the folder
 
 
@@ -139,6 +147,15 @@ def snapshot_problem(pos, species):
     if not np.isin(species, (0, 1)).all():
         return f"species values {sorted(set(np.unique(species).tolist()) - {0, 1})}: only 0 (small) and 1 (large)"
     return None
+
+
+def snapshot_time(path):
+    """t [s] of a snapshot, reading only that array; RunDataError naming the file when it cannot."""
+    try:
+        with np.load(path) as s:
+            return float(s["t"])
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise RunDataError(f"{path}: unreadable ({type(e).__name__}: {e})") from None
 
 
 def load_snapshot(path):

@@ -27,10 +27,17 @@ def speed_and_eta(meta):
         hours = (datetime.datetime.fromisoformat(meta.get("updated", s["started"])) - start).total_seconds() / 3600
         revs = meta.get("revolutions_done", 0) - s.get("from_rev", 0)
     rate = revs / hours if hours > 0 and revs > 0 else None
-    target = meta.get("target_rev", s.get("target_rev", meta["params"].get("revolutions")))
+    target = target_rev(meta)
     if rate is None or meta.get("state") == "finished":
         return rate, 0.0 if meta.get("state") == "finished" else None
     return rate, max(0.0, target - meta.get("revolutions_done", 0)) / rate
+
+
+def target_rev(meta):
+    """The revolution the run was last started towards: meta.json's target_rev, else its last
+    session's, else the study's revolutions."""
+    sessions = meta.get("sessions") or [{}]
+    return meta.get("target_rev", sessions[-1].get("target_rev", meta["params"].get("revolutions", float("nan"))))
 
 
 LIVE_STATES = ("settling", "rotating")  # what meta.json says while a process writes the folder
@@ -43,7 +50,7 @@ def status_row(run_dir):
     (meta.json "failure_kind"); an unreadable meta.json is named, and the other runs still shown."""
     try:
         m = runs.load_meta(run_dir)
-        if not isinstance(m, dict) or not isinstance(m.get("params"), dict):
+        if "params" not in m:  # (load_meta checks it is a table when it is there)
             raise ValueError("no 'params' table")
         state = str(m.get("state", "?"))
         live = runs.lock_holder(run_dir) is not None
@@ -53,7 +60,7 @@ def status_row(run_dir):
         elif state == "failed" and m.get("failure_kind"):
             state = f"failed: {m['failure_kind']}"
         sessions = m.get("sessions") or [{}]
-        target = m.get("target_rev", sessions[-1].get("target_rev", m["params"].get("revolutions", float("nan"))))
+        target = target_rev(m)
         closure = (m.get("energy_closure") or {}).get("relative_error")
         rate, eta = speed_and_eta(m) if live or m.get("state") not in LIVE_STATES else (None, None)
         threads = sessions[-1].get("threads") or 1

@@ -78,11 +78,7 @@ def record_thinned(run_dir, meta, present):
         print(f"thin: WARNING: {run_dir}: snapshots {lost} are missing and were never analysed: lost, not thinned",
               file=sys.stderr)
     meta["thinned_snapshots"] = ranges(absent & analysed)
-    path = os.path.join(run_dir, "meta.json")
-    with open(path + ".part", "w") as f:
-        json.dump(meta, f, indent=1)
-        f.write("\n")
-    os.replace(path + ".part", path)
+    runs.write_json(os.path.join(run_dir, "meta.json"), meta)
 
 
 def main(argv=None):

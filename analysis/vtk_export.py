@@ -109,14 +109,10 @@ def main(argv=None):
     if not os.path.exists(os.path.join(args.run_dir, "meta.json")):
         print(f"vtk_export: {args.run_dir}: not a run folder (no meta.json)", file=sys.stderr)
         return 2
-    try:
-        out, n = export(args.run_dir, args.every, args.out)
-    except runs.RunDataError as e:
-        print(f"vtk_export: {e}", file=sys.stderr)
-        return 2
+    out, n = export(args.run_dir, args.every, args.out)
     print(f"vtk_export: {n} snapshots written to {out} (open {os.path.join(out, 'run.pvd')} in ParaView)")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(runs.cli("vtk_export", main))

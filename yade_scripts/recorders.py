@@ -56,11 +56,21 @@ def atomic_write(path, write):
         os.close(fd)
 
 
+def _json_text(data):
+    return json.dumps(data, indent=1, sort_keys=False) + "\n"
+
+
+def _write_all(fd, data):
+    """os.write until every byte of data is written (a short write goes on; an error raises)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
 def write_json(path, data):
     def w(tmp):
         with open(tmp, "w") as f:
-            json.dump(data, f, indent=1, sort_keys=False)
-            f.write("\n")
+            f.write(_json_text(data))
     atomic_write(path, w)
 
 
@@ -68,12 +78,10 @@ def write_json_in_place(path, data):
     """Overwrite an existing JSON file in place, in the blocks it already has: the last resort
     when the disk is too full for atomic_write's temporary file (not atomic: a crash during it can
     leave the file garbled)."""
-    text = (json.dumps(data, indent=1, sort_keys=False) + "\n").encode()
+    text = _json_text(data).encode()
     fd = os.open(path, os.O_WRONLY)
     try:
-        view = memoryview(text)
-        while view:
-            view = view[os.write(fd, view):]
+        _write_all(fd, text)
         os.ftruncate(fd, len(text))
         os.fsync(fd)
     finally:
@@ -210,9 +218,7 @@ class Timeseries:
         try:
             end = os.fstat(fd).st_size
             try:
-                view = memoryview(line)
-                while view:
-                    view = view[os.write(fd, view):]
+                _write_all(fd, line)
                 os.fsync(fd)
             except OSError as e:
                 os.ftruncate(fd, end)
