@@ -31,8 +31,14 @@ YADE=yade_scripts/yade
 
 setup() { bash yade_scripts/setup.sh "$@"; }
 
+analysis_ready() {  # the analysis needs Debian's numpy, pandas and matplotlib (setup installs them)
+  $PY -c 'import numpy, pandas, matplotlib' 2>/dev/null && return 0
+  echo "run_all.sh $cmd: $PY lacks numpy, pandas or matplotlib: run ./run_all.sh setup first" >&2
+  exit 2
+}
+
 seeds_of() {  # the seeds listed in a study
-  $PY -c 'import sys; sys.path.insert(0, "yade_scripts"); import study
+  $PY -c 'import sys; from yade_scripts import study
 try:
     print(" ".join(map(str, study.load(sys.argv[1])[1]["seeds"])))
 except study.StudyError as e:
@@ -71,11 +77,7 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
   echo "run_all.sh: $study, every seed:"
   for s in $seeds; do
     local rc; rc=$(cat "$logs/seed$s.rc" 2>/dev/null || echo "?")
-    local state; state=$($PY -c 'import json, sys
-try:
-    print(json.load(open(sys.argv[1]))["state"])
-except Exception:
-    print("no run folder")' "$(results_dir "${rest[@]}")/$name/seed$s/meta.json")
+    local state; state=$($PY -m yade_scripts.layout state "$(results_dir "${rest[@]}")" "$name" "$s")
     [ "$rc" = 0 ] || failed=1
     echo "  seed $s: exit $rc, $state"
   done
@@ -97,8 +99,9 @@ case "$cmd" in
     rm -rf "$out"
     start=$(date +%s)
     $YADE yade_scripts/run_study.py demo --results "$out"
-    $PY -m analysis.report "$out/demo/seed0"
-    $PY -m analysis.demo_check "$out/demo/seed0" results/demo/seed0 --wall-s $(( $(date +%s) - start )) ;;
+    $PY -m analysis.report "$($PY -m yade_scripts.layout run-dir "$out" demo 0)"
+    $PY -m analysis.demo_check "$($PY -m yade_scripts.layout run-dir "$out" demo 0)" \
+      "$($PY -m yade_scripts.layout run-dir results demo 0)" --wall-s $(( $(date +%s) - start )) ;;
   setup) setup "$@" ;;
   test)
     setup
@@ -109,20 +112,23 @@ case "$cmd" in
     run "$@" ;;
   analyse|analyze)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh analyse STUDY [--seed K] [--force]" >&2; exit 2; }
+    analysis_ready
     $PY -m analysis.report "$@" ;;
   compare)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh compare STUDY..." >&2; exit 2; }
+    analysis_ready
     $PY -m analysis.compare "$@" ;;
-  status) $PY -m analysis.status "$@" ;;
+  status) analysis_ready; $PY -m analysis.status "$@" ;;
   thin)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh thin RUN_DIR [--last-revs R] [--dry-run]" >&2; exit 2; }
+    analysis_ready
     $PY -m analysis.thin "$@" ;;
-  report) $PY -m analysis.reproduction "$@" ;;
+  report) analysis_ready; $PY -m analysis.reproduction "$@" ;;
   slurm)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [--dry-run]" >&2; exit 2; }
     dry=0; args=()
     for a in "$@"; do if [ "$a" = "--dry-run" ]; then dry=1; else args+=("$a"); fi; done
-    script=$($PY yade_scripts/slurm_array.py "${args[@]}") || exit 2
+    script=$($PY -m yade_scripts.slurm_array "${args[@]}") || exit 2
     if [ "$dry" = 1 ]; then printf '%s\n' "$script"; exit 0; fi
     command -v sbatch >/dev/null || { echo "run_all.sh slurm: sbatch not found (use --dry-run to see the script)" >&2; exit 2; }
     setup
@@ -131,6 +137,7 @@ case "$cmd" in
     printf '%s\n' "$script" | sbatch ;;
   vtk)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh vtk RUN_DIR [--every K]" >&2; exit 2; }
+    analysis_ready
     $PY -m analysis.vtk_export "$@" ;;
   bench)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--against liggghts] [options]" >&2; exit 2; }
@@ -139,7 +146,7 @@ case "$cmd" in
       [ "${3:-}" = "liggghts" ] || { echo "run_all.sh: bench --against: only 'liggghts' is known (got '${3:-}')" >&2; exit 2; }
       bash yade_scripts/setup.sh liggghts
       study=$1; shift 3
-      $PY benchmarks/against_liggghts.py "$study" "$@"
+      $PY -m benchmarks.against_liggghts "$study" "$@"
     else
       $YADE yade_scripts/benchmark.py "$@"
     fi ;;

@@ -14,17 +14,16 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from analysis import energy, report, runs  # noqa: E402
+from yade_scripts import layout  # noqa: E402
 
 
 def run_row(run_dir, summary, window_rev=2.0):
     meta = runs.load_meta(run_dir)
     ts = runs.load_timeseries(run_dir)
-    op_path = os.path.join(run_dir, "order_parameters.csv")
-    op = pd.read_csv(op_path) if os.path.exists(op_path) else pd.DataFrame()
+    op = runs.load_order_parameters(run_dir)
     row = {"study": meta["study"], "seed": meta["seed"], "boundary": meta["params"]["boundary"],
            "species": meta["params"]["species"], "n_small": meta["n_small"], "n_large": meta["n_large"],
            "revolutions_done": meta.get("revolutions_done"), "state": meta.get("state")}
@@ -69,7 +68,7 @@ def fig_comparison(tables):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m analysis.compare", description=__doc__.split("\n\n")[0])
     ap.add_argument("studies", nargs="+")
-    ap.add_argument("--results", default=runs.RESULTS)
+    ap.add_argument("--results", default=layout.RESULTS)
     ap.add_argument("--name", default=None)
     args = ap.parse_args(argv)
     rows, tables = [], {}
@@ -81,9 +80,7 @@ def main(argv=None):
         for d in runs.run_dirs(study, args.results):
             summary = report.analyse_run(d)
             rows.append(run_row(d, summary))
-            op_path = os.path.join(d, "order_parameters.csv")
-            tables[f"{study}/{os.path.basename(d)}"] = (pd.read_csv(op_path) if os.path.exists(op_path)
-                                                        else pd.DataFrame(), runs.load_timeseries(d))
+            tables[f"{study}/{os.path.basename(d)}"] = (runs.load_order_parameters(d), runs.load_timeseries(d))
     name = args.name or "+".join(os.path.basename(os.path.normpath(s)) for s in args.studies)
     out = os.path.join(args.results, "comparisons")
     os.makedirs(out, exist_ok=True)

@@ -2,8 +2,8 @@
 rests on ("lowering the power transfer to the large particles ... by removing the large
 particles from contacts with the cylindrical walls").
 
-Input: the snapshots' `contacts` (CONTACT_CLASSES: ss, sl, ll, small_cylinder, large_cylinder,
-small_end, large_end, counts at that step) and `spheres_on_cylinder`, `spheres_on_end_walls`
+Input: the snapshots' `contacts` (layout.CONTACT_CLASSES: ss, sl, ll, small_cylinder,
+large_cylinder, small_end, large_end, counts at that step) and `spheres_on_cylinder`, `spheres_on_end_walls`
 (small, large: spheres touching them), written by runs with the fused engine; snapshots without
 them (older or interaction_loop segments) give NaN rows. Output columns (one row per snapshot):
 
@@ -14,7 +14,7 @@ them (older or interaction_loop segments) give NaN rows. Output columns (one row
 import numpy as np
 import pandas as pd
 
-CONTACT_CLASSES = ("ss", "sl", "ll", "small_cylinder", "large_cylinder", "small_end", "large_end")
+from yade_scripts.layout import CONTACT_CLASSES
 SPECIES = ("small", "large")
 
 

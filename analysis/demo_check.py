@@ -15,6 +15,7 @@ import os
 import sys
 
 from analysis import runs
+from yade_scripts import layout
 
 
 def first_difference(new_csv, ref_csv):
@@ -41,7 +42,7 @@ def main(argv):
     run = runs.load_run(args.new)
     meta, ops = run.meta, run.order_parameters
     phi = {k: float(ops[k].iloc[-1]) for k in ("phi_o", "phi_r", "phi_a")} if len(ops) else {}
-    diff = first_difference(os.path.join(args.new, "timeseries.csv"), os.path.join(args.reference, "timeseries.csv"))
+    diff = first_difference(os.path.join(args.new, layout.TIMESERIES), os.path.join(args.reference, layout.TIMESERIES))
     summary = {"run": args.new, "figures": runs.figures_dir(args.new), "revolutions": meta["revolutions_done"],
                "order_parameters_at_end": phi, "energy_closure": meta["energy_closure"]["relative_error"],
                "wall_s": args.wall_s, "reference": args.reference,

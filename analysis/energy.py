@@ -6,13 +6,18 @@ at its end). Running means are centred over a quarter revolution, as in the pape
 import numpy as np
 import pandas as pd
 
-DISSIPATION = {"diss_ss": "small-small", "diss_sl": "small-large", "diss_ll": "large-large",
-               "diss_walls": "particle-wall"}
+from yade_scripts import layout
+
+# the columns of the tables below and their labels (the timeseries' names: yade_scripts/layout.py)
+SPECIES_OF_WALL_CLASS = {"sw": "small", "lw": "large"}
+DISSIPATION = {layout.class_dissipation("ss"): "small-small", layout.class_dissipation("sl"): "small-large",
+               layout.class_dissipation("ll"): "large-large", "diss_walls": "particle-wall"}
 # the wall class split by wall (runs from before the split have no such columns, or empty ones)
-WALL_DISSIPATION = {"diss_sw_cyl": "small-cylinder", "diss_lw_cyl": "large-cylinder",
-                    "diss_sw_end": "small-end wall", "diss_lw_end": "large-end wall"}
-POWER_CYLINDER = {"power_cyl_small": "small", "power_cyl_large": "large"}
-POWER_END_WALLS = {"power_end_small": "small", "power_end_large": "large"}
+WALL_DISSIPATION = {layout.wall_split(c, wall): f"{SPECIES_OF_WALL_CLASS[c]}-{label}"
+                    for wall, label in (("cyl", "cylinder"), ("end", "end wall")) for c in layout.WALL_CLASSES}
+POWER_CYLINDER = {p: p.rsplit("_", 1)[1] for p in layout.WALL_WORK if p.startswith("power_cyl_")}
+POWER_END_WALLS = {p: p.rsplit("_", 1)[1] for p in layout.WALL_WORK if p.startswith("power_end_")}
+CLASS_COLUMNS = [layout.class_dissipation(c) for c in layout.ENERGY_CLASSES]
 
 
 def rows_per_rev(rev):
@@ -31,8 +36,8 @@ def running_mean(df, columns, window_rev=0.25, rev_column="rev"):
 def dissipation_table(ts):
     """Dissipation by collision class [W]: ss, sl, ll, walls (sw + lw) and total; where the run
     recorded it, the wall class split into cylinder and end walls per species."""
-    out = pd.DataFrame({"rev": ts["rev"], "diss_ss": ts["diss_ss"], "diss_sl": ts["diss_sl"],
-                        "diss_ll": ts["diss_ll"], "diss_walls": ts["diss_sw"] + ts["diss_lw"]})
+    ss, sl, ll, sw, lw = CLASS_COLUMNS
+    out = pd.DataFrame({"rev": ts["rev"], ss: ts[ss], sl: ts[sl], ll: ts[ll], "diss_walls": ts[sw] + ts[lw]})
     out["diss_total"] = out[list(DISSIPATION)].sum(axis=1)
     for c in WALL_DISSIPATION:
         if c in ts and ts[c].notna().any():
@@ -65,7 +70,7 @@ def energy_balance(ts):
                 "relative_error": float("nan")}
     dt = np.diff(ts["t"].to_numpy())
     power = (ts[list(POWER_CYLINDER) + list(POWER_END_WALLS)].sum(axis=1)).to_numpy()[1:]
-    diss = ts[["diss_ss", "diss_sl", "diss_ll", "diss_sw", "diss_lw"]].sum(axis=1).to_numpy()[1:]
+    diss = ts[CLASS_COLUMNS].sum(axis=1).to_numpy()[1:]
     e = (ts["e_kin"] + ts["e_pot"] + ts["e_elastic"]).to_numpy()
     work, dissipated, delta = float(np.sum(power * dt)), float(np.sum(diss * dt)), float(e[-1] - e[0])
     scale = max(abs(work), abs(dissipated), 1e-300)

@@ -61,6 +61,7 @@ from functools import lru_cache
 import numpy as np
 
 from analysis import runs
+from yade_scripts import layout
 
 PHIS = ("phi_o", "phi_r", "phi_a")
 TOLERANCE = 0.05  # relative, of the mean occupancy of filled cells
@@ -333,7 +334,7 @@ def last_revolution_summary(table, window_rev=1.0):
 def read_geometry(snapshot_path, pos):
     """The Geometry of the run beside snapshots/ (its meta.json), else a plain drum just
     enclosing the particle positions."""
-    meta = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(snapshot_path))), "meta.json")
+    meta = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(snapshot_path))), layout.META)
     if os.path.exists(meta):
         return geometry_of(json.load(open(meta))["params"])
     r = np.hypot(pos[:, 0], pos[:, 2]).max()

@@ -29,13 +29,10 @@ import pandas as pd
 
 from analysis import contacts, energy, figures, oscillations, repose, runs
 from analysis.order_parameters import geometry_of, large_fraction_by_eighth, last_revolution_summary, order_parameters
+from yade_scripts import layout
 
 FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
            "fig_repose_profile.png")
-
-
-def _mtime(path):
-    return os.path.getmtime(path) if os.path.exists(path) else 0.0
 
 
 def update_order_parameters(run_dir, params, rebuild=False, written=None):
@@ -45,8 +42,8 @@ def update_order_parameters(run_dir, params, rebuild=False, written=None):
     back by a resume), are recomputed or dropped; rows of snapshots that a thinned folder no longer
     holds are kept as they were computed. rebuild=True recomputes every snapshot on disk. Returns
     the table."""
-    path = os.path.join(run_dir, "order_parameters.csv")
-    present = {runs.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
+    path = os.path.join(run_dir, layout.ORDER_PARAMETERS)
+    present = {layout.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
     written = max(present, default=-1) + 1 if written is None else written
     old = pd.read_csv(path, float_precision="round_trip") if os.path.exists(path) else pd.DataFrame()
     if len(old) and "phi_o_random" not in old.columns:
@@ -157,24 +154,41 @@ def clean(obj):
 
 
 def analysis_version():
-    """Hash of the analysis code (every analysis/*.py): analyses made by other code are redone."""
+    """Hash of the analysis code (every analysis/*.py, and the contract it reads the folder by,
+    yade_scripts/layout.py): analyses made by other code are redone."""
     h = hashlib.sha256()
     folder = os.path.dirname(os.path.abspath(__file__))
-    for name in sorted(f for f in os.listdir(folder) if f.endswith(".py")):
-        with open(os.path.join(folder, name), "rb") as f:
-            h.update(name.encode() + b"\0" + f.read())
+    paths = [os.path.join(folder, f) for f in sorted(os.listdir(folder)) if f.endswith(".py")]
+    for path in paths + [os.path.abspath(layout.__file__)]:
+        with open(path, "rb") as f:
+            h.update(os.path.basename(path).encode() + b"\0" + f.read())
     return h.hexdigest()[:16]
+
+
+def inputs_digest(run_dir):
+    """Hash of what the analysis of a run reads: meta.json, timeseries.csv and every snapshot
+    (names and contents). An analysis is up to date when this and analysis_version() are what it
+    recorded, whatever the files' times (a fresh clone's checkout changes nothing)."""
+    h = hashlib.sha256()
+    paths = [os.path.join(run_dir, layout.META), os.path.join(run_dir, layout.TIMESERIES)] + runs.snapshot_paths(run_dir)
+    for path in paths:
+        h.update(os.path.relpath(path, run_dir).encode() + b"\0")
+        if os.path.exists(path):
+            with open(path, "rb") as f:
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    h.update(block)
+        h.update(b"\0")
+    return h.hexdigest()[:32]
 
 
 def analyse_run(run_dir, force=False):
     meta = runs.load_meta(run_dir)
     if "params" not in meta:
-        raise runs.RunDataError(f"{os.path.join(run_dir, 'meta.json')}: no 'params' table (the resolved study)")
+        raise runs.RunDataError(f"{os.path.join(run_dir, layout.META)}: no 'params' table (the resolved study)")
     params = meta["params"]
-    inputs = max(_mtime(os.path.join(run_dir, "timeseries.csv")), _mtime(os.path.join(run_dir, "meta.json")),
-                 max([_mtime(p) for p in runs.snapshot_paths(run_dir)] or [0.0]))
-    out_json = os.path.join(run_dir, "analysis.json")
-    fig_dir = os.path.join(run_dir, "figures")
+    inputs = inputs_digest(run_dir)
+    out_json = os.path.join(run_dir, layout.ANALYSIS)
+    fig_dir = os.path.join(run_dir, layout.FIGURES)
     version = analysis_version()
     previous = None
     if os.path.exists(out_json):
@@ -183,23 +197,23 @@ def analyse_run(run_dir, force=False):
         except ValueError:
             previous = None
     same_code = previous is not None and previous.get("analysis_version") == version
-    if not force and same_code and _mtime(out_json) >= inputs:
+    if not force and same_code and previous.get("inputs_sha256") == inputs:
         if all(os.path.exists(os.path.join(fig_dir, f)) for f in previous.get("figures", FIGURES)):
             print(f"{run_dir}: up to date")
             return previous
     written = runs.snapshots_written(run_dir, meta)
     op = update_order_parameters(run_dir, params, rebuild=force or not same_code, written=written)
     ts = runs.load_timeseries(run_dir)
-    snaps = {runs.snapshot_index(p): runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)
-             if runs.snapshot_index(p) < written}  # read once, used below
+    snaps = {layout.snapshot_index(p): runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)
+             if layout.snapshot_index(p) < written}  # read once, used below
     last = [snaps[k] for k in sorted(snaps)]
-    bed = update_snapshot_table(run_dir, "bed_profiles.csv", snaps, written, bed_row(params))
+    bed = update_snapshot_table(run_dir, layout.BED_PROFILES, snaps, written, bed_row(params))
     if len(bed):
-        bed.to_csv(os.path.join(run_dir, "bed_profiles.csv"), index=False)
+        bed.to_csv(os.path.join(run_dir, layout.BED_PROFILES), index=False)
     profile, repose_info = repose_summary(bed, params["L"])
     bidisperse = meta.get("n_small", 1) > 0 and meta.get("n_large", 1) > 0
     summary = {
-        "run": os.path.relpath(run_dir, runs.ROOT) if run_dir.startswith(runs.ROOT) else run_dir,
+        "run": os.path.relpath(run_dir, layout.ROOT) if run_dir.startswith(layout.ROOT) else run_dir,
         "study": meta["study"], "seed": meta["seed"], "state": meta.get("state"),
         "revolutions_done": meta.get("revolutions_done"),
         "energy_balance_timeseries": energy.energy_balance(ts) if len(ts) else None,
@@ -210,7 +224,7 @@ def analyse_run(run_dir, force=False):
         "order_parameters": ("undefined: one species" if not bidisperse else
                              last_revolution_summary(op)),
         "fast_oscillations": oscillations.fast_oscillations(op) if bidisperse and len(op) else None,
-        "produced_by": "analysis/report.py", "analysis_version": version,
+        "produced_by": "analysis/report.py", "analysis_version": version, "inputs_sha256": inputs,
         "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
     os.makedirs(fig_dir, exist_ok=True)
@@ -238,24 +252,24 @@ def analyse_run(run_dir, force=False):
             [nearest_snapshot(snaps, int(op.loc[i, "snapshot"])) for i in ks])
         shown["fig4_front_views.png"] = [int(op.loc[i, "snapshot"]) for i in ks]
     if len(ts):
-        for name, table in (("dissipation_smoothed.csv", energy.dissipation_table(ts)),
-                            ("power_smoothed.csv", energy.power_table(ts))):
+        for name, table in ((layout.DISSIPATION_SMOOTHED, energy.dissipation_table(ts)),
+                            (layout.POWER_SMOOTHED, energy.power_table(ts))):
             energy.smoothed(table).to_csv(os.path.join(run_dir, name), index=False)
         made["fig5_dissipation.png"] = figures.fig5_dissipation(ts)
         by_wall = figures.fig5_wall_dissipation(ts)
         if by_wall is not None:
             made["fig5_wall_dissipation.png"] = by_wall
         made["fig6_power.png"] = figures.fig6_power(ts)
-    walls = update_snapshot_table(run_dir, "wall_contacts.csv", snaps, written, contacts.snapshot_row)
+    walls = update_snapshot_table(run_dir, layout.WALL_CONTACTS, snaps, written, contacts.snapshot_row)
     if len(walls) and walls["contacts_ss"].notna().any():
-        walls.to_csv(os.path.join(run_dir, "wall_contacts.csv"), index=False)
+        walls.to_csv(os.path.join(run_dir, layout.WALL_CONTACTS), index=False)
         if len(ts):
             made["fig6_wall_contacts.png"] = figures.fig6_wall_contacts(walls, ts)
         summary["wall_contacts"] = {c: dict(zip(("first_2_rev", "last_2_rev"), contacts.window_means(walls, c)))
                                     for c in ("fraction_on_cylinder_small", "fraction_on_cylinder_large",
                                               "coordination_small", "coordination_large")}
     if profile is not None:
-        profile.to_csv(os.path.join(run_dir, "repose_profile.csv"), index=False)
+        profile.to_csv(os.path.join(run_dir, layout.REPOSE_PROFILE), index=False)
         made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"])
     for name, fig in made.items():
         fig.savefig(os.path.join(fig_dir, name), dpi=110)
@@ -265,7 +279,7 @@ def analyse_run(run_dir, force=False):
             "one species only: the order parameters are undefined\n")
     summary["figures"] = sorted(made)
     summary["figure_snapshots"] = shown
-    runs.write_json(out_json, clean(summary))
+    layout.write_json(out_json, clean(summary))
     print(f"{summary['run']}: analysed to rev {meta.get('revolutions_done', 0):.2f} ({', '.join(made)})")
     return summary
 
@@ -274,7 +288,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m analysis.report", description=__doc__.split("\n\n")[0])
     ap.add_argument("study", help="study name (all its seeds) or a run folder")
     ap.add_argument("--seed", type=int, default=None)
-    ap.add_argument("--results", default=runs.RESULTS)
+    ap.add_argument("--results", default=layout.RESULTS)
     ap.add_argument("--force", action="store_true", help="rebuild even if up to date")
     args = ap.parse_args(argv)
     dirs = runs.run_dirs(args.study, args.results, args.seed)

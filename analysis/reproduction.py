@@ -19,9 +19,57 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from analysis import compare, contacts, energy, report, runs, stages  # noqa: E402
+from yade_scripts import layout  # noqa: E402
 from analysis.order_parameters import large_fraction_by_eighth  # noqa: E402,F401 (the claims' name for it)
 
 STUDIES = ("scaled_d100", "scaled_d150", "seeds_d100", "periodic", "mono_small", "mono_large", "paper")
+
+# What the verdicts rest on, in one table (REPRODUCTION.md prints it under the claims):
+# name -> (value, the claims that use it, what it means)
+THRESHOLDS = {
+    "sigmas": (2, "all", "a number beyond its threshold by more than this many uncertainties: reproduced; short "
+                         "of it by more: not; in between: partly (verdict)"),
+    "last_rev": (2.0, "all", "'the first / the last 2 revolutions': the windows of the energy changes, the final "
+                             "state and the bed at the end"),
+    "radial_by_rev": (2.5, "radial first", "phi_r's first minimum at or before this revolution (paper: ~2.5)"),
+    "radial_search_rev": (5.0, "radial first", "phi_r's first minimum is looked for up to this revolution"),
+    "rev_resolution": (0.25, "radial first", "uncertainty of a revolution read off quarter-revolution means"),
+    "end_eighths": ((0, 7), "axial", "the eighths of the length at the end walls (counted from 0)"),
+    "middle_eighths": ((3, 4), "axial", "the eighths in the middle"),
+    "axial_excess": (0.0, "axial", "large fraction at the ends minus the middle, last 2 rev: above this"),
+    "repose_excess_deg": (0.0, "repose", "end - middle angle of repose above this (periodic: within 'sigmas' of 0)"),
+    "periodic_phi_a": (0.95, "periodic", "phi_a over the last 2 rev above this: no axial segregation (segregated "
+                                         "beds reach 0.90 at D = 0.10 m)"),
+    "minima_within_rev": (1.5, "stages", "minima of phi_o and phi_a this close are together; a first one with a "
+                                         "rise after each: partly; two deep ones (stages.py): reproduced"),
+    "paper_second_rev": (38.0, "stages", "the paper's second minimum: two need runs 2 rev past it"),
+    "dissipation_drop": (0.20, "dissipation", "the total's relative drop above this (paper: ~25 %)"),
+    "about_constant": (0.10, "dissipation, power", "a relative change within this, or within 'sigmas', is "
+                                                   "'about constant' (large-large, the end walls)"),
+    "cylinder_share": (0.5, "power", "the cylinder's share of the delivered power above this"),
+    "paper_period_rev": (1.5, "oscillations", "the paper's period of the fast oscillations"),
+    "period_factor": (1.5, "oscillations", "a period within this factor of the paper's is the paper's (all three "
+                                           "signs at another period: partly)"),
+    "antiphase_deg": (135, "oscillations", "phi_a and phi_r in anti-phase: their phase difference at least this"),
+    "phi_o_amplitude_ratio": (0.5, "oscillations", "phi_o's amplitude at the period below this times phi_a's: "
+                                                   "hardly visible"),
+    "final_from_rev": (40.0, "same final state", "judged from this revolution on (after the paper's second "
+                                                 "minimum); reproduced when the seeds' phi_a spread is within "
+                                                 "'sigmas' of their own uncertainty"),
+    "seed_share": (0.5, "seed by seed", "a claim judged per seed is reproduced (partly) when at least this share "
+                                        "of the seeds say so (partly or better)"),
+}
+
+
+def T(name):
+    """The value of a threshold of THRESHOLDS."""
+    return THRESHOLDS[name][0]
+
+
+def threshold_lines():
+    """THRESHOLDS as markdown lines."""
+    return (["| threshold | value | claims | meaning |", "|---|---|---|---|"]
+            + [f"| `{name}` | {value} | {where} | {meaning} |" for name, (value, where, meaning) in THRESHOLDS.items()])
 
 
 def seed_band(tables, column, step_rev=0.125):
@@ -45,9 +93,9 @@ def verdict(value, uncertainty, threshold, larger_is_reproduced=True, needed=Non
         return "not yet" + (f" ({needed})" if needed else "")
     margin = (value - threshold) if larger_is_reproduced else (threshold - value)
     u = 0.0 if uncertainty is None or not np.isfinite(uncertainty) else float(uncertainty)
-    if margin > 2 * u:
+    if margin > T("sigmas") * u:
         return "reproduced"
-    if margin < -2 * u:
+    if margin < -T("sigmas") * u:
         return "not"
     return "partly"
 
@@ -106,7 +154,7 @@ def fig_energy_seed_means(tss, columns, title, ylabel):
     return fig
 
 
-def window_change(table, column, window_rev=2.0, block_rev=0.25):
+def window_change(table, column, window_rev=T("last_rev"), block_rev=T("rev_resolution")):
     """(first, last, uncertainty of last - first): means of `column` over the first and the last
     window_rev revolutions; the uncertainty from the spread of block_rev-revolution block means
     (standard error of each window, combined)."""
@@ -118,7 +166,7 @@ def window_change(table, column, window_rev=2.0, block_rev=0.25):
     return first, last, float(np.hypot(u1, u2))
 
 
-def seed_changes(tables, columns, window_rev=2.0, min_seeds=3):
+def seed_changes(tables, columns, window_rev=T("last_rev"), min_seeds=3):
     """Relative change of each column from the first window_rev revolutions to the window_rev
     revolutions before R, for one run or as the mean over seeds. R is the furthest revolution
     that min(min_seeds, number of runs) of the runs have reached: shorter runs are left out, the
@@ -170,9 +218,9 @@ def power_claim(ts, walls=None):
         return {"shows": "runs too short (2 + 2 revolutions needed)", "verdict": "not yet (longer runs)"}
     share = float(np.mean([powers[k]["power_cylinder"].mean() / powers[k]["power_total"].mean() for k in res["used"]]))
     rel, unc, first, last = res["rel"], res["unc"], res["first"], res["last"]
-    parts = [share > 0.5,
-             abs(rel["power_end_walls"]) <= max(0.10, 2 * unc["power_end_walls"]),
-             rel["power_total"] < -2 * unc["power_total"]
+    parts = [share > T("cylinder_share"),
+             abs(rel["power_end_walls"]) <= max(T("about_constant"), T("sigmas") * unc["power_end_walls"]),
+             rel["power_total"] < -T("sigmas") * unc["power_total"]
              and last["power_cyl_large"] - first["power_cyl_large"] < last["power_cyl_small"] - first["power_cyl_small"]]
     shows = (f"cylinder share of the power {100 * share:.0f} %; {window_words(res)}: total "
              f"{100 * rel['power_total']:+.1f} +- {100 * unc['power_total']:.1f} %, end walls "
@@ -192,15 +240,14 @@ def power_claim(ts, walls=None):
     return {"shows": shows, "verdict": verdict_, "share": share, "relative": rel, "uncertainty": unc, "window": res}
 
 
-def seeds_claim(runs_of_study, window_rev=2.0, final_from_rev=40.0):
+def seeds_claim(runs_of_study, window_rev=T("last_rev"), final_from_rev=T("final_from_rev")):
     """Numbers and verdict for 'seeds reach the same final state': phi_a over the same window
     [R - window_rev, R] of the seeds that have run at least R revolutions, R the furthest that two
     or more seeds have reached (a seed still short of it is left out and counted). Reproduced
     when the spread over those seeds is within two of the seeds' own (within-window) uncertainties;
     not yet before final_from_rev revolutions (the paper's final state follows its second minimum,
     at rev 38)."""
-    tables = [(d, pd.read_csv(os.path.join(d, "order_parameters.csv"))) for d in runs_of_study
-              if os.path.exists(os.path.join(d, "order_parameters.csv"))]
+    tables = [(d, runs.load_order_parameters(d)) for d in runs_of_study]
     tables = [(d, t) for d, t in tables if len(t) and t["phi_a"].notna().any()]
     if len(tables) < 2:
         return {"shows": f"{len(tables)} seed(s) with order parameters", "verdict": "not yet (two or more seeds)"}
@@ -219,7 +266,7 @@ def seeds_claim(runs_of_study, window_rev=2.0, final_from_rev=40.0):
     if end < final_from_rev:
         return {"shows": shows, "verdict": f"not yet ({end:.0f} rev in common; the paper's final state comes "
                                            f"after rev {final_from_rev:.0f})"}
-    return {"shows": shows, "verdict": "reproduced" if spread <= 2 * max(own, 1e-3) else "not"}
+    return {"shows": shows, "verdict": "reproduced" if spread <= T("sigmas") * max(own, 1e-3) else "not"}
 
 
 def dissipation_claims(ts):
@@ -239,16 +286,16 @@ def dissipation_claims(ts):
     total = {"shows": f"{window_words(res)}: total {1e3 * res['first']['diss_total']:.1f} -> "
                       f"{1e3 * res['last']['diss_total']:.1f} mW: {100 * rel['diss_total']:+.1f} +- "
                       f"{100 * unc['diss_total']:.1f} %" + each,
-             "verdict": verdict(-rel["diss_total"], unc["diss_total"], 0.20), "window": res}
-    parts = [rel["diss_sl"] < -2 * unc["diss_sl"], rel["diss_sl"] <= min(rel["diss_ss"], rel["diss_ll"]),
-             abs(rel["diss_ll"]) <= max(0.10, 2 * unc["diss_ll"])]
+             "verdict": verdict(-rel["diss_total"], unc["diss_total"], T("dissipation_drop")), "window": res}
+    parts = [rel["diss_sl"] < -T("sigmas") * unc["diss_sl"], rel["diss_sl"] <= min(rel["diss_ss"], rel["diss_ll"]),
+             abs(rel["diss_ll"]) <= max(T("about_constant"), T("sigmas") * unc["diss_ll"])]
     classes = {"shows": f"{window_words(res)}: " + ", ".join(f"{c[5:]} {100 * rel[c]:+.1f} +- {100 * unc[c]:.1f} %"
                                                             for c in ("diss_ss", "diss_sl", "diss_ll")),
                "verdict": "reproduced" if all(parts) else ("partly" if parts[0] and (parts[1] or parts[2]) else "not")}
     return total, classes
 
 
-def stages_claim(op, paper_second_rev=38.0, within_rev=1.5):
+def stages_claim(op, paper_second_rev=T("paper_second_rev"), within_rev=T("minima_within_rev")):
     """Numbers and verdict for 'phi_o and phi_a reach deep minima together (rev 11 and 38), rising
     quickly to a quasi-plateau after each' (analysis/stages.py). Partly: a first minimum of both
     within within_rev revolutions, each followed by a rise beyond two uncertainties; the second
@@ -265,7 +312,7 @@ def stages_claim(op, paper_second_rev=38.0, within_rev=1.5):
         return text + (f", within reach of that level from rev {f['plateau_rev'][0]:.1f}" if f["plateau_rev"] else "")
     shows = part("phi_o", o) + "; " + part("phi_a", a)
     first = (abs(o["min_rev"] - a["min_rev"]) <= within_rev
-             and all(f["rise"] > 2 * f["rise_uncertainty"] for f in (o, a)))
+             and all(f["rise"] > T("sigmas") * f["rise_uncertainty"] for f in (o, a)))
     end = float(op["rev"].max())
     if end < paper_second_rev + 2:
         if first:
@@ -291,9 +338,9 @@ def seeds_verdict(verdicts):
         return verdicts[0] if verdicts else "not yet (no run)"
     full = sum(v.startswith("reproduced") for v in verdicts)
     part = full + sum(v.startswith("partly") for v in verdicts)
-    if 2 * full >= n:
+    if full >= T("seed_share") * n:
         return f"reproduced ({full} of {n} seeds)"
-    if 2 * part >= n:
+    if part >= T("seed_share") * n:
         return f"partly ({part} of {n} seeds partly or better)"
     return f"{verdicts[0]}; {part} of {n} seeds partly or better"
 
@@ -301,8 +348,7 @@ def seeds_verdict(verdicts):
 def stages_over_seeds(name, dirs):
     """The stages claim of each seed with order parameters: the first seed's numbers in full,
     the others' minima in short, and seeds_verdict over all."""
-    judged = [(d, stages_claim(pd.read_csv(os.path.join(d, "order_parameters.csv")))) for d in dirs
-              if os.path.exists(os.path.join(d, "order_parameters.csv"))]
+    judged = [(d, stages_claim(op)) for d, op in ((d, runs.load_order_parameters(d)) for d in dirs) if len(op)]
     if not judged:
         return {"shows": "no run", "verdict": f"not yet ({name})"}
     (d0, r0), others = judged[0], judged[1:]
@@ -320,7 +366,7 @@ def stages_over_seeds(name, dirs):
     return {"shows": shows, "verdict": seeds_verdict([r["verdict"] for _, r in judged])}
 
 
-def oscillation_claim(osc, paper_period_rev=1.5):
+def oscillation_claim(osc, paper_period_rev=T("paper_period_rev")):
     """Numbers and verdict for 'fast oscillations (~1.5 rev) of phi_a and phi_r in anti-phase,
     hardly visible in phi_o': a significant phi_a period, phi_r within 45 degrees of anti-phase,
     phi_o's component at that period below half of phi_a's. All three, at a period within a factor
@@ -331,13 +377,13 @@ def oscillation_claim(osc, paper_period_rev=1.5):
         return {"shows": f"no period: {pa.get('reason', 'no run')}", "verdict": "not yet (more revolutions and seeds)"}
     amp = osc.get("amplitude_at_period") or {}
     phase = osc.get("phase_a_r_deg", float("nan"))
-    parts = [bool(pa.get("significant")), abs(phase) >= 135,
-             amp.get("o", float("nan")) < 0.5 * amp.get("a", float("nan"))]
+    parts = [bool(pa.get("significant")), abs(phase) >= T("antiphase_deg"),
+             amp.get("o", float("nan")) < T("phi_o_amplitude_ratio") * amp.get("a", float("nan"))]
     shows = (f"phi_a period {pa['period_rev']:.2f} rev (paper ~{paper_period_rev} rev; p = {pa['p_value']:.3f}), "
              f"a-r phase {phase:.0f} deg, correlation {osc.get('correlation_a_r', float('nan')):+.2f}; amplitude at "
              f"that period: phi_a {amp.get('a', float('nan')):.4f}, phi_r {amp.get('r', float('nan')):.4f}, "
              f"phi_o {amp.get('o', float('nan')):.4f}")
-    if all(parts) and not 1 / 1.5 <= pa["period_rev"] / paper_period_rev <= 1.5:
+    if all(parts) and not 1 / T("period_factor") <= pa["period_rev"] / paper_period_rev <= T("period_factor"):
         return {"shows": shows, "verdict": f"partly (all but the period: {pa['period_rev']:.1f} rev)"}
     return {"shows": shows, "verdict": "reproduced" if all(parts) else ("partly" if parts[0] else "not")}
 
@@ -372,126 +418,183 @@ def collect(results):
     return out
 
 
-def claims(data, results):
-    rows = []
+class Evidence:
+    """What the claims read: the runs by study (collect()), their figures, and each scaled study's
+    seeds' rows (read once, for the dissipation and the power claims)."""
 
-    def first(name):
-        return data.get(name, [None])[0]
+    def __init__(self, data, results):
+        self.data, self.results = data, results
+        self._seeds = {}
 
-    def shared(stem):  # a figure of results/reproduction/
-        return os.path.join(results, "reproduction", stem)
+    def first(self, name):
+        """(run_dir, summary, row) of a study's first seed, or None."""
+        return self.data.get(name, [None])[0]
 
-    def own(run, stem):  # a figure of one run
-        return os.path.join(run[0], "figures", stem) if run else ""
+    def seeds(self, name):
+        """(run folders, timeseries) of a study's seeds that have rows."""
+        if name not in self._seeds:
+            self._seeds[name] = seeds_timeseries(self.data.get(name, []))
+        return self._seeds[name]
 
-    main = first("scaled_d100")
-    # each seed's rows, read once for the dissipation and the power claims
-    seeds = {name: seeds_timeseries(data.get(name, [])) for name in ("scaled_d100", "scaled_d150")}
-    # radial segregation first: phi_r minimum by ~2.5 rev
+    def shared(self, stem):
+        """A figure of results/reproduction/."""
+        return os.path.join(self.results, "reproduction", stem)
+
+    @staticmethod
+    def own(run, stem):
+        """A figure of one run."""
+        return os.path.join(run[0], layout.FIGURES, stem) if run else ""
+
+
+def claim_radial_first(ev):
+    main = ev.first("scaled_d100")
     value = unc = None
     if main:
-        op = pd.read_csv(os.path.join(main[0], "order_parameters.csv"))
-        early = op[op["rev"] <= 5]
+        op = runs.load_order_parameters(main[0])
+        early = op[op["rev"] <= T("radial_search_rev")]
         if len(early) > 4:
             k = early["phi_r_smooth"].idxmin()
-            value, unc = float(early.loc[k, "rev"]), 0.25
-    rows.append({"claim": "radial segregation first: phi_r has its minimum by ~2.5 revolutions",
-                 "shows": f"scaled_d100 seed0: first-5-rev minimum of phi_r at rev {value:.2f} (+- 0.25)" if value is not None else "no run",
-                 "verdict": verdict(value, unc, 2.5, larger_is_reproduced=False, needed="scaled_d100"),
-                 "figure": shared("fig1_scaled_d100.png")})
-    # axial segregation with large particles at the end walls
+            value, unc = float(early.loc[k, "rev"]), T("rev_resolution")
+    return {"claim": "radial segregation first: phi_r has its minimum by ~2.5 revolutions",
+            "shows": f"scaled_d100 seed0: first-5-rev minimum of phi_r at rev {value:.2f} (+- {unc})"
+                     if value is not None else "no run",
+            "verdict": verdict(value, unc, T("radial_by_rev"), larger_is_reproduced=False, needed="scaled_d100"),
+            "figure": ev.shared("fig1_scaled_d100.png")}
+
+
+def claim_axial_at_the_ends(ev):
+    main = ev.first("scaled_d100")
     value = unc = None
     if main:
-        bed = pd.read_csv(os.path.join(main[0], "bed_profiles.csv"))  # a row per snapshot (report.py)
-        fr = bed[[f"large_fraction_{k}" for k in range(8)]].to_numpy()[-16:]
-        ends, middle = fr[:, [0, 7]].mean(axis=1), fr[:, [3, 4]].mean(axis=1)
+        bed = runs.load_table(main[0], layout.BED_PROFILES)  # a row per snapshot (report.py)
+        per_rev = int(runs.load_meta(main[0])["params"]["snapshots_per_rev"])
+        fr = bed[[f"large_fraction_{k}" for k in range(8)]].to_numpy()[-int(T("last_rev") * per_rev):]
+        ends, middle = fr[:, list(T("end_eighths"))].mean(axis=1), fr[:, list(T("middle_eighths"))].mean(axis=1)
         diff = ends - middle
         value, unc = float(diff.mean()), float(diff.std(ddof=1) / np.sqrt(len(diff)))
-    rows.append({"claim": "axial segregation: large particles gather at the end walls",
-                 "shows": f"scaled_d100 seed0, last 2 rev: large fraction in the end eighths minus the middle "
-                          f"= {value:+.3f} +- {unc:.3f}" if value is not None else "no run",
-                 "verdict": verdict(value, unc, 0.0, needed="scaled_d100"), "figure": own(main, "fig2_bed_views.png")})
-    # end-wall angle of repose above the middle, bidisperse and monodisperse; none when periodic
-    for name, expect in (("scaled_d100", True), ("mono_small", True), ("mono_large", True), ("periodic", False)):
-        run = first(name)
-        rep = (run[1].get("repose") or {}) if run else {}
-        value, unc = rep.get("end_minus_middle_deg"), rep.get("uncertainty_deg")
-        if expect:
-            v = verdict(value, unc, 0.0, needed=f"a {name} run")
-            claim = f"{name}: angle of repose at the end walls above the middle"
-        else:  # reproduced when the difference is within two uncertainties of zero
-            v = "not yet (a periodic run)" if value is None else ("reproduced" if abs(value) <= 2 * (unc or 0) else "not")
-            claim = "periodic: no end-wall increase of the angle of repose"
-        rows.append({"claim": claim, "shows": f"end - middle = {value:+.2f} +- {unc:.2f} deg "
-                     f"(rev {rep.get('from_rev', float('nan')):.1f}-{rep.get('to_rev', float('nan')):.1f})"
-                     if value is not None else "no run", "verdict": v, "figure": shared("repose_profiles.png")})
-    # periodic: no axial segregation
-    run = first("periodic")
-    path = os.path.join(run[0], "order_parameters.csv") if run else ""
+    return {"claim": "axial segregation: large particles gather at the end walls",
+            "shows": f"scaled_d100 seed0, last 2 rev: large fraction in the end eighths minus the middle "
+                     f"= {value:+.3f} +- {unc:.3f}" if value is not None else "no run",
+            "verdict": verdict(value, unc, T("axial_excess"), needed="scaled_d100"),
+            "figure": ev.own(main, "fig2_bed_views.png")}
+
+
+def claim_repose_at_the_ends(ev, name):
+    """The end walls' angle of repose above the middle's (bidisperse and monodisperse); none when
+    the boundary is periodic (reproduced when within sigmas of zero)."""
+    run = ev.first(name)
+    rep = (run[1].get("repose") or {}) if run else {}
+    value, unc = rep.get("end_minus_middle_deg"), rep.get("uncertainty_deg")
+    if name != "periodic":
+        v = verdict(value, unc, T("repose_excess_deg"), needed=f"a {name} run")
+        claim = f"{name}: angle of repose at the end walls above the middle"
+    else:
+        v = "not yet (a periodic run)" if value is None else \
+            ("reproduced" if abs(value) <= T("sigmas") * (unc or 0) else "not")
+        claim = "periodic: no end-wall increase of the angle of repose"
+    return {"claim": claim, "shows": f"end - middle = {value:+.2f} +- {unc:.2f} deg "
+            f"(rev {rep.get('from_rev', float('nan')):.1f}-{rep.get('to_rev', float('nan')):.1f})"
+            if value is not None else "no run", "verdict": v, "figure": ev.shared("repose_profiles.png")}
+
+
+def claim_periodic_no_axial(ev):
+    run = ev.first("periodic")
+    op = runs.load_order_parameters(run[0]) if run else pd.DataFrame()
     value = unc = None
-    if os.path.exists(path):
-        op = pd.read_csv(path)
+    if len(op):
         rev = op["rev"].to_numpy(dtype=float)
         if len(rev) > 16:
-            value, unc = stages.window_mean(op["phi_a"].to_numpy(dtype=float), rev, rev > rev[-1] - 2.0)
+            value, unc = stages.window_mean(op["phi_a"].to_numpy(dtype=float), rev, rev > rev[-1] - T("last_rev"))
             baseline = float(op["phi_a_random"].iloc[-1]) if "phi_a_random" in op else float("nan")
-    rows.append({"claim": "periodic boundaries: no axial segregation (phi_a stays near its mixed value; "
-                          "segregated beds here reach 0.90 at D = 0.10 m)",
-                 "shows": (f"periodic seed0: phi_a over the last 2 rev = {value:.3f} +- {unc:.3f} (random mixing "
-                           f"{baseline:.3f})") if value is not None else "no run",
-                 "verdict": verdict(value, unc, 0.95, needed="a periodic run"),
-                 "figure": own(run, "fig1_order_parameters.png")})
-    # structural stages: minima of phi_o and phi_a together, plateaus
-    for name in ("scaled_d100", "scaled_d150"):
-        res = stages_over_seeds(name, [d for d, _, _ in data.get(name, [])])
-        rows.append({"claim": f"{name}: phi_o and phi_a reach deep minima together (paper: rev 11 and 38), then a "
-                              "quick rise and a quasi-plateau", "shows": res["shows"],
-                     "verdict": res["verdict"], "figure": shared(f"fig1_{name}.png")})
-    # dissipation ~25 % lower in the final state, the small-large class dropping most
-    for name in ("scaled_d100", "scaled_d150"):
-        dirs, tss = seeds[name]
-        if tss:
-            total, classes = dissipation_claims(tss)
-        else:
-            total = classes = {"shows": "no run", "verdict": f"not yet ({name})"}
-        window = total.get("window")
-        where = f"{name} {seed_words(dirs, window)}: " if window else ""
-        end = window["end"] if window else 0.0
-        rows.append({"claim": f"{name}: total dissipation ~25 % lower in the final state than in the mixed start",
-                     "shows": where + total["shows"],
-                     "verdict": total["verdict"] + (f" (at {end:.0f} of the paper's 80-100 revolutions)" if end else ""),
-                     "figure": shared(f"fig5_{name}.png")})
-        rows.append({"claim": f"{name}: the drop carried by the small-large collisions most, small-small slightly, "
-                              "large-large about constant", "shows": where + classes["shows"],
-                     "verdict": classes["verdict"], "figure": shared(f"fig5_{name}.png")})
-    # fast oscillations
-    for name in ("scaled_d100", "scaled_d150"):
-        res = oscillations_over_seeds(name, data.get(name, []))
-        rows.append({"claim": f"{name}: fast oscillations of phi_a and phi_r in anti-phase (~1.5 rev), hardly visible "
-                              "in phi_o", "shows": res["shows"], "verdict": res["verdict"],
-                     "figure": shared(f"fig1_{name}.png")})
-    # power delivered mostly at the cylinder, the end walls constant, the drop in the large particles
-    # (the contact fractions exist for segments run since they were recorded: scaled_d150 has them all)
-    for name in ("scaled_d100", "scaled_d150"):
-        run = first(name)
-        dirs, tss = seeds[name]
-        if tss:
-            wall_path = os.path.join(run[0], "wall_contacts.csv")
-            res = power_claim(tss, pd.read_csv(wall_path) if os.path.exists(wall_path) else None)
-            window = res.get("window")
-            shows = (f"{name} {seed_words(dirs, window)}: " if window else "") + res["shows"]
-            v = res["verdict"]
-        else:
-            shows, v = "no run", f"not yet ({name})"
-        rows.append({"claim": f"{name}: power mostly delivered at the cylinder, end walls about constant, the drop "
-                              "carried by the large particles at the cylinder (fewer of them touching it)",
-                     "shows": shows, "verdict": v, "figure": shared(f"fig6_{name}.png")})
-    # seeds reach the same final state
-    same = [d for name in ("scaled_d100", "seeds_d100") for d, _, _ in data.get(name, [])]
+    return {"claim": "periodic boundaries: no axial segregation (phi_a stays near its mixed value; "
+                     "segregated beds here reach 0.90 at D = 0.10 m)",
+            "shows": (f"periodic seed0: phi_a over the last 2 rev = {value:.3f} +- {unc:.3f} (random mixing "
+                      f"{baseline:.3f})") if value is not None else "no run",
+            "verdict": verdict(value, unc, T("periodic_phi_a"), needed="a periodic run"),
+            "figure": ev.own(run, "fig1_order_parameters.png")}
+
+
+def claim_stages(ev, name):
+    res = stages_over_seeds(name, [d for d, _, _ in ev.data.get(name, [])])
+    return {"claim": f"{name}: phi_o and phi_a reach deep minima together (paper: rev 11 and 38), then a "
+                     "quick rise and a quasi-plateau", "shows": res["shows"],
+            "verdict": res["verdict"], "figure": ev.shared(f"fig1_{name}.png")}
+
+
+def _dissipation(ev, name):
+    """(total, classes, where, end) of dissipation_claims over a study's seeds."""
+    dirs, tss = ev.seeds(name)
+    if tss:
+        total, classes = dissipation_claims(tss)
+    else:
+        total = classes = {"shows": "no run", "verdict": f"not yet ({name})"}
+    window = total.get("window")
+    return total, classes, (f"{name} {seed_words(dirs, window)}: " if window else ""), (window["end"] if window else 0.0)
+
+
+def claim_dissipation_lower(ev, name):
+    total, _, where, end = _dissipation(ev, name)
+    return {"claim": f"{name}: total dissipation ~25 % lower in the final state than in the mixed start",
+            "shows": where + total["shows"],
+            "verdict": total["verdict"] + (f" (at {end:.0f} of the paper's 80-100 revolutions)" if end else ""),
+            "figure": ev.shared(f"fig5_{name}.png")}
+
+
+def claim_dissipation_by_class(ev, name):
+    _, classes, where, _ = _dissipation(ev, name)
+    return {"claim": f"{name}: the drop carried by the small-large collisions most, small-small slightly, "
+                     "large-large about constant", "shows": where + classes["shows"],
+            "verdict": classes["verdict"], "figure": ev.shared(f"fig5_{name}.png")}
+
+
+def claim_oscillations(ev, name):
+    res = oscillations_over_seeds(name, ev.data.get(name, []))
+    return {"claim": f"{name}: fast oscillations of phi_a and phi_r in anti-phase (~1.5 rev), hardly visible "
+                     "in phi_o", "shows": res["shows"], "verdict": res["verdict"],
+            "figure": ev.shared(f"fig1_{name}.png")}
+
+
+def claim_power(ev, name):
+    """Power mostly at the cylinder, the end walls constant, the drop in the large particles (the
+    contact fractions exist for segments run since they were recorded: scaled_d150 has them all)."""
+    run = ev.first(name)
+    dirs, tss = ev.seeds(name)
+    if tss:
+        walls = runs.load_table(run[0], layout.WALL_CONTACTS)
+        res = power_claim(tss, walls if len(walls) else None)
+        window = res.get("window")
+        shows = (f"{name} {seed_words(dirs, window)}: " if window else "") + res["shows"]
+        v = res["verdict"]
+    else:
+        shows, v = "no run", f"not yet ({name})"
+    return {"claim": f"{name}: power mostly delivered at the cylinder, end walls about constant, the drop "
+                     "carried by the large particles at the cylinder (fewer of them touching it)",
+            "shows": shows, "verdict": v, "figure": ev.shared(f"fig6_{name}.png")}
+
+
+def claim_same_final_state(ev):
+    same = [d for name in ("scaled_d100", "seeds_d100") for d, _, _ in ev.data.get(name, [])]
     res = seeds_claim(same)
-    rows.append({"claim": "different seeds reach the same final state", "shows": f"D = 0.10 m: {res['shows']}",
-                 "verdict": res["verdict"], "figure": shared("fig1_scaled_d100.png")})
-    return rows
+    return {"claim": "different seeds reach the same final state", "shows": f"D = 0.10 m: {res['shows']}",
+            "verdict": res["verdict"], "figure": ev.shared("fig1_scaled_d100.png")}
+
+
+# The claims, in the order of REPRODUCTION.md: (function, its arguments after the Evidence)
+CLAIMS = ((claim_radial_first, ()), (claim_axial_at_the_ends, ()),
+          *((claim_repose_at_the_ends, (name,)) for name in ("scaled_d100", "mono_small", "mono_large", "periodic")),
+          (claim_periodic_no_axial, ()),
+          *((claim_stages, (name,)) for name in ("scaled_d100", "scaled_d150")),
+          *((f, (name,)) for name in ("scaled_d100", "scaled_d150")
+            for f in (claim_dissipation_lower, claim_dissipation_by_class)),
+          *((claim_oscillations, (name,)) for name in ("scaled_d100", "scaled_d150")),
+          *((claim_power, (name,)) for name in ("scaled_d100", "scaled_d150")),
+          (claim_same_final_state, ()))
+
+
+def claims(data, results):
+    """The rows of the claims table: {"claim", "shows", "verdict", "figure"} each (CLAIMS)."""
+    ev = Evidence(data, results)
+    return [f(ev, *args) for f, args in CLAIMS]
 
 
 def seeds_timeseries(runs_of_study):
@@ -515,8 +618,7 @@ def literal_vs_merged(data):
     rows = []
     for name in data:
         for run_dir, _, _ in data[name]:
-            path = os.path.join(run_dir, "order_parameters.csv")
-            op = pd.read_csv(path) if os.path.exists(path) else pd.DataFrame()
+            op = runs.load_order_parameters(run_dir)
             if not len(op) or "phi_o_literal" not in op or op["phi_o"].isna().all():
                 continue
             row = {"run": f"{name}/{os.path.basename(run_dir)}"}
@@ -560,7 +662,7 @@ def paper_scale_rows(run):
 # The drums of the scale table (REPRODUCTION.md), smallest first; seed0 of each, all read with the
 # same windows and definitions
 SCALE_STUDIES = ("scaled_d100", "scaled_d150", "paper")
-SCALE_WINDOW_REV = 2.0  # the first and the last windows of the energy changes
+SCALE_WINDOW_REV = T("last_rev")  # the first and the last windows of the energy changes
 OSCILLATIONS_NEED_REV = dict(PAPER_SCALE_CLAIMS)["fast oscillations of phi_a and phi_r, period ~1.5 rev"]
 
 
@@ -580,8 +682,7 @@ def scale_row(run):
     run_dir, summary, _ = run
     meta = runs.load_meta(run_dir)
     p = meta["params"]
-    op_path = os.path.join(run_dir, "order_parameters.csv")
-    op = pd.read_csv(op_path) if os.path.exists(op_path) else pd.DataFrame()
+    op = runs.load_order_parameters(run_dir)
     row = {"study": meta["study"], "D/d": p["D"] / (2 * p["radius_small"]), "particles": meta["n_small"] + meta["n_large"],
            "rev": float(meta.get("revolutions_done") or 0)}
     for phi in ("phi_o", "phi_a"):
@@ -636,8 +737,7 @@ def write(results, out):
     os.makedirs(fig_dir, exist_ok=True)
     figures = []
     for name in ("scaled_d100", "scaled_d150", "seeds_d100"):
-        ops = [pd.read_csv(os.path.join(d, "order_parameters.csv")) for d, _, _ in data.get(name, [])
-               if os.path.exists(os.path.join(d, "order_parameters.csv"))]
+        ops = [op for op in (runs.load_order_parameters(d) for d, _, _ in data.get(name, [])) if len(op)]
         if ops:
             path = os.path.join(fig_dir, f"fig1_{name}.png")
             fig1_seed_band(ops, f"{name}: order parameters, {len(ops)} run(s)").savefig(path, dpi=110)
@@ -662,9 +762,9 @@ def write(results, out):
     profiles = {}
     for name in ("scaled_d100", "mono_small", "mono_large", "periodic"):
         for d, _, _ in data.get(name, [])[:1]:
-            p = os.path.join(d, "repose_profile.csv")
-            if os.path.exists(p):
-                profiles[name] = (pd.read_csv(p), runs.load_meta(d)["params"]["L"])
+            profile = runs.load_table(d, layout.REPOSE_PROFILE)
+            if len(profile):
+                profiles[name] = (profile, runs.load_meta(d)["params"]["L"])
     if profiles:
         path = os.path.join(fig_dir, "repose_profiles.png")
         fig_repose_side_by_side(profiles).savefig(path, dpi=110)
@@ -684,6 +784,12 @@ def write(results, out):
     lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} | "
               + (f"`{os.path.relpath(c['figure'], here)}`" if c.get("figure") else "") + " |"
               for c in claims(data, results)]
+    lines += ["", "### What the verdicts mean", "",
+              "Each claim is a function of analysis/reproduction.py (`CLAIMS`, in this order); the numbers it "
+              "judges by are these (`THRESHOLDS`). A verdict on a number with an uncertainty: *reproduced* when it "
+              "is beyond the threshold by more than `sigmas` uncertainties, *not* when short of it by more, "
+              "*partly* in between; a claim of several parts: *reproduced* when all hold, *partly* when the first "
+              "and one other do; *not yet* when the runs are too short to say.", ""] + threshold_lines()
     paper = data.get("paper", [None])[0]
     lines += ["", "## At the paper's scale (D/d = 75, 41,769 particles)", "",
               "paper seed0, the campaign's run (`./run_all.sh run paper`): each claim, the revolution it needs "
@@ -718,8 +824,8 @@ def write(results, out):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="reproduction", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--results", default=runs.RESULTS)
-    ap.add_argument("--out", default=os.path.join(runs.ROOT, "REPRODUCTION.md"))
+    ap.add_argument("--results", default=layout.RESULTS)
+    ap.add_argument("--out", default=os.path.join(layout.ROOT, "REPRODUCTION.md"))
     args = ap.parse_args(argv)
     print(f"wrote {write(args.results, args.out)}")
     return 0

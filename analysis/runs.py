@@ -1,10 +1,6 @@
-"""Where results live and how to read a run folder (the one module that knows the layout).
-
-results/<study>/seed<k>/
-    meta.json, timeseries.csv, snapshots/snap_NNNNNN.npz      (written by the simulation)
-    order_parameters.csv, analysis.json, figures/*.png         (written by analysis.report)
+"""Reading a run folder for the analysis: meta, rows, snapshots, each checked, with errors that
+name the file. The folder's layout and file names are the contract's (yade_scripts/layout.py).
 """
-import fcntl
 import glob
 import json
 import os
@@ -13,20 +9,20 @@ import zipfile
 import numpy as np
 import pandas as pd
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-RESULTS = os.path.join(ROOT, "results")
+from yade_scripts import layout
 
 
-def run_dirs(study, results=RESULTS, seed=None):
+def run_dirs(study, results=layout.RESULTS, seed=None):
     """Run folders of a study (sorted by seed), or the folder itself if `study` is a run folder."""
-    if os.path.exists(os.path.join(study, "meta.json")):
+    if layout.is_run_dir(study):
         return [study]
-    base = os.path.join(results, study)
     if seed is not None:
-        d = os.path.join(base, f"seed{seed}")
-        return [d] if os.path.exists(os.path.join(d, "meta.json")) else []
-    dirs = [d for d in glob.glob(os.path.join(base, "seed*")) if os.path.exists(os.path.join(d, "meta.json"))]
-    return sorted(dirs, key=lambda d: int(os.path.basename(d)[4:]))
+        d = layout.run_dir(results, study, seed)
+        return [d] if layout.is_run_dir(d) else []
+    base = os.path.join(results, study)
+    dirs = [os.path.join(base, n) for n in (os.listdir(base) if os.path.isdir(base) else [])]
+    dirs = [d for d in dirs if layout.seed_of(d) is not None and layout.is_run_dir(d)]
+    return sorted(dirs, key=layout.seed_of)
 
 
 class RunDataError(ValueError):
@@ -46,7 +42,7 @@ def cli(prog, main):
 
 
 def load_meta(run_dir):
-    path = os.path.join(run_dir, "meta.json")
+    path = os.path.join(run_dir, layout.META)
     try:
         with open(path) as f:
             meta = json.load(f)
@@ -57,48 +53,28 @@ def load_meta(run_dir):
     return meta
 
 
-def write_json(path, data):
-    """JSON as the run folder keeps it (indent 1, a final newline), written to path.part and renamed."""
-    with open(path + ".part", "w") as f:
-        json.dump(data, f, indent=1)
-        f.write("\n")
-    os.replace(path + ".part", path)
-
-
-LOCK_NAME = "run.lock"  # yade_scripts/runlock.py's: held (flock) by the process writing the folder
-
-
-def lock_holder(run_dir):
-    """Who writes the folder now: the lock file's record (host, pid, since) when a process holds
-    the lock, else None. Probes with a non-blocking shared lock, dropped at once (a run that starts
-    in that instant waits for it: runlock.acquire retries for a second)."""
-    path = os.path.join(run_dir, LOCK_NAME)
-    try:
-        f = open(path)
-    except OSError:
-        return None
-    with f:
-        try:
-            fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except BlockingIOError:
-            try:
-                return json.loads(f.read() or "{}")
-            except ValueError:
-                return {}
-        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
-    return None
-
-
 def load_timeseries(run_dir):
-    path = os.path.join(run_dir, "timeseries.csv")
+    path = os.path.join(run_dir, layout.TIMESERIES)
     if not os.path.exists(path):
         return pd.DataFrame()
     return pd.read_csv(path)
 
 
+def load_table(run_dir, name):
+    """A CSV table of a run folder (name: a layout constant, e.g. layout.WALL_CONTACTS), or an
+    empty table when the run has none yet."""
+    path = os.path.join(run_dir, name)
+    return pd.read_csv(path) if os.path.exists(path) else pd.DataFrame()
+
+
+def load_order_parameters(run_dir):
+    """order_parameters.csv of a run (analysis.report writes it), or an empty table."""
+    return load_table(run_dir, layout.ORDER_PARAMETERS)
+
+
 def last_row_time(run_dir):
     """t [s] of the last complete row of timeseries.csv (read from the file's end), or None."""
-    path = os.path.join(run_dir, "timeseries.csv")
+    path = os.path.join(run_dir, layout.TIMESERIES)
     try:
         with open(path, "rb") as f:
             f.seek(0, os.SEEK_END)
@@ -115,13 +91,9 @@ def last_row_time(run_dir):
 
 
 def snapshot_paths(run_dir):
-    return sorted(glob.glob(os.path.join(run_dir, "snapshots", "snap_*.npz")))
-
-
-def snapshot_index(path):
-    """The number of a snapshot file (snap_NNNNNN.npz): its place in the run's sequence, which a
-    thinned folder (analysis.thin) no longer holds in full."""
-    return int(os.path.basename(path)[5:11])
+    """The run's snapshot files, in their order (layout.snapshot_index)."""
+    paths = glob.glob(os.path.join(run_dir, layout.SNAPSHOTS, "*"))
+    return sorted((p for p in paths if layout.snapshot_index(p) is not None), key=layout.snapshot_index)
 
 
 def snapshots_written(run_dir, meta=None):
@@ -131,7 +103,7 @@ def snapshots_written(run_dir, meta=None):
     if isinstance(meta.get("snapshots_written"), int):
         return meta["snapshots_written"]
     paths = snapshot_paths(run_dir)
-    return snapshot_index(paths[-1]) + 1 if paths else 0
+    return layout.snapshot_index(paths[-1]) + 1 if paths else 0
 
 
 def snapshot_problem(pos, species):
@@ -174,7 +146,7 @@ def load_snapshot(path):
 
 
 def figures_dir(run_dir):
-    d = os.path.join(run_dir, "figures")
+    d = os.path.join(run_dir, layout.FIGURES)
     os.makedirs(d, exist_ok=True)
     return d
 
@@ -184,13 +156,12 @@ class Run:
     (DataFrames; empty when not written yet), .snapshots (paths), .path."""
 
     def __init__(self, run_dir):
-        if not os.path.exists(os.path.join(run_dir, "meta.json")):
-            raise FileNotFoundError(f"{run_dir}: not a run folder (no meta.json)")
+        if not layout.is_run_dir(run_dir):
+            raise FileNotFoundError(f"{run_dir}: not a run folder (no {layout.META})")
         self.path = run_dir
         self.meta = load_meta(run_dir)
         self.timeseries = load_timeseries(run_dir)
-        ops = os.path.join(run_dir, "order_parameters.csv")
-        self.order_parameters = pd.read_csv(ops) if os.path.exists(ops) else pd.DataFrame()
+        self.order_parameters = load_order_parameters(run_dir)
         self.snapshots = snapshot_paths(run_dir)
 
     def __repr__(self):

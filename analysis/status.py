@@ -6,11 +6,11 @@ that takes at the last session's thread count.
 """
 import argparse
 import datetime
-import glob
 import os
 import sys
 
 from analysis import runs
+from yade_scripts import layout, runlock
 
 
 def speed_and_eta(meta):
@@ -53,7 +53,7 @@ def status_row(run_dir):
         if "params" not in m:  # (load_meta checks it is a table when it is there)
             raise ValueError("no 'params' table")
         state = str(m.get("state", "?"))
-        live = runs.lock_holder(run_dir) is not None
+        live = runlock.lock_holder(run_dir) is not None
         if state in LIVE_STATES and not live:
             t = runs.last_row_time(run_dir) if state == "rotating" else m.get("settle_time_s")
             state = "stopped (no process)" + ("" if t is None else f" at t = {t:.4g} s")
@@ -70,7 +70,7 @@ def status_row(run_dir):
                 "" if eta is None else duration(eta), "" if eta is None else f"{eta * threads:.3g}")
     except (OSError, ValueError, TypeError, KeyError, AttributeError) as e:
         parent, seed = os.path.split(os.path.normpath(run_dir))
-        return (os.path.basename(parent), seed, f"meta.json unreadable ({type(e).__name__}: {str(e)[:50]})",
+        return (os.path.basename(parent), seed, f"{layout.META} unreadable ({type(e).__name__}: {str(e)[:50]})",
                 "", "", "", "", "", "", "")
 
 
@@ -82,10 +82,10 @@ def duration(hours):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m analysis.status", description=__doc__.split("\n\n")[0])
     ap.add_argument("studies", nargs="*")
-    ap.add_argument("--results", default=runs.RESULTS)
+    ap.add_argument("--results", default=layout.RESULTS)
     args = ap.parse_args(argv)
-    studies = args.studies or sorted(os.path.basename(os.path.dirname(p))
-                                     for p in glob.glob(os.path.join(args.results, "*", "seed*")))
+    studies = args.studies or sorted(s for s in (os.listdir(args.results) if os.path.isdir(args.results) else [])
+                                     if runs.run_dirs(s, args.results))
     rows = []
     for study in dict.fromkeys(studies):
         for d in runs.run_dirs(study, args.results):

@@ -26,6 +26,7 @@ import os
 import sys
 
 from analysis import report, runs
+from yade_scripts import layout, runlock
 
 def snapshots_to_keep(numbers, per_rev, figure_snapshots, last_revs=0.0):
     """The snapshot numbers a thinned folder keeps (see the module's docstring)."""
@@ -42,7 +43,7 @@ def thin(run_dir, last_revs=0.0, dry_run=False):
     summary = report.analyse_run(run_dir)
     meta = runs.load_meta(run_dir)
     per_rev = int(meta["params"]["snapshots_per_rev"])
-    paths = {runs.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
+    paths = {layout.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
     keep = snapshots_to_keep(set(paths), per_rev, summary.get("figure_snapshots") or {}, last_revs)
     deleted = sorted(set(paths) - keep)
     if not dry_run:
@@ -67,18 +68,16 @@ def record_thinned(run_dir, meta, present):
     """meta.json "thinned_snapshots": the snapshots written and no longer on disk whose analysis
     rows exist (a resumed run accepts their absence: run_study.thinned_snapshots). One missing
     without a row was lost, not thinned: it is named and not recorded."""
-    import pandas as pd
-
     written = runs.snapshots_written(run_dir, meta)
-    op = pd.read_csv(os.path.join(run_dir, "order_parameters.csv"))
-    analysed = set(op["snapshot"].astype(int))
+    op = runs.load_order_parameters(run_dir)
+    analysed = set(op["snapshot"].astype(int)) if len(op) else set()
     absent = set(range(written)) - present
     lost = sorted(absent - analysed)
     if lost:
         print(f"thin: WARNING: {run_dir}: snapshots {lost} are missing and were never analysed: lost, not thinned",
               file=sys.stderr)
     meta["thinned_snapshots"] = ranges(absent & analysed)
-    runs.write_json(os.path.join(run_dir, "meta.json"), meta)
+    layout.write_json(os.path.join(run_dir, layout.META), meta)
 
 
 def main(argv=None):
@@ -87,14 +86,14 @@ def main(argv=None):
     ap.add_argument("--last-revs", type=float, default=0.0, help="also keep every snapshot of these last revolutions")
     ap.add_argument("--dry-run", action="store_true", help="say what would be deleted, delete nothing")
     args = ap.parse_args(argv)
-    if not os.path.exists(os.path.join(args.run_dir, "meta.json")):
-        print(f"thin: {args.run_dir}: not a run folder (no meta.json)", file=sys.stderr)
+    if not layout.is_run_dir(args.run_dir):
+        print(f"thin: {args.run_dir}: not a run folder (no {layout.META})", file=sys.stderr)
         return 2
     if not args.last_revs >= 0:
         print(f"thin: --last-revs = {args.last_revs}: must be >= 0", file=sys.stderr)
         return 2
-    if runs.lock_holder(args.run_dir) is not None:
-        print(f"thin: {args.run_dir} is being written by a run (run.lock held); nothing was deleted", file=sys.stderr)
+    if runlock.lock_holder(args.run_dir) is not None:
+        print(f"thin: {args.run_dir} is being written by a run ({layout.LOCK} held); nothing was deleted", file=sys.stderr)
         return 2
     try:
         kept, deleted = thin(args.run_dir, args.last_revs, args.dry_run)

@@ -18,6 +18,7 @@ import sys
 import numpy as np
 
 from analysis import runs
+from yade_scripts import layout
 
 
 def _array(name, values, components):
@@ -79,7 +80,7 @@ def export(run_dir, every=1, out=None):
         if k % every:
             continue
         s = runs.load_snapshot(path)
-        stem = os.path.splitext(os.path.basename(path))[0].replace("snap_", "")
+        stem = f"{layout.snapshot_index(path):06d}"
         data = {"radius": s["radius"], "species": s["species"].astype(float), "velocity": s["vel"]}
         if "ang_vel" in s:
             data["angular_velocity"] = s["ang_vel"]
@@ -106,8 +107,8 @@ def main(argv=None):
     if args.every < 1:
         print(f"vtk_export: --every = {args.every}: must be >= 1", file=sys.stderr)
         return 2
-    if not os.path.exists(os.path.join(args.run_dir, "meta.json")):
-        print(f"vtk_export: {args.run_dir}: not a run folder (no meta.json)", file=sys.stderr)
+    if not layout.is_run_dir(args.run_dir):
+        print(f"vtk_export: {args.run_dir}: not a run folder (no {layout.META})", file=sys.stderr)
         return 2
     out, n = export(args.run_dir, args.every, args.out)
     print(f"vtk_export: {n} snapshots written to {out} (open {os.path.join(out, 'run.pvd')} in ParaView)")

@@ -1,6 +1,6 @@
 """Side-by-side speed: this package (YADE + its contact engine) against LIGGGHTS 3.8.
 
-    /usr/bin/python3 benchmarks/against_liggghts.py STUDY [--steps 20000] [--repeats 2]
+    /usr/bin/python3 -m benchmarks.against_liggghts STUDY [--steps 20000] [--repeats 2]
                      [--threads 1 2] [--engine fused|interaction_loop]
     (./run_all.sh bench STUDY --against liggghts runs this)
 
@@ -24,20 +24,17 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "yade_scripts"))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-import drum  # noqa: E402
-import study  # noqa: E402
+from yade_scripts import drum, layout, study
+from yade_scripts.layout import ROOT
 
 INPUT = os.path.join(ROOT, "benchmarks", "liggghts", "drum.in")
 
 
 def start_bed(name, seed, drop_seconds):
     """Path of the bed both codes start from (made once with YADE when the study has no settled run)."""
-    settled = os.path.join(ROOT, "results", name, f"seed{seed}", "settled.npz")
+    settled = os.path.join(layout.run_dir(layout.RESULTS, name, seed), layout.SETTLED)
     if os.path.exists(settled):
         return settled
     path = os.path.join(ROOT, ".build", "bench", f"{name}_seed{seed}_drop{drop_seconds:g}.npz")

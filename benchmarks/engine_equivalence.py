@@ -1,6 +1,6 @@
 """Two runs of one study on the two contact engines, compared over a range of revolutions.
 
-    /usr/bin/python3 benchmarks/engine_equivalence.py RUN_A RUN_B [--revs 1 3]
+    /usr/bin/python3 -m benchmarks.engine_equivalence RUN_A RUN_B [--revs 1 3]
 
 Prints, for each run: the mean delivered power, the cylinder's share of it, the mean
 kinetic energy (each with the standard error of its quarter-revolution block means), the
@@ -10,15 +10,11 @@ chaotic, so only such means can agree, within their spread. Plain numpy/pandas.
 """
 import argparse
 import json
-import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from analysis import repose, runs  # noqa: E402
+from analysis import repose, runs
 
 
 def block_mean(values, rev, lo, hi, per_block=0.25):

@@ -6,8 +6,7 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "yade_scripts"))
-sys.path.insert(0, ROOT)
+sys.path.insert(0, ROOT)  # the packages analysis, benchmarks, yade_scripts (as the launcher and `python3 -m` see them)
 YADE = [os.path.join(ROOT, "yade_scripts", "yade"), "-n", "-x"]
 
 

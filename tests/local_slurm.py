@@ -3,6 +3,7 @@ localhost with a minimal slurm.conf in a temporary folder (Debian 12's slurm-wlm
 munge; installed with apt-get when missing). Everything listens on the loopback only."""
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import time
@@ -39,6 +40,9 @@ PartitionName=drum Nodes={host} Default=YES MaxTime=INFINITE State=UP
 """
 
 
+MUNGE_PIDFILE = "/run/munge/munged.pid"  # munged's default
+
+
 def _free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -68,12 +72,22 @@ class LocalSlurm:
             f.write(CONF.format(d=self.dir, port=_free_port(), dport=_free_port(), host=self.host, cpus=cpus))
         self.env = dict(os.environ, SLURM_CONF=self.conf)
         self.procs = []
+        self.munge_pidfile = None  # set when this fixture started munged (and so stops it)
 
     def start(self):
+        """Start the daemons; when they do not come up, stop what was started and raise."""
+        try:
+            return self._start()
+        except BaseException:
+            self.stop()
+            raise
+
+    def _start(self):
         if subprocess.run(["pgrep", "-x", "munged"], capture_output=True).returncode != 0:
             os.makedirs("/run/munge", exist_ok=True)
             shutil.chown("/run/munge", "munge", "munge")
             subprocess.run(["runuser", "-u", "munge", "--", "/usr/sbin/munged"], check=True)
+            self.munge_pidfile = MUNGE_PIDFILE
         self.procs.append(subprocess.Popen(["slurmctld", "-D", "-i", "-f", self.conf], env=self.env,
                                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         time.sleep(2)
@@ -88,6 +102,7 @@ class LocalSlurm:
         raise RuntimeError(f"local SLURM did not come up; see {self.dir}/slurmctld.log and slurmd.log")
 
     def stop(self):
+        """Stop slurmd, slurmctld and, if this fixture started it, munged."""
         for p in reversed(self.procs):
             p.terminate()
         for p in self.procs:
@@ -95,3 +110,10 @@ class LocalSlurm:
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
+        self.procs = []
+        if self.munge_pidfile:
+            try:
+                os.kill(int(open(self.munge_pidfile).read().strip()), signal.SIGTERM)
+            except (OSError, ValueError):
+                pass
+            self.munge_pidfile = None

@@ -374,3 +374,28 @@ def test_a_thinned_folder_gives_the_numbers_of_the_full_one(tmp_path):
     for key in ("order_parameters", "fast_oscillations", "repose", "wall_contacts", "dissipation_drop_first_to_last"):
         assert json.dumps(after[key], sort_keys=True) == json.dumps(before[key], sort_keys=True), key
     assert thin.main([thinned, "--last-revs", "-1"]) == 2
+
+
+def test_currency_is_by_content_not_by_file_time(tmp_path):
+    """A fresh clone's checkout gives every file a new time: the analysis is still up to date
+    (nothing rewritten); a change of content is seen whatever the file times say."""
+    run = str(tmp_path / "synthetic" / "seed0")
+    write_run(run, n_snapshots=12, finished=False)
+    report.analyse_run(run)
+    outputs = [os.path.join(run, f) for f in ("analysis.json", "order_parameters.csv", "bed_profiles.csv")]
+    before = {p: (open(p, "rb").read(), os.path.getmtime(p)) for p in outputs}
+    old = before[outputs[0]][1] - 3600
+    for folder, _, files in os.walk(run):  # the inputs newer than the outputs, as a checkout may leave them
+        for f in files:
+            p = os.path.join(folder, f)
+            os.utime(p, (old, old) if p in outputs else (old + 7200, old + 7200))
+    assert report.analyse_run(run)["inputs_sha256"] == json.load(open(outputs[0]))["inputs_sha256"]
+    assert all(open(p, "rb").read() == before[p][0] and os.path.getmtime(p) == old for p in outputs)
+    # the rows change but their file keeps an old time: analysed again
+    ts = os.path.join(run, "timeseries.csv")
+    with open(ts, "a") as f:
+        f.write(open(ts).read().splitlines()[-1] + "\n")
+    os.utime(ts, (old - 7200, old - 7200))
+    summary = report.analyse_run(run)
+    assert summary["inputs_sha256"] != json.loads(before[outputs[0]][0])["inputs_sha256"]
+    assert os.path.getmtime(outputs[0]) > old

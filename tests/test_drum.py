@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-import drum
-import study
+from yade_scripts import drum
+from yade_scripts import study
 
 
 @pytest.mark.parametrize("name", ["paper", "smoke_periodic"])

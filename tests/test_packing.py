@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-import packing
-import study
+from yade_scripts import packing
+from yade_scripts import study
 
 
 def test_paper_counts_fill_a_quarter_of_the_drum_at_dense_packing():

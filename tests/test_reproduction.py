@@ -312,3 +312,25 @@ def test_scale_row_reads_a_drum_with_the_same_windows_and_definitions(tmp_path):
     assert row["end_minus_middle"] == "+4.2 +- 0.3 deg" and row["period_a"] == "1.52 rev (p = 0.01)"
     lines = reproduction.scale_lines({"paper": [(str(run_dir), summary, {})]})
     assert len(lines) == 3 and lines[2].startswith("| synthetic seed0 | 75 | ")
+
+
+def test_the_thresholds_table_decides_the_verdicts(monkeypatch):
+    """A verdict moves with its threshold in THRESHOLDS (the one place it is set), and
+    REPRODUCTION.md's table lists every threshold with its value."""
+    ts = _dissipation_ts(1.0, 0.5)  # total -40 %
+    assert reproduction.dissipation_claims(ts)[0]["verdict"] == "reproduced"
+    monkeypatch.setitem(reproduction.THRESHOLDS, "dissipation_drop", (0.60, "dissipation", "test"))
+    assert reproduction.dissipation_claims(ts)[0]["verdict"] == "not"
+    monkeypatch.setitem(reproduction.THRESHOLDS, "sigmas", (1e6, "all", "test"))  # nothing is beyond 1e6 sigmas
+    assert reproduction.verdict(1.0, 0.1, 0.0) == "partly"
+    lines = reproduction.threshold_lines()
+    assert len(lines) == 2 + len(reproduction.THRESHOLDS)
+    assert any(line.startswith("| `dissipation_drop` | 0.6 |") for line in lines)
+
+
+def test_every_claim_is_one_function_with_a_row(tmp_path):
+    """With no runs at all, each function of CLAIMS still gives its row, saying what it needs."""
+    rows = reproduction.claims({}, str(tmp_path))
+    assert len(rows) == len(reproduction.CLAIMS)
+    assert all(set(r) == {"claim", "shows", "verdict", "figure"} for r in rows)
+    assert all(r["verdict"].startswith("not yet") for r in rows)

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import packing
-import study
+from yade_scripts import layout, packing
+from yade_scripts import study
 from conftest import ROOT, YADE, run_yade
 
 CONTRACT_COLUMNS = ["t", "rev", "diss_ss", "diss_sl", "diss_ll", "diss_sw", "diss_lw", "power_cyl_small",
@@ -531,15 +531,15 @@ def test_wall_dissipation_split_adds_up_to_the_wall_classes(smoke_run):
 
 
 def test_an_older_timeseries_gains_the_new_columns_empty(tmp_path):
-    import recorders as rec
+    from yade_scripts import recorders as rec
 
     path = tmp_path / "timeseries.csv"
-    old = [c for c in rec.COLUMNS if c not in rec.WALL_SPLIT]
+    old = [c for c in layout.COLUMNS if c not in layout.WALL_SPLIT]
     path.write_text(",".join(old) + "\n" + ",".join("1" for _ in old) + "\n")
     rec.Timeseries(str(path))
     ts = pd.read_csv(path)
-    assert list(ts.columns) == rec.COLUMNS and len(ts) == 1
-    assert ts[old].iloc[0].tolist() == [1] * len(old) and ts[rec.WALL_SPLIT].isna().all(axis=None)
+    assert list(ts.columns) == layout.COLUMNS and len(ts) == 1
+    assert ts[old].iloc[0].tolist() == [1] * len(old) and ts[layout.WALL_SPLIT].isna().all(axis=None)
     bad = tmp_path / "bad.csv"
     bad.write_text("t,rev,something_else\n")
     with pytest.raises(RuntimeError, match="something_else"):
@@ -550,17 +550,17 @@ def test_a_run_from_before_the_wall_split_resumes_with_it(smoke_run, tmp_path):
     """A run folder written before the end walls' part was booked (no such columns, no such energies
     in its checkpoints) resumes: every older column stays byte-identical to the uninterrupted run,
     the split is empty up to the row in progress at the resume and measured after it."""
-    import recorders as rec
+    from yade_scripts import recorders as rec
 
     run_dir = _kill_after_rows(tmp_path, 5, 0)
     lines = (run_dir / "timeseries.csv").read_text().splitlines()
-    keep = [i for i, c in enumerate(lines[0].split(",")) if c not in rec.WALL_SPLIT]
+    keep = [i for i, c in enumerate(lines[0].split(",")) if c not in layout.WALL_SPLIT]
     (run_dir / "timeseries.csv").write_text("".join(",".join(ln.split(",")[i] for i in keep) + "\n" for ln in lines))
     for name in ("checkpoint.npz", "checkpoint.prev.npz"):
         if not (run_dir / name).exists():
             continue
         ck = dict(np.load(run_dir / name))
-        mask = np.array([str(k) not in rec.END_WALL_PARTS for k in ck["energy_names"]])
+        mask = np.array([str(k) not in layout.END_WALL_PARTS for k in ck["energy_names"]])
         for k in ("energy_names", "energy_values", "row_start_energy_values"):
             ck[k] = ck[k][mask]
         np.savez(run_dir / name, **ck)
@@ -568,8 +568,28 @@ def test_a_run_from_before_the_wall_split_resumes_with_it(smoke_run, tmp_path):
     run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
     new, ref = pd.read_csv(run_dir / "timeseries.csv", dtype=str), pd.read_csv(os.path.join(smoke_run, "timeseries.csv"),
                                                                                  dtype=str)
-    older = [c for c in rec.COLUMNS if c not in rec.WALL_SPLIT]
-    assert list(new.columns) == rec.COLUMNS and new[older].equals(ref[older])
-    split_new, split_ref = new[rec.WALL_SPLIT].astype(float), ref[rec.WALL_SPLIT].astype(float)
+    older = [c for c in layout.COLUMNS if c not in layout.WALL_SPLIT]
+    assert list(new.columns) == layout.COLUMNS and new[older].equals(ref[older])
+    split_new, split_ref = new[layout.WALL_SPLIT].astype(float), ref[layout.WALL_SPLIT].astype(float)
     assert split_new.iloc[:resumed_at + 1].isna().all(axis=None)
     np.testing.assert_allclose(split_new.iloc[resumed_at + 1:], split_ref.iloc[resumed_at + 1:], rtol=1e-6, atol=1e-15)
+
+
+def test_no_attribute_of_a_run_is_set_from_outside_it():
+    """run_study.main only reads the command line and hands it to Run; the energy ledger is its own
+    object (recorders.EnergyLedger)."""
+    import ast
+
+    def root(target):  # run.meta["params"] -> run
+        while isinstance(target, (ast.Attribute, ast.Subscript)):
+            target = target.value
+        return target.id if isinstance(target, ast.Name) else None
+
+    tree = ast.parse(open(os.path.join(ROOT, "yade_scripts", "run_study.py")).read())
+    run_class = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "Run")
+    inside = {id(n) for n in ast.walk(run_class)}
+    targets = [t for n in ast.walk(tree) if isinstance(n, (ast.Assign, ast.AugAssign)) and id(n) not in inside
+               for t in (n.targets if isinstance(n, ast.Assign) else [n.target])]
+    outside = [ast.unparse(t) for t in targets if isinstance(t, (ast.Attribute, ast.Subscript)) and root(t) == "run"]
+    assert not outside, outside
+    assert "cumulative" not in {n.name for n in run_class.body if isinstance(n, ast.FunctionDef)}

@@ -6,16 +6,15 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 
-import recorders as rec
-import runlock
-import slurm_array
-import study
+from yade_scripts import recorders as rec
+from yade_scripts import runlock
+from yade_scripts import slurm_array
+from yade_scripts import study
 from conftest import ROOT, YADE, run_yade
 
 PY = "/usr/bin/python3"
@@ -393,3 +392,16 @@ def test_a_kill_while_settling_loses_at_most_the_checkpoint_interval(smoke_run, 
     a, b = np.load(run_dir / "settled.npz"), np.load(os.path.join(smoke_run, "settled.npz"))
     np.testing.assert_array_equal(a["pos"], b["pos"])
     assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+
+
+@pytest.mark.parametrize("command", [["status"], ["report"], ["analyse", "demo"], ["thin", "results/demo/seed0"]])
+def test_the_analysis_before_setup_says_to_run_setup(tmp_path, command):
+    """Debian's python3 without numpy (a machine before `./run_all.sh setup`): a message and exit
+    2, no traceback. numpy is hidden by a package of that name that fails to import."""
+    fake = tmp_path / "numpy"
+    fake.mkdir()
+    (fake / "__init__.py").write_text("raise ImportError('numpy hidden by the test')\n")
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), *command], capture_output=True, text=True, timeout=60,
+                          cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(tmp_path)))
+    assert proc.returncode == 2
+    assert "run ./run_all.sh setup first" in proc.stderr and "Traceback" not in proc.stderr

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 import local_slurm  # noqa: E402
-import study
+from yade_scripts import study
 from conftest import ROOT
 
 

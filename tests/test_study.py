@@ -1,10 +1,9 @@
 """Study files: the paper's values, Froude similarity of the scaled drums, validation errors."""
 import math
-import os
 
 import pytest
 
-import study
+from yade_scripts import study
 from conftest import ROOT, run_yade
 
 
@@ -120,7 +119,7 @@ def test_a_huge_drum_is_refused_with_its_cost(tmp_path):
 
 def test_schedule_of_rows_snapshots_and_revolutions():
     """scaled_d100: omega = 2.7207 rad/s, dt = 5e-6 s, 40 rows and 8 snapshots per revolution."""
-    import run_meta
+    from yade_scripts import run_meta
     _, p, _ = study.load("scaled_d100")
     s = run_meta.Schedule(p, 25.0)
     period = 2 * math.pi / p["omega"]  # 2.3094 s

@@ -21,17 +21,10 @@ import math
 import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(sys.argv[0])))  # noqa
-sys.path.insert(0, os.path.join(ROOT, "yade_scripts"))
+import numpy as np
+from yade import O, utils, Vector3, FrictMat, Facet
 
-import numpy as np  # noqa: E402
-from yade import O, utils, Vector3, FrictMat, Facet  # noqa: E402
-
-import drum  # noqa: E402
-import packing  # noqa: E402
-import recorders  # noqa: E402
-import scene  # noqa: E402
-import study  # noqa: E402
+from yade_scripts import drum, layout, packing, recorders, scene, study
 
 PAPER = study.load("paper")[1]
 INTERACTION_LOOP = "interaction_loop"
@@ -191,7 +184,7 @@ def equivalence(name):
     """Both engines on the committed dense bed of a study (checkpoint: a turning bed), shell left
     out (its facets are what the fused engine replaces): sphere pairs and end walls."""
     p = study.load(name)[1]
-    folder = os.path.join(ROOT, "results", name, "seed0")
+    folder = layout.run_dir(layout.RESULTS, name, 0)
     bed = np.load(os.path.join(folder, "checkpoint.npz"))
     out = {}
     for engine in ("fused", INTERACTION_LOOP):
@@ -213,7 +206,7 @@ def equivalence(name):
             O.bodies[w].state.angVel = Vector3(0, q["omega"], 0)
         ids = scene.add_spheres(bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
         f, t = one_step_forces(ids)
-        out[engine] = {"f": f, "t": t, "energy": {k: O.energy[k] for k in O.energy.keys() if k in recorders.TRACKED
+        out[engine] = {"f": f, "t": t, "energy": {k: O.energy[k] for k in O.energy.keys() if k in layout.TRACKED
                                                   or k == "elastic"}}
     a, b = out["fused"], out[INTERACTION_LOOP]
     result(force_rel=float(np.abs(a["f"] - b["f"]).max() / np.abs(b["f"]).max()),
@@ -231,7 +224,7 @@ def facet_equivalence(name):
     chord velocity of its centroid (rotation by omega dt per step), the fused engine uses
     omega x r, which differ by at most omega^2 R dt (times eta_t: the tangential force)."""
     p = study.load(name)[1]
-    bed = np.load(os.path.join(ROOT, "results", name, "seed0", "checkpoint.npz"))
+    bed = np.load(os.path.join(layout.run_dir(layout.RESULTS, name, 0), layout.CHECKPOINT))
     spheres = (bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
     cases = {}
     for drum_state in ("at_rest", "turning"):
@@ -389,7 +382,7 @@ def integrator(steps=2000):
     """The fused engine integrating the spheres itself against NewtonIntegrator doing it, from the
     committed checkpoint of the scaled drum (a turning bed): the same trajectory."""
     p = study.load("scaled_d100")[1]
-    bed = np.load(os.path.join(ROOT, "results", "scaled_d100", "seed0", "checkpoint.npz"))
+    bed = np.load(os.path.join(layout.run_dir(layout.RESULTS, "scaled_d100", 0), layout.CHECKPOINT))
     out = {}
     for own in (True, False):
         rotation = scene.build(p, steps_turned=int(bed["steps"]))
@@ -426,7 +419,7 @@ def collision(pair, engine):
         vel = [(0.25, 0, 0), (-0.25, 0, 0)]
         ids = drum_scene(p, (pos, [r1, r2], [s1, s2], vel, [(0, 0, 0)] * 2), engine=engine)
         if engine != "fused":
-            for name in recorders.TRACKED:
+            for name in layout.TRACKED:
                 O.energy[name] = 0.0
 
         def kinetic():
@@ -441,7 +434,7 @@ def collision(pair, engine):
             touched = touched or not apart
             if touched and apart:
                 break
-        out[kind] = {"energy": {k: O.energy[k] for k in O.energy.keys() if k in recorders.TRACKED},
+        out[kind] = {"energy": {k: O.energy[k] for k in O.energy.keys() if k in layout.TRACKED},
                      "kinetic_lost": before - kinetic(), "kinetic_before": before}
     result(pair=pair, engine=type(O.engines[1]).__name__, **out)
 
@@ -468,13 +461,22 @@ def list_margin(speed=0.01):
             vel += [speed * axis, -speed * axis]
             pairs.append({"cls": cls, "gap": gap, "r1": r1, "r2": r2})
     ids = drum_scene(p, (np.array(pos), radius, species, np.array(vel), [(0, 0, 0)] * len(pos)))
-    for name in recorders.TRACKED:
+    for name in layout.TRACKED:
         O.energy[name] = 0.0
     e = O.engines[1]
     f, t = one_step_forces(ids)
     result(pairs=pairs, forces=f.tolist(), torques=t.tolist(), counts=list(e.contactCounts), list_entries=e.listEntries,
-           energy={k: O.energy[k] for k in O.energy.keys() if k in recorders.TRACKED or k == "elastic"}, dt=p["dt"], kn=p["kn"],
+           energy={k: O.energy[k] for k in O.energy.keys() if k in layout.ENERGY_NAMES}, dt=p["dt"], kn=p["kn"],
            restitution=p["restitution"], density=p["density"], speed=speed)
+
+
+def names():
+    """What the two contact engines say they book and count (their energyNames, contactCounts)."""
+    from yade import DrumContactEngine, Law2_ScGeom_SchaeferPhys_Basic
+
+    fused = DrumContactEngine()
+    result(fused=list(fused.energyNames), interaction_loop=list(Law2_ScGeom_SchaeferPhys_Basic().energyNames),
+           contact_counts=len(fused.contactCounts), spheres_on_walls=len(fused.spheresOnWalls))
 
 
 if __name__ == "__main__":
@@ -483,4 +485,5 @@ if __name__ == "__main__":
      "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
      "facet_equivalence": lambda: facet_equivalence(sys.argv[2]), "orbit": orbit,
      "shell": shell, "seam": seam, "kink": kink, "integrator": integrator,
-     "collision": lambda: collision(sys.argv[2], sys.argv[3]), "list_margin": list_margin}[case]()
+     "collision": lambda: collision(sys.argv[2], sys.argv[3]), "list_margin": list_margin,
+     "names": names}[case]()

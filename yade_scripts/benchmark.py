@@ -14,17 +14,9 @@ import os
 import sys
 import time
 
-HERE = os.path.dirname(os.path.abspath(sys.argv[0]))
-sys.path.insert(0, HERE)
-ROOT = os.path.dirname(HERE)
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-import drum  # noqa: E402
-import packing  # noqa: E402
-import recorders  # noqa: E402
-import scene  # noqa: E402
-import study  # noqa: E402
+from yade_scripts import drum, layout, packing, recorders, scene, study
 
 
 # DrumContactEngine.sectionTimes, in order
@@ -37,7 +29,7 @@ def contacts(p):
 
     if p["contact_engine"] == "fused":
         e = O.engines[1]
-        return {"per_class": dict(zip(recorders.CONTACT_CLASSES, e.contactCounts)), "list_builds": e.rebuilds,
+        return {"per_class": dict(zip(layout.CONTACT_CLASSES, e.contactCounts)), "list_builds": e.rebuilds,
                 "list_entries": e.listEntries}
     return {"interactions": O.interactions.countReal()}
 
@@ -68,14 +60,14 @@ def main(argv):
     from yade import O
     import yade.config
 
-    settled = os.path.join(ROOT, "results", name, f"seed{args.seed}", "settled.npz")
+    settled = os.path.join(layout.run_dir(layout.RESULTS, name, args.seed), layout.SETTLED)
     rotation = scene.build(p)
     if args.start:
         settled = os.path.abspath(args.start)
     if os.path.exists(settled):
         s = np.load(settled)
         ids = scene.add_spheres(s["pos"], s["radius"], s["species"], s["vel"], s["ang_vel"])
-        origin = os.path.relpath(settled, ROOT)
+        origin = os.path.relpath(settled, layout.ROOT)
     else:
         pos, radius, species = packing.place(p, args.seed)
         ids = scene.add_spheres(pos, radius, species)
@@ -85,7 +77,7 @@ def main(argv):
         pos, vel, ang_vel, _ = recorders.sphere_arrays(ids)
         species = np.array([1 if O.bodies[i].mask & drum.LARGE_MASK else 0 for i in ids], dtype=np.int8)
         radius = np.array([O.bodies[i].shape.radius for i in ids])
-        recorders.save_npz(args.save_start, pos=pos, vel=vel, ang_vel=ang_vel, radius=radius, species=species)
+        layout.save_npz(args.save_start, pos=pos, vel=vel, ang_vel=ang_vel, radius=radius, species=species)
         print(f"benchmark.py: saved the start bed ({len(ids)} spheres, {origin}) to {args.save_start}")
         return 0
     scene.start_rotation(p, rotation)

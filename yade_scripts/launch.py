@@ -49,7 +49,7 @@ def main(argv):
 
     script = os.path.abspath(args[0])
     sys.argv = [script] + args[1:]
-    sys.path.insert(0, os.path.dirname(script))
+    sys.path.insert(0, ROOT)  # the project's packages (yade_scripts, analysis): the one path a script gets
     # run it in this process's __main__ with builtins as a module: YADE puts labelled
     # engines into __builtins__ (O.engines with label="law" runs '__builtins__.law=...')
     import __main__

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from study import StudyError, max_radius, particle_counts, sphere_volume  # noqa: F401 (used here and re-exported)
+from yade_scripts.study import StudyError, max_radius, particle_counts, sphere_volume  # noqa: F401 (used here and re-exported)
 
 SMALL, LARGE = 0, 1
 

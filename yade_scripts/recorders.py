@@ -1,105 +1,16 @@
-"""Run folder I/O: meta.json, timeseries.csv, snapshots and checkpoints (YADE only for reading state).
+"""What a run records: timeseries rows from the law's cumulative energies, the energy closure,
+the particles' state and contact counts (YADE only for reading state). Where each goes and what
+its columns are called: layout.py (the data contract, see README).
 
-Layout of ``results/<study>/seed<k>/`` (the data contract, see README):
-- meta.json        resolved study, seed, versions, counts, state, revolutions done, energy closure
-- timeseries.csv   one row per output interval: powers [W] averaged over the interval, energies [J] at its end
-- snapshots/snap_NNNNNN.npz   pos, vel, radius, species (0 small, 1 large), t, rev
-- settled.npz      the settled bed at the onset of rotation (t = 0)
-- checkpoint.npz   latest complete state: particles, time, rows and snapshots written, cumulative energies
-
-Everything is written to a temporary name and renamed, so a killed run leaves the last
-complete file of each kind; on resume rows and snapshots after the checkpoint are dropped.
+Rows are appended whole or not at all; on resume rows after the checkpoint are dropped.
 """
-import json
 import math
 import os
 
 import numpy as np
 
-CLASSES = ("ss", "sl", "ll", "sw", "lw")
-WALL_WORK = {"power_cyl_small": "work_cyl_small", "power_cyl_large": "work_cyl_large",
-             "power_end_small": "work_end_small", "power_end_large": "work_end_large"}
-# the energies of the balance (work of the walls = dissipation + change of mechanical energy)
-CUMULATIVE = [f"diss_{kind}_{c}" for c in CLASSES for kind in ("normal", "tangential")] + list(WALL_WORK.values())
-# the end walls' part of the wall classes' dissipation (already inside diss_sw, diss_lw)
-END_WALL_PARTS = [f"diss_{kind}_{c}_end" for c in ("sw", "lw") for kind in ("normal", "tangential")]
-TRACKED = CUMULATIVE + END_WALL_PARTS
-WALL_SPLIT = ["diss_sw_cyl", "diss_sw_end", "diss_lw_cyl", "diss_lw_end"]
-# new columns go at the end: an older file keeps its columns in place and gains these (see Timeseries)
-COLUMNS = (["t", "rev"] + [f"diss_{c}" for c in CLASSES] + list(WALL_WORK) + ["e_kin", "e_pot", "e_elastic"]
-           + [f"diss_{kind}_{c}" for c in CLASSES for kind in ("normal", "tangential")]
-           + ["diss_total", "power_total"] + WALL_SPLIT)
-
-
-def atomic_write(path, write):
-    """write(tmp) then rename over path; the file and its folder are fsynced, so after a crash of
-    the node the path holds the old or the new content, complete."""
-    tmp = path + ".part"
-    try:
-        write(tmp)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-    except OSError as e:  # e.g. a full disk: no partial file is left, and the error names the file
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        if e.filename is None:
-            e.filename = path
-        raise
-    os.replace(tmp, path)
-    fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _json_text(data):
-    return json.dumps(data, indent=1, sort_keys=False) + "\n"
-
-
-def _write_all(fd, data):
-    """os.write until every byte of data is written (a short write goes on; an error raises)."""
-    view = memoryview(data)
-    while view:
-        view = view[os.write(fd, view):]
-
-
-def write_json(path, data):
-    def w(tmp):
-        with open(tmp, "w") as f:
-            f.write(_json_text(data))
-    atomic_write(path, w)
-
-
-def write_json_in_place(path, data):
-    """Overwrite an existing JSON file in place, in the blocks it already has: the last resort
-    when the disk is too full for atomic_write's temporary file (not atomic: a crash during it can
-    leave the file garbled)."""
-    text = _json_text(data).encode()
-    fd = os.open(path, os.O_WRONLY)
-    try:
-        _write_all(fd, text)
-        os.ftruncate(fd, len(text))
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def save_npz(path, **arrays):
-    """Compressed npz, made in memory and then written (a write error, e.g. a full disk, then
-    leaves no half-closed archive behind: atomic_write removes the partial file)."""
-    import io
-
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-
-    def w(tmp):
-        with open(tmp, "wb") as f:
-            f.write(buf.getbuffer())
-    atomic_write(path, w)
+from yade_scripts import layout
+from yade_scripts.layout import COLUMNS, ENERGY_CLASSES, TRACKED, WALL_WORK
 
 
 def sphere_arrays(ids):
@@ -125,11 +36,8 @@ def cumulative_energies():
     return {name: (O.energy[name] if name in keys else 0.0) for name in TRACKED}
 
 
-CONTACT_CLASSES = ("ss", "sl", "ll", "small_cylinder", "large_cylinder", "small_end", "large_end")
-
-
 def contact_statistics(p):
-    """Contacts at the last step, per class (CONTACT_CLASSES), and the spheres touching the
+    """Contacts at the last step, per class (layout.CONTACT_CLASSES), and the spheres touching the
     cylinder and the end walls per species (small, large): the fused engine's counts; empty
     for the interaction_loop engine."""
     from yade import O
@@ -179,7 +87,7 @@ class Timeseries:
             raise RuntimeError(f"{path}: its columns {header} are not a start of {COLUMNS}")
         if len(header) < len(COLUMNS):  # written before newer columns existed: they are empty in its rows
             pad = "," * (len(COLUMNS) - len(header))
-            atomic_write(path, lambda tmp: open(tmp, "w").writelines(
+            layout.atomic_write(path, lambda tmp: open(tmp, "w").writelines(
                 [",".join(COLUMNS) + "\n"] + [ln.rstrip("\n") + pad + "\n" for ln in lines[1:]]))
 
     @staticmethod
@@ -209,7 +117,7 @@ class Timeseries:
         if len(lines) - 1 < n_rows:
             raise RuntimeError(f"{self.path} has {len(lines) - 1} rows, the checkpoint expects {n_rows}")
         if len(lines) - 1 > n_rows:
-            atomic_write(self.path, lambda tmp: open(tmp, "w").writelines(lines[: n_rows + 1]))
+            layout.atomic_write(self.path, lambda tmp: open(tmp, "w").writelines(lines[: n_rows + 1]))
 
     def append(self, row):
         """Add a row; if it cannot be written whole (a full disk), the file is cut back to where it was."""
@@ -218,7 +126,7 @@ class Timeseries:
         try:
             end = os.fstat(fd).st_size
             try:
-                _write_all(fd, line)
+                layout.write_all(fd, line)
                 os.fsync(fd)
             except OSError as e:
                 os.ftruncate(fd, end)
@@ -229,20 +137,78 @@ class Timeseries:
             os.close(fd)
 
 
+class EnergyLedger:
+    """The law's cumulative energies (O.energy, layout.TRACKED) since the onset of rotation, their
+    values at the start of the row in progress, and the mechanical energy at t = 0: what a row, the
+    energy closure and a checkpoint need of them."""
+
+    def __init__(self, row_start, mech_start):
+        self.row_start, self.mech_start = row_start, tuple(mech_start)
+
+    @classmethod
+    def at_onset(cls, arrays, radius, gravity):
+        """t = 0: the law's energies set to 0, the mechanical energy of the bed (sphere_arrays) kept."""
+        zero_cumulative_energies()
+        return cls({k: 0.0 for k in TRACKED}, mechanical_energies(arrays, radius, gravity))
+
+    @classmethod
+    def from_checkpoint(cls, ck):
+        """The law's energies as a checkpoint kept them. Names the checkpoint's code did not book yet
+        are counted from here, so the row in progress has no value for them (NaN) and the rows after
+        it have full ones."""
+        from yade import O
+
+        for name, value in zip(ck["energy_names"], ck["energy_values"]):
+            O.energy[str(name)] = float(value)
+        row_start = cumulative_energies()
+        if "row_start_energy_values" in ck:  # a checkpoint inside a row
+            row_start = {str(k): float(v) for k, v in zip(ck["energy_names"], ck["row_start_energy_values"])}
+        booked = {str(k) for k in ck["energy_names"]}
+        for k in TRACKED:
+            if k not in booked:
+                O.energy[k] = 0.0
+                row_start[k] = float("nan")
+        return cls(row_start, ck["mech_start"])
+
+    @staticmethod
+    def now():
+        """The cumulative energies [J] now."""
+        return cumulative_energies()
+
+    def close_row(self, t, omega, dt_row, cum, mech):
+        """The row that ends now (cum: now(), mech: mechanical_energies()); the next one starts here."""
+        row = make_row(t, omega, dt_row, cum, self.row_start, mech)
+        self.row_start = cum
+        return row
+
+    def closure(self, mech):
+        """energy_closure since t = 0, with the mechanical energy now."""
+        return energy_closure(cumulative_energies(), mech, self.mech_start)
+
+    def checkpoint_arrays(self):
+        """What a checkpoint keeps of the ledger (from_checkpoint reads it back)."""
+        cum = cumulative_energies()
+        return {"energy_names": np.array(list(cum)), "energy_values": np.array(list(cum.values())),
+                "mech_start": np.array(self.mech_start),
+                "row_start_energy_values": np.array([self.row_start[k] for k in cum])}
+
+
 def make_row(t, omega, dt_row, cum_now, cum_before, mech):
     """One timeseries row from cumulative energies at the ends of an interval of length dt_row."""
     d = {k: (cum_now[k] - cum_before[k]) / dt_row for k in TRACKED}  # NaN where cum_before is (not measured)
     row = {"t": t, "rev": omega * t / (2 * math.pi)}
-    for c in CLASSES:
-        row[f"diss_normal_{c}"] = d[f"diss_normal_{c}"]
-        row[f"diss_tangential_{c}"] = d[f"diss_tangential_{c}"]
-        row[f"diss_{c}"] = d[f"diss_normal_{c}"] + d[f"diss_tangential_{c}"]
+    for c in ENERGY_CLASSES:
+        normal, tangential = (d[layout.dissipation_name(kind, c)] for kind in layout.DISSIPATION_KINDS)
+        row[layout.dissipation_name("normal", c)] = normal
+        row[layout.dissipation_name("tangential", c)] = tangential
+        row[layout.class_dissipation(c)] = normal + tangential
     for col, name in WALL_WORK.items():
         row[col] = d[name]
-    for c in ("sw", "lw"):
-        row[f"diss_{c}_end"] = d[f"diss_normal_{c}_end"] + d[f"diss_tangential_{c}_end"]
-        row[f"diss_{c}_cyl"] = row[f"diss_{c}"] - row[f"diss_{c}_end"]
-    row["diss_total"] = sum(row[f"diss_{c}"] for c in CLASSES)
+    for c in layout.WALL_CLASSES:
+        end = d[layout.dissipation_name("normal", c, "end")] + d[layout.dissipation_name("tangential", c, "end")]
+        row[layout.wall_split(c, "end")] = end
+        row[layout.wall_split(c, "cyl")] = row[layout.class_dissipation(c)] - end
+    row["diss_total"] = sum(row[layout.class_dissipation(c)] for c in ENERGY_CLASSES)
     row["power_total"] = sum(row[col] for col in WALL_WORK)
     row["e_kin"], row["e_pot"], row["e_elastic"] = mech
     return row
@@ -251,7 +217,7 @@ def make_row(t, omega, dt_row, cum_now, cum_before, mech):
 def energy_closure(cum, mech_now, mech_start):
     """Energy balance since the onset of rotation: work of the walls = dissipation + change of E_mech."""
     work = sum(cum[n] for n in WALL_WORK.values())
-    diss = sum(cum[n] for n in CUMULATIVE if n.startswith("diss_"))
+    diss = sum(cum[n] for n in layout.DISSIPATION_CLASS_NAMES)
     delta = sum(mech_now) - sum(mech_start)
     residual = work - diss - delta
     scale = max(abs(work), abs(diss), 1e-300)

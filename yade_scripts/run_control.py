@@ -4,8 +4,6 @@ import signal
 import sys
 import time
 
-import recorders as rec
-
 
 class Stopper:
     """Stop requests: SIGTERM/SIGINT (a batch system's warning before the end of a job) and the
@@ -58,7 +56,7 @@ class Progress:
         hours = (time.time() - self.wall0) / 3600
         rate = (r.rev() - self.rev0) / hours if hours > 0 else float("nan")
         eta = (target - r.rev()) / rate * 60 if rate > 0 else float("nan")
-        closure = rec.energy_closure(r.cumulative(), mech, r.mech_start)["relative_error"]
+        closure = r.ledger.closure(mech)["relative_error"]
         return (f"{r.name}/seed{r.seed}: rev {r.rev():.3f} / {target:.3f}, {rate:.2f} rev/h, "
                 f"ETA {eta:.1f} min, energy closure {closure:+.1e}")
 

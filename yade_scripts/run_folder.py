@@ -1,12 +1,14 @@
-"""One run's folder on disk: where each file is, reading its checkpoint, cutting its outputs
-back to a checkpoint. No physics and no YADE here (the layout itself: recorders.py, README).
+"""One run's folder on disk as the simulation keeps it: reading its checkpoint, checking that
+the outputs fit it, cutting them back to it. No physics and no YADE here (the file names and the
+layout: layout.py).
 """
 import os
 import zipfile
 
 import numpy as np
 
-import recorders as rec
+from yade_scripts import layout
+from yade_scripts import recorders as rec
 
 
 class RunFolderDamaged(RuntimeError):
@@ -20,19 +22,19 @@ class RunFolder:
 
     def __init__(self, run_dir):
         self.dir = run_dir
-        self.meta = os.path.join(run_dir, "meta.json")
-        self.checkpoint = os.path.join(run_dir, "checkpoint.npz")
-        self.prev_checkpoint = os.path.join(run_dir, "checkpoint.prev.npz")
-        self.settling = os.path.join(run_dir, "settling.npz")
-        self.settled = os.path.join(run_dir, "settled.npz")
-        self.snapshots = os.path.join(run_dir, "snapshots")
-        self.timeseries = os.path.join(run_dir, "timeseries.csv")
+        self.meta = os.path.join(run_dir, layout.META)
+        self.checkpoint = os.path.join(run_dir, layout.CHECKPOINT)
+        self.prev_checkpoint = os.path.join(run_dir, layout.PREV_CHECKPOINT)
+        self.settling = os.path.join(run_dir, layout.SETTLING)
+        self.settled = os.path.join(run_dir, layout.SETTLED)
+        self.snapshots = os.path.join(run_dir, layout.SNAPSHOTS)
+        self.timeseries = os.path.join(run_dir, layout.TIMESERIES)
 
     def snapshot(self, k):
-        return os.path.join(self.snapshots, f"snap_{k:06d}.npz")
+        return os.path.join(self.snapshots, layout.snapshot_name(k))
 
     def write_meta(self, meta):
-        rec.write_json(self.meta, meta)
+        layout.write_json(self.meta, meta)
 
     def keep_previous_checkpoint(self):
         """Before a new checkpoint is written: the current one becomes the fallback."""
@@ -86,7 +88,7 @@ class RunFolder:
         thinned = set(thinned)
         for k in range(snaps):
             path = self.snapshot(k)
-            name = os.path.join("snapshots", os.path.basename(path))
+            name = os.path.join(layout.SNAPSHOTS, os.path.basename(path))
             if not os.path.exists(path):
                 if k not in thinned:
                     out.append(f"{name} is missing")
@@ -104,11 +106,13 @@ class RunFolder:
     def has_trajectory_data(self):
         """Rows or snapshots on disk (they belong to a trajectory that only its checkpoint continues)."""
         snaps = os.listdir(self.snapshots) if os.path.isdir(self.snapshots) else []
-        return os.path.exists(self.timeseries) or any(f.startswith("snap_") for f in snaps)
+        return os.path.exists(self.timeseries) or any(layout.snapshot_index(f) is not None for f in snaps)
 
     def cut_back_to(self, rows, snaps):
-        """Drop the rows and snapshots written after a checkpoint (rows, snaps: its counts)."""
+        """Drop the rows and snapshots written after a checkpoint (rows, snaps: its counts), and the
+        temporary file of one a kill interrupted."""
         rec.Timeseries(self.timeseries).truncate(rows)
         for f in os.listdir(self.snapshots):
-            if f.startswith("snap_") and int(f[5:11]) >= snaps:
+            k = layout.snapshot_index(f[:-len(".part")] if f.endswith(".part") else f)
+            if k is not None and k >= snaps:
                 os.remove(os.path.join(self.snapshots, f))

@@ -9,7 +9,7 @@
 import datetime
 import math
 
-import study
+from yade_scripts import study
 
 
 def now():

@@ -27,20 +27,14 @@ import sys
 import time
 import zipfile
 
-HERE = os.path.dirname(os.path.abspath(sys.argv[0]))  # under "yade -x", __file__ is the launcher
-sys.path.insert(0, HERE)
-ROOT = os.path.dirname(HERE)
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-import study  # noqa: E402
-import packing  # noqa: E402
-import runlock  # noqa: E402
-import recorders as rec  # noqa: E402
-from run_folder import RunFolder, RunFolderDamaged  # noqa: E402
-from run_meta import Schedule, changes_since, new_meta, new_session, now  # noqa: E402
-from run_control import Progress, Stopper  # noqa: E402
-import settling  # noqa: E402
+from yade_scripts import layout, packing, runlock, settling, study
+from yade_scripts import recorders as rec
+from yade_scripts.layout import ROOT
+from yade_scripts.run_control import Progress, Stopper
+from yade_scripts.run_folder import RunFolder, RunFolderDamaged
+from yade_scripts.run_meta import Schedule, changes_since, new_meta, new_session, now
 
 
 def law_sources_sha256():
@@ -48,7 +42,7 @@ def law_sources_sha256():
     import hashlib
 
     h = hashlib.sha256()
-    folder = os.path.join(HERE, "contact_law")
+    folder = os.path.join(ROOT, "yade_scripts", "contact_law")
     for name in sorted(f for f in os.listdir(folder) if f.endswith((".hpp", ".cpp"))):
         with open(os.path.join(folder, name), "rb") as f:
             h.update(name.encode() + b"\0" + f.read())
@@ -87,7 +81,7 @@ def parse_args(argv):
     ap = argparse.ArgumentParser(prog="run_study.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("study")
     ap.add_argument("--seed", type=int, default=None, help="seed to run (default: the study's first)")
-    ap.add_argument("--results", default=os.path.join(ROOT, "results"))
+    ap.add_argument("--results", default=layout.RESULTS)
     ap.add_argument("--revolutions", type=float, default=None, help="run up to this many revolutions")
     ap.add_argument("--max-minutes", type=float, default=None, help="pause after this much wall time")
     ap.add_argument("--checkpoint-minutes", type=float, default=30.0,
@@ -113,15 +107,24 @@ def bad_input(msg):
 
 
 class Run:
-    def __init__(self, name, params, chain, seed, run_dir, target_rev):
+    """One run of a study: its scene, its settling, its rotation to the target and what it writes
+    into its folder. stopper: run_control.Stopper (the --max-minutes budget and signals);
+    checkpoint_minutes: the wall-clock interval of extra checkpoints."""
+
+    def __init__(self, name, params, chain, seed, run_dir, target_rev, stopper, checkpoint_minutes):
         self.name, self.p, self.seed, self.dir = name, params, seed, run_dir
         self.chain = [os.path.relpath(c, ROOT) if c.startswith(ROOT) else os.path.basename(c) for c in chain]
         self.schedule = Schedule(params, target_rev)
         self.folder = RunFolder(run_dir)
+        self.stopper, self.checkpoint_minutes = stopper, checkpoint_minutes
+        self.meta = None  # meta.json's content, once the run has one
+        self.steps = None  # steps since the onset of rotation, once it has begun
+        self.ledger = None  # recorders.EnergyLedger, from the onset of rotation
+        self.checkpointed_steps = None
 
     # -- state ---------------------------------------------------------------------------------
     def fresh(self):
-        import scene
+        from yade_scripts import scene
         import yade.config
 
         p = self.p
@@ -136,10 +139,12 @@ class Run:
         self.radius, self.species = radius, species
         return self.finish_settling(rotation, settle_steps=0)
 
-    def resume_settling(self):
-        """Continue a settling that was paused (settling.npz: the bed and the steps settled so far)."""
-        import scene
+    def resume_settling(self, meta):
+        """Continue a settling that was paused (settling.npz: the bed and the steps settled so far;
+        meta: the folder's meta.json)."""
+        from yade_scripts import scene
 
+        self.meta = meta
         try:
             s = dict(np.load(self.folder.settling))
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
@@ -157,7 +162,7 @@ class Run:
 
     def finish_settling(self, rotation, settle_steps):
         """Settle (pausable), then start the rotation: t = 0. Returns False when paused."""
-        import scene
+        from yade_scripts import scene
 
         p = self.p
         settled = self.settle(settle_steps)
@@ -170,11 +175,8 @@ class Run:
         # onset of rotation: t = 0, revolution 0; the law's cumulative energies start from 0
         # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
         self.steps, self.rows, self.snaps = 0, 0, 0
-        rec.zero_cumulative_energies()
-        self.cum_base = {k: 0.0 for k in rec.TRACKED}
-        self.cum_prev = {k: 0.0 for k in rec.TRACKED}
         arrays = rec.sphere_arrays(self.ids)
-        self.mech_start = rec.mechanical_energies(arrays, radius, p["gravity"])
+        self.ledger = rec.EnergyLedger.at_onset(arrays, radius, p["gravity"])
         scene.start_rotation(p, rotation)
         self.save_state(self.folder.settled, arrays)
         self.snapshot(arrays)
@@ -201,19 +203,22 @@ class Run:
 
     def keep_settling(self, steps_done, state):
         """settling.npz: the bed and the steps settled so far (resume_settling continues from it)."""
-        import scene
+        from yade_scripts import scene
 
         arrays = rec.sphere_arrays(self.ids)
-        rec.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
+        layout.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
                      species=self.species, settle_steps=steps_done, **scene.engine_state(self.p))
         self.meta.update(state=state, settle_time_s=steps_done * self.p["dt"], updated=now())
         self.folder.write_meta(self.meta)
 
-    def resume(self, ck):
-        """Continue from a checkpoint (RunFolder.load_checkpoint())."""
-        import scene
-        from yade import O
+    def resume(self, ck, meta, params):
+        """Continue from a checkpoint (RunFolder.load_checkpoint()); meta: the folder's meta.json, whose
+        non-physics parameters (engine, revolutions, ...) become the study's as it is now."""
+        from yade_scripts import scene
 
+        self.meta = meta
+        self.meta["params"] = params
+        self.meta["finished"] = None
         p = self.p
         self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
         t = self.steps * p["dt"]
@@ -221,20 +226,7 @@ class Run:
         self.radius, self.species = ck["radius"], ck["species"].astype(np.int8)
         self.ids = scene.add_spheres(ck["pos"], self.radius, self.species, ck["vel"], ck["ang_vel"])
         scene.restore_engine_state(p, ck)
-        self.cum_base = {k: 0.0 for k in rec.TRACKED}
-        for name, value in zip(ck["energy_names"], ck["energy_values"]):
-            O.energy[str(name)] = float(value)
-        self.cum_prev = rec.cumulative_energies()
-        if "row_start_energy_values" in ck:  # a checkpoint inside a row
-            self.cum_prev = {str(k): float(v) for k, v in zip(ck["energy_names"], ck["row_start_energy_values"])}
-        # names the checkpoint's code did not book yet: counted from here, so the row in progress
-        # has no value for them (NaN) and the rows after it have full ones
-        booked = {str(k) for k in ck["energy_names"]}
-        for k in rec.TRACKED:
-            if k not in booked:
-                O.energy[k] = 0.0
-                self.cum_prev[k] = float("nan")
-        self.mech_start = tuple(ck["mech_start"])
+        self.ledger = rec.EnergyLedger.from_checkpoint(ck)
         scene.start_rotation(p, rotation, steps_turned=self.steps)
         self.folder.cut_back_to(self.rows, self.snaps)
         print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {self.rev():.3f})",
@@ -247,27 +239,21 @@ class Run:
     def rev(self):
         return self.schedule.rev(self.steps)
 
-    def cumulative(self):
-        raw = rec.cumulative_energies()
-        return {k: raw[k] - self.cum_base[k] for k in rec.TRACKED}
-
     def save_state(self, path, arrays):
-        import scene
+        from yade_scripts import scene
 
         pos, vel, ang_vel, _ = arrays
-        cum = self.cumulative()
-        rec.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
-                     steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
-                     drum_angle=self.p["omega"] * self.t(), energy_names=np.array(list(cum)),
-                     energy_values=np.array(list(cum.values())), mech_start=np.array(self.mech_start),
-                     row_start_energy_values=np.array([self.cum_prev[k] for k in cum]), **scene.engine_state(self.p))
+        layout.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
+                        steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
+                        drum_angle=self.p["omega"] * self.t(), **self.ledger.checkpoint_arrays(),
+                        **scene.engine_state(self.p))
 
     def snapshot(self, arrays):
         pos, vel, ang_vel, _ = arrays
         if self.p["boundary"] == "periodic":  # report positions in the drum's span y in [-L/2, L/2)
             pos = pos.copy()
             pos[:, 1] = (pos[:, 1] + self.p["L"] / 2) % self.p["L"] - self.p["L"] / 2
-        rec.save_npz(self.folder.snapshot(self.snaps), pos=pos.astype(np.float32),
+        layout.save_npz(self.folder.snapshot(self.snaps), pos=pos.astype(np.float32),
                      vel=vel.astype(np.float32), ang_vel=ang_vel.astype(np.float32),
                      radius=self.radius.astype(np.float32), species=self.species, t=self.t(), rev=self.rev(),
                      **rec.contact_statistics(self.p))
@@ -278,13 +264,12 @@ class Run:
         step of the last checkpoint (a pause or the end right after a snapshot row) only meta.json
         is written: checkpoint.prev.npz stays the one before, so a damaged last row or snapshot can
         still be written again from it."""
-        if self.steps != getattr(self, "checkpointed_steps", None):
+        if self.steps != self.checkpointed_steps:
             self.folder.keep_previous_checkpoint()
             self.save_state(self.folder.checkpoint, arrays)
             self.checkpointed_steps = self.steps
         mech = mech or rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
-        self.meta.update(revolutions_done=self.rev(), energy_closure=rec.energy_closure(self.cumulative(), mech,
-                                                                                      self.mech_start),
+        self.meta.update(revolutions_done=self.rev(), energy_closure=self.ledger.closure(mech),
                          rows_written=self.rows, snapshots_written=self.snaps, updated=now())
         if state:
             self.meta["state"] = state
@@ -317,7 +302,7 @@ class Run:
             self.steps += done
             if done and self.steps % self.schedule.iter_per_row == 0:  # a row is complete (not one already counted)
                 self.rows += 1
-                cum = self.cumulative()
+                cum = self.ledger.now()
                 arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
                 if not all(np.isfinite(a).all() for a in arrays):
                     return self.fail(f"the state is not finite (NaN or inf) at t = {self.t():.6g} s, rev "
@@ -327,8 +312,7 @@ class Run:
                     return self.fail(f"the energies are not finite at t = {self.t():.6g} s, rev {self.rev():.4f} "
                                      f"(row {self.rows}: kinetic, potential, elastic = {mech}); the last good "
                                      "checkpoint is kept")
-                series.append(rec.make_row(self.t(), self.p["omega"], self.schedule.dt_row, cum, self.cum_prev, mech))
-                self.cum_prev = cum
+                series.append(self.ledger.close_row(self.t(), self.p["omega"], self.schedule.dt_row, cum, mech))
                 if self.rows % self.schedule.rows_per_snap == 0:
                     self.snapshot(arrays)
                     self.checkpoint(arrays, "rotating", mech)
@@ -363,22 +347,22 @@ class Run:
 
     def fail_to_write(self, e):
         """Stop as failed after a write error (a full disk): the partial file is already gone
-        (recorders.atomic_write, Timeseries.append); a checkpoint.npz that was being replaced is
+        (layout.atomic_write, Timeseries.append); a checkpoint.npz that was being replaced is
         put back from checkpoint.prev.npz; meta.json says why, if it can still be written."""
         if not os.path.exists(self.folder.checkpoint) and os.path.exists(self.folder.prev_checkpoint):
             os.replace(self.folder.prev_checkpoint, self.folder.checkpoint)
         kind = "disk full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else "write error"
-        where = f" at t = {self.t():.6g} s, rev {self.rev():.4f}" if hasattr(self, "steps") else " while settling"
+        where = f" at t = {self.t():.6g} s, rev {self.rev():.4f}" if self.steps is not None else " while settling"
         why = (f"{kind}: {e.strerror or e} writing {e.filename or 'the run folder'}{where}; the last checkpoint "
                "and every row and snapshot before it are kept: make room and run again to resume")
-        if not hasattr(self, "meta"):
+        if self.meta is None:
             print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
             return EXIT["disk full"]
         try:
             return self.fail(why, kind)
         except OSError:  # no room for meta.json's temporary file: overwrite it in its own blocks
             try:
-                rec.write_json_in_place(self.folder.meta, self.meta)
+                layout.write_json_in_place(self.folder.meta, self.meta)
             except OSError as e2:
                 print(f"{self.name}/seed{self.seed}: meta.json could not be updated either ({e2.strerror or e2}); "
                       "its state is stale", file=sys.stderr, flush=True)
@@ -386,7 +370,24 @@ class Run:
 
 
 def main(argv):
+    """Read the command line, check it and the folder, take the folder's lock and go on. Returns
+    the exit code (EXIT)."""
     args = parse_args(argv)
+    name, params, chain, seed, target = checked(args)
+    run_dir = layout.run_dir(args.results, name, seed)
+    check_folder_params(run_dir, params)
+    run = Run(name, params, chain, seed, run_dir, target, Stopper(args.max_minutes), args.checkpoint_minutes)
+    lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
+    try:
+        return proceed(run, params)
+    except OSError as e:  # a full disk (or another I/O error) while writing the folder
+        return run.fail_to_write(e)
+
+
+def checked(args):
+    """(name, params, chain, seed, target revolution) of the command line, or exit 2 naming what is
+    wrong: the study, the seed, --revolutions, the size against --max-particles, --max-minutes,
+    --checkpoint-minutes, --results."""
     try:
         name, params, chain = study.load(args.study)
     except study.StudyError as e:
@@ -411,29 +412,29 @@ def main(argv):
     for folder in (args.results, os.path.join(args.results, name)):
         if os.path.exists(folder) and not os.path.isdir(folder):
             bad_input(f"--results = {args.results}: {folder} is a file, not a folder")
-    run_dir = os.path.join(args.results, name, f"seed{seed}")
-    run = Run(name, params, chain, seed, run_dir, target)
-    run.stopper = Stopper(args.max_minutes)
-    run.checkpoint_minutes = args.checkpoint_minutes
-    if os.path.exists(run.folder.meta):
-        import json
-        try:
-            meta = json.load(open(run.folder.meta))
-            if not isinstance(meta, dict) or not isinstance(meta.get("params"), dict):
-                raise TypeError(f"no 'params' table (got {str(meta)[:60]})")
-        except (OSError, ValueError, KeyError, TypeError) as e:
-            bad_input(f"{run.folder.meta} is damaged ({type(e).__name__}: {e}); nothing was changed. Restore it, or "
-                      "move the folder aside to start afresh.")
-        changed = study.physics_changes(meta["params"], params)
-        if changed:
-            diff = ", ".join(f"{k}: {meta['params'].get(k)!r} -> {params.get(k)!r}" for k in changed)
-            bad_input(f"{run_dir} was produced by other parameters ({diff}); nothing was changed. "
-                      "Use another study name or --results folder.")
-    lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
+    return name, params, chain, seed, target
+
+
+def check_folder_params(run_dir, params):
+    """Exit 2, changing nothing, when the folder's meta.json is damaged or was made with other
+    physics than params (study.physics_changes)."""
+    import json
+
+    path = os.path.join(run_dir, layout.META)
+    if not os.path.exists(path):
+        return
     try:
-        return proceed(run, params)
-    except OSError as e:  # a full disk (or another I/O error) while writing the folder
-        return run.fail_to_write(e)
+        meta = json.load(open(path))
+        if not isinstance(meta, dict) or not isinstance(meta.get("params"), dict):
+            raise TypeError(f"no 'params' table (got {str(meta)[:60]})")
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        bad_input(f"{path} is damaged ({type(e).__name__}: {e}); nothing was changed. Restore it, or "
+                  "move the folder aside to start afresh.")
+    changed = study.physics_changes(meta["params"], params)
+    if changed:
+        diff = ", ".join(f"{k}: {meta['params'].get(k)!r} -> {params.get(k)!r}" for k in changed)
+        bad_input(f"{run_dir} was produced by other parameters ({diff}); nothing was changed. "
+                  "Use another study name or --results folder.")
 
 
 def proceed(run, params):
@@ -456,13 +457,9 @@ def proceed(run, params):
         if int(ck["rows"]) >= run.schedule.n_rows_target:
             print(f"{label}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
             return EXIT["done"]
-        run.meta = meta
-        run.meta["params"] = params  # non-physics keys (engine, revolutions, ...) as now
-        run.meta["finished"] = None
-        run.resume(ck)
+        run.resume(ck, meta, params)
     elif os.path.exists(run.folder.settling):  # paused while settling
-        run.meta = meta
-        if not run.resume_settling():
+        if not run.resume_settling(meta):
             return EXIT["done"]
     elif run.folder.has_trajectory_data():
         bad_input(f"{run.dir}: meta.json, rows or snapshots exist but checkpoint.npz is missing: this folder "

@@ -14,7 +14,8 @@ import os
 import socket
 import time
 
-LOCK_NAME = "run.lock"
+from yade_scripts import layout
+
 # `status` and `thin` probe the lock with a shared lock they drop at once: a run that starts in
 # that instant tries again, for up to a second, before it says the folder is busy
 PROBE_RETRIES, PROBE_WAIT_S = 10, 0.1
@@ -28,7 +29,7 @@ def acquire(run_dir):
     """Lock run_dir (created if missing) for this process; returns the open lock file, which
     must stay open (referenced) for as long as the run writes the folder."""
     os.makedirs(run_dir, exist_ok=True)
-    path = os.path.join(run_dir, LOCK_NAME)
+    path = os.path.join(run_dir, layout.LOCK)
     f = open(path, "a+")
     for attempt in range(PROBE_RETRIES + 1):
         try:
@@ -53,3 +54,24 @@ def acquire(run_dir):
                "since": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}, f)
     f.flush()
     return f
+
+
+def lock_holder(run_dir):
+    """Who writes the folder now: the lock file's record (host, pid, since) when a process holds
+    the lock, else None. Probes with a non-blocking shared lock, dropped at once (a run that starts
+    in that instant waits for it: acquire retries for a second). For `status` and `thin`."""
+    path = os.path.join(run_dir, layout.LOCK)
+    try:
+        f = open(path)
+    except OSError:
+        return None
+    with f:
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                return json.loads(f.read() or "{}")
+            except ValueError:
+                return {}
+        fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+    return None

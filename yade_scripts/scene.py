@@ -20,9 +20,9 @@ from yade import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Fac
                   Ip2_FrictMat_FrictMat_SchaeferPhys, DrumContactEngine,
                   Law2_ScGeom_SchaeferPhys_Basic, RotationEngine, NewtonIntegrator, FrictMat)
 
-import drum
-import study
-from packing import LARGE
+from yade_scripts import drum
+from yade_scripts import study
+from yade_scripts.packing import LARGE
 
 def build(p, steps_turned=0):
     """Empty scene with the drum and engines, the drum at rest after having turned

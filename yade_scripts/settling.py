@@ -4,8 +4,8 @@ import time
 
 import numpy as np
 
-import packing
-import recorders as rec
+from yade_scripts import packing
+from yade_scripts import recorders as rec
 
 
 def drop(p, ids, stopper, steps_done=0, keep=None, keep_every_s=None):

@@ -7,7 +7,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 if [ "${1:-}" = "liggghts" ]; then
   packages=(liggghts openmpi-bin)
 else
-  packages=(yade python3-numpy python3-pandas python3-matplotlib python3-pytest
+  packages=(yade python3-numpy python3-pandas python3-matplotlib python3-pytest python3-vtk9
           g++ libboost-dev python3-dev libeigen3-dev libopenmpi-dev libcgal-dev ca-certificates)
 fi
 missing=()

@@ -1,7 +1,7 @@
 """An sbatch array script for a study: one task per seed, one core each, checkpoint before the
 time limit, requeue until the run is finished.
 
-    /usr/bin/python3 yade_scripts/slurm_array.py STUDY [--seeds 0 1 ...] [--time 48:00:00]
+    /usr/bin/python3 -m yade_scripts.slurm_array STUDY [--seeds 0 1 ...] [--time 48:00:00]
            [--grace-seconds 300] [--revolutions R] [--results DIR] [--partition P]
     (./run_all.sh slurm STUDY [...] [--dry-run] prints it or submits it with sbatch)
 
@@ -18,11 +18,8 @@ import re
 import shlex
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-
-import study  # noqa: E402
+from yade_scripts import layout, study
+from yade_scripts.layout import ROOT
 
 TEMPLATE = """#!/bin/bash
 #SBATCH --job-name=drum-{name}
@@ -45,8 +42,7 @@ trap 'kill -TERM $pid' TERM INT   # SLURM's warning before the limit: the run ch
 rc=0
 wait $pid || rc=$?
 if kill -0 $pid 2>/dev/null; then rc=0; wait $pid || rc=$?; fi   # woken by the trap: wait for the pause
-state=$(/usr/bin/python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["state"])' \\
-        {results}/{name}/seed$seed/meta.json 2>/dev/null || echo unknown)
+state=$(/usr/bin/python3 -m yade_scripts.layout state {results} {name} "$seed")
 if [ "$rc" = 0 ] && [ "${{state#paused}}" != "$state" ]; then   # paused on the signal: go on in a new task
   echo "seed $seed: exit 0, $state: requeued"
   scontrol requeue "${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"; exit 0
@@ -66,7 +62,7 @@ def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolution
         raise study.StudyError(f"--time = {time!r}: not a SLURM time (e.g. 48:00:00, 2-00:00:00, 90)")
     if grace_seconds < 10:
         raise study.StudyError(f"--grace-seconds = {grace_seconds!r}: must be >= 10")
-    results = os.path.abspath(results or os.path.join(ROOT, "results"))
+    results = os.path.abspath(results or layout.RESULTS)
     return TEMPLATE.format(
         name=name, last=len(seeds) - 1, time=time, grace=grace_seconds, root=shlex.quote(ROOT),
         study=shlex.quote(os.path.abspath(study.study_path(study_arg))), seeds=" ".join(map(str, seeds)),

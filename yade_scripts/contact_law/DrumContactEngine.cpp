@@ -20,10 +20,6 @@ namespace yade {
 YADE_PLUGIN((DrumContactEngine));
 
 namespace {
-	// layout of the per-thread accumulator: energies, then counts
-	enum { kCounts = schaefer::nEnergies, kOnWalls = kCounts + 7 };
-	static_assert(kOnWalls + 4 <= 32, "per-thread accumulator too small");
-
 	int threadCount()
 	{
 #ifdef YADE_OPENMP
@@ -371,7 +367,7 @@ namespace {
 //      vector width of pass 2 (native and portable builds give the same rows).
 // Its own function (not inlined), so that its machine code does not change with the code around it.
 __attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, bool periodic, Real period,
-                                                             std::vector<ForceTorque>& FTv, std::array<Real, 32>& E,
+                                                             std::vector<ForceTorque>& FTv, Accumulator& E,
                                                              PairBatch& P) const
 {
 	// the law's constants as locals: the stores could otherwise alias them, and they would be read
@@ -478,7 +474,7 @@ __attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, b
 			T20[q] = a2 * c0;
 			T21[q] = a2 * c1;
 			T22[q] = a2 * c2;
-			pEN[q] = etaN * un * un;
+			pEN[q] = schaefer::normalDissipation(etaN, un);
 			pOV[q] = overlap * overlap;
 		}
 		// pass 3: into both spheres and the classes, in the list's order (adding a zero to the
@@ -515,9 +511,9 @@ __attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, b
 	const Real eN[3] = { eN0, eN1, eN2 }, eT[3] = { eT0, eT1, eT2 };
 	const int  cnt[3] = { cnt0, cnt1, cnt2 };
 	for (int c = 0; c < 3; c++) {
-		E[2 * c] += eN[c];
-		E[2 * c + 1] += eT[c];
-		E[kCounts + c] += cnt[c];
+		E[schaefer::dissIndex(c)] += eN[c];
+		E[schaefer::dissIndex(c) + 1] += eT[c];
+		E[Slots::pairCount(c)] += cnt[c];
 	}
 	E[schaefer::idElastic] += 0.5 * kn * eEl;
 }
@@ -532,12 +528,7 @@ void DrumContactEngine::action()
 		return;
 	}
 	const int nt = threadCount();
-	if (nt != nThreads) {
-		nThreads = nt;
-		ftBuf.assign(nt, {});
-		eBuf.assign(nt, {});
-		pairBatch.assign(nt, {});
-	}
+	if (nt != nThreads) resizeThreadBuffers(nt);
 	const bool periodic = scene->isPeriodic;
 	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
 	if (facetTriangles && (periodic || axialRings < 1))
@@ -551,22 +542,90 @@ void DrumContactEngine::action()
 		stepsSinceSort = 0;
 	}
 	stepsSinceSort++;
-	// 1. gather the spheres' state (unless the engine owns it: integrate, after the first step);
-	// largest displacement since the last build
 	double clock = now();
-	auto   lap   = [&](int section) {
+	auto   lap   = [&](Section section) {
                 const double t1 = now();
                 sectionTimes[section] += t1 - clock;
                 clock = t1;
 	};
+	// 1. the spheres' state and the largest displacement since the last build
 	Real maxDisp2 = 0;
 	int  bad      = 0;
-	const bool gather   = !ownsState();
+	gatherState(maxDisp2, bad);
+	lap(kGather);
+	// 2. rebuild when a sphere may have met a partner outside the list
+	if (rebuilds == 0 || listStale || !(maxDisp2 <= 0.25 * skin * skin) || bad != nonFinite) rebuild();
+	nonFinite = bad;
+	lap(kListBuilds);
+	const ShellAtStep shell = shellAtStep();
+	Real              nextDisp2 = 0;
+	int               nextBad   = 0;
+#pragma omp parallel num_threads(nt)
+	{
+		const int                 t  = threadId();
+		std::vector<ForceTorque>& FT = ftBuf[t];
+		Accumulator&              E  = eBuf[t];
+		if (FT.size() != (size_t)n) FT.assign(n, ForceTorque()); // (zeroed again as they are summed, step 6)
+		E.fill(0);
+		// 3. sphere pairs
+		pairForces((int)((long)n * t / nt), (int)((long)n * (t + 1) / nt), periodic, period, FT, E, pairBatch[t]);
+#pragma omp barrier
+#pragma omp master
+		lap(kPairs);
+		// 4. the shell
+		shellContacts(shell, FT, E);
+#pragma omp barrier
+#pragma omp master
+		lap(kShell);
+		// 5. end walls
+		endWallContacts(FT, E);
+#pragma omp barrier
+#pragma omp master
+		lap(kEndWalls);
+		// 6. thread buffers summed in thread order; one addForce/addTorque per sphere, or the
+		// leapfrog update of the sphere (integrate). The bodies get the state on the last step of
+		// O.run(n) (and at every O.step()), when Python may look at them next; the largest
+		// displacement since the last build is kept for the next step's decision to rebuild
+		const Real dt   = scene->dt;
+		const bool sync = scene->iter + 1 >= scene->stopAtIter;
+#pragma omp for schedule(static) reduction(max : nextDisp2) reduction(+ : nextBad)
+		for (int i = 0; i < n; i++)
+			addForcesOrIntegrate(i, nt, dt, sync, nextDisp2, nextBad);
+	}
+	lap(kForcesAndIntegration);
+	nextMaxDisp2      = nextDisp2;
+	nextNonFinite     = nextBad;
+	displacementKnown = integrate;
+	// 7. contact counts and energies of the step
+	bookStep();
+	lap(kEnergies);
+	if (omega != 0) rotationSteps++;
+	turnBodies();
+}
+
+void DrumContactEngine::resizeThreadBuffers(int nt)
+{
+	nThreads = nt;
+	ftBuf.assign(nt, {});
+	eBuf.assign(nt, {});
+	pairBatch.assign(nt, {});
+}
+
+// 1. gather the spheres' state (unless the engine owns it: integrate, after the first step), the
+// largest squared displacement since the last build and the spheres whose position is not finite
+void DrumContactEngine::gatherState(Real& maxDisp2, int& bad)
+{
+	const int  n      = (int)ids.size();
+	const bool gather = !ownsState();
 	if (!gather && displacementKnown) { // measured by the last step's integration
 		maxDisp2 = nextMaxDisp2;
 		bad      = nextNonFinite;
-	} else
-#pragma omp parallel for schedule(static) reduction(max : maxDisp2) reduction(+ : bad)
+		haveState = true;
+		return;
+	}
+	Real disp2 = 0;
+	int  nBad  = 0;
+#pragma omp parallel for schedule(static) reduction(max : disp2) reduction(+ : nBad)
 	for (int i = 0; i < n; i++) {
 		if (gather) {
 			const State& s = *states[i];
@@ -575,207 +634,198 @@ void DrumContactEngine::action()
 			sph[i].w       = s.angVel;
 		}
 		if (!sph[i].x.allFinite()) {
-			bad++;
+			nBad++;
 			continue;
 		}
-		maxDisp2 = std::max(maxDisp2, (sph[i].x - refPos[i]).squaredNorm());
+		disp2 = std::max(disp2, (sph[i].x - refPos[i]).squaredNorm());
 	}
+	maxDisp2  = disp2;
+	bad       = nBad;
 	haveState = true;
-	lap(0);
-	// 2. rebuild when a sphere may have met a partner outside the list
-	if (rebuilds == 0 || listStale || !(maxDisp2 <= 0.25 * skin * skin) || bad != nonFinite) rebuild();
-	nonFinite = bad;
-	lap(1);
+}
 
-	// shell vertices at this step
-	const int             m     = sides;
-	const Real            angle = phase - omega * scene->dt * (Real)rotationSteps;
-	const Real            beta  = m > 0 ? 2 * M_PI / m : 0;
-	std::vector<Vector2r> vert(m + 1), tang(m);
+// the shell's vertices at this step, and how many strips on each side of a sphere's sector are
+// worth testing: strip k0 + j lies at least inradius sin((j - 1) beta) from any point of sector k0
+DrumContactEngine::ShellAtStep DrumContactEngine::shellAtStep() const
+{
+	ShellAtStep s;
+	const int m = s.m = sides;
+	s.angle         = phase - omega * scene->dt * (Real)rotationSteps;
+	s.beta          = m > 0 ? 2 * M_PI / m : 0;
+	s.vert.resize(m + 1);
+	s.tang.resize(m);
 	for (int k = 0; k <= m; k++)
-		vert[k] = Vector2r(drumRadius * std::cos(angle + k * beta), drumRadius * std::sin(angle + k * beta));
-	const Real side = m > 0 ? (vert[1] - vert[0]).norm() : 0;
+		s.vert[k] = Vector2r(drumRadius * std::cos(s.angle + k * s.beta), drumRadius * std::sin(s.angle + k * s.beta));
+	s.side = m > 0 ? (s.vert[1] - s.vert[0]).norm() : 0;
 	for (int k = 0; k < m; k++)
-		tang[k] = (vert[k + 1] - vert[k]) / side;
-	// strips on each side of a sphere's sector worth testing: strip k0 + j lies at least
-	// inradius sin((j - 1) beta) from any point of sector k0
-	const Real inradius = inradiusOfShell();
-	int        reach    = m > 0 ? 1 : 0;
-	while (m > 0 && reach + 1 <= m / 2 && (reach * beta >= M_PI / 2 || rMax >= inradius * std::sin(reach * beta)))
-		reach++;
+		s.tang[k] = (s.vert[k + 1] - s.vert[k]) / s.side;
+	s.inradius = inradiusOfShell();
+	s.reach    = m > 0 ? 1 : 0;
+	while (m > 0 && s.reach + 1 <= m / 2 && (s.reach * s.beta >= M_PI / 2 || rMax >= s.inradius * std::sin(s.reach * s.beta)))
+		s.reach++;
+	return s;
+}
 
-	const Real W = omega; // the walls' angular velocity (0, W, 0)
-	Real       nextDisp2 = 0;
-	int        nextBad   = 0;
-
-#pragma omp parallel num_threads(nt)
-	{
-		const int              t = threadId();
-		std::vector<ForceTorque>& FT = ftBuf[t];
-		auto&                     E  = eBuf[t];
-		if (FT.size() != (size_t)n) FT.assign(n, ForceTorque()); // (zeroed again as they are summed, step 6)
-		E.fill(0);
-		// 3. sphere pairs (pairForces)
-		pairForces((int)((long)n * t / nt), (int)((long)n * (t + 1) / nt), periodic, period, FT, E, pairBatch[t]);
-#pragma omp barrier
-#pragma omp master
-		lap(2);
-		// a sphere (body 2) against a wall (body 1) whose velocity at c is (0, W, 0) x (c - axisPoint)
-		auto wallContact = [&](int i, Real overlap, const Vector3r& normal, const Vector3r& cp, const Vector3r& wallArm,
-		                       int wallKind) {
-			const int      sp   = large[i];
-			const Vector3r arm2 = cp - sph[i].x;
-			const Vector3r u1   = Vector3r(0, W, 0).cross(wallArm);
-			const Vector3r u2   = sph[i].v + sph[i].w.cross(arm2);
-			const Real     etaN = uniformMass ? etaNWall[sp] : schaefer::normalDamping(kn, restitution, mass[i]);
-			const auto     c    = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u2 - u1);
-			FT[i].f += c.F;
-			FT[i].t += arm2.cross(c.F);
-			E[2 * (3 + sp)] += etaN * c.u_n * c.u_n;
-			E[2 * (3 + sp) + 1] += c.p_t;
-			E[schaefer::idElastic] += 0.5 * kn * overlap * overlap;
-			E[schaefer::workIndex(wallKind, sp)] += c.F.dot(u1);
-			E[kCounts + 3 + 2 * (wallKind - 1) + sp] += 1;
-			if (wallKind == 2) {
-				E[schaefer::endDissIndex(sp)] += etaN * c.u_n * c.u_n;
-				E[schaefer::endDissIndex(sp) + 1] += c.p_t;
-			}
-		};
-		// 4. the shell: closest point of each rectangular strip
-#pragma omp for schedule(static)
-		for (int q = 0; q < (int)nearShell.size(); q++) {
-			const int       i = nearShell[q];
-			const Vector3r& x = sph[i].x;
-			const Real      r = rad[i];
-			const Real      rim = inradius - r; // nearer the axis than this: no strip in reach
-			if (x[0] * x[0] + x[2] * x[2] < rim * rim && rim > 0) continue;
-			const Vector2r p2(x[0], x[2]);
-			// the sphere's sector k0: between the rays through vertices k0 and k0 + 1 (mod m), decided
-			// by which side of each ray the centre lies on, so it is a function of the position and
-			// the polygon alone (the same wherever the search starts: bit-exact resume); the search
-			// starts from the sector of the last step (it moves by at most one in a step), from
-			// atan2 after a list build
-			auto left = [&](int k) { return vert[k][0] * p2[1] - vert[k][1] * p2[0] >= 0; }; // of ray k
-			int  k0   = shellSector[q];
-			if (k0 < 0) {
-				Real alpha = std::atan2(x[2], x[0]) - angle;
-				alpha -= 2 * M_PI * std::floor(alpha / (2 * M_PI));
-				k0 = std::min(m - 1, (int)std::floor(alpha / beta));
-			}
-			for (int walk = 0; walk < m && !left(k0); walk++)
-				k0 = k0 == 0 ? m - 1 : k0 - 1;
-			for (int walk = 0; walk < m && left(k0 + 1 == m ? 0 : k0 + 1); walk++)
-				k0 = k0 + 1 == m ? 0 : k0 + 1;
-			shellSector[q] = k0;
-			bool touched = false;
-			for (int dk = -reach; dk <= reach; dk++) {
-				int k = k0 + dk;
-				if (k < 0) k += m;
-				else if (k >= m) k -= m;
-				// a contact with the point of strip k at (along the strip sAlong, axial yAt) when nearer than r
-				auto touch = [&](Real sAlong, Real yAt) {
-					const Vector2r q2 = vert[k] + sAlong * tang[k];
-					const Vector3r d  = x - Vector3r(q2[0], yAt, q2[1]);
-					const Real     d2 = d.squaredNorm();
-					if (!(d2 < r * r)) return;
-					const Real     dist    = std::sqrt(d2);
-					const Vector3r normal  = dist > 0 ? Vector3r(d / dist) : Vector3r(-tang[k][1], 0, tang[k][0]);
-					const Real     overlap = r - dist;
-					const Vector3r cp      = x - (r - 0.5 * overlap) * normal;
-					wallContact(i, overlap, normal, cp, cp, 1);
-					touched = true;
-				};
-				const Real s = (p2 - vert[k]).dot(tang[k]);
-				if (facetTriangles) { // YADE's facets: each triangle of the strip its own contact
-					const Real dy  = 2 * halfLength / axialRings;
-					const int  jLo = std::max(0, (int)std::floor((x[1] - r + halfLength) / dy));
-					const int  jHi = std::min(axialRings - 1, (int)std::floor((x[1] + r + halfLength) / dy));
-					for (int j = jLo; j <= jHi; j++) {
-						const Real y0 = -halfLength + j * dy, y1 = j + 1 == axialRings ? halfLength : -halfLength + (j + 1) * dy;
-						// in (s, y): (a_k, a_k+1, b_k+1) and (a_k, b_k+1, b_k)
-						const Vector2r c1 = closestOnTriangle(Vector2r(s, x[1]), Vector2r(0, y0), Vector2r(side, y0), Vector2r(side, y1));
-						const Vector2r c2 = closestOnTriangle(Vector2r(s, x[1]), Vector2r(0, y0), Vector2r(side, y1), Vector2r(0, y1));
-						touch(c1[0], c1[1]);
-						touch(c2[0], c2[1]);
-					}
-					continue;
-				}
-				if (s <= 0) { // closest point is this strip's first edge: owned by the previous strip if it ends there too
-					const int kp = k == 0 ? m - 1 : k - 1;
-					if ((p2 - vert[kp]).dot(tang[kp]) >= side) continue;
-				}
-				touch(std::min(side, std::max(Real(0), s)), endWalls ? std::min(halfLength, std::max(-halfLength, x[1])) : x[1]);
-			}
-			if (touched) E[kOnWalls + large[i]] += 1;
-		}
-#pragma omp barrier
-#pragma omp master
-		lap(3);
-		// 5. end walls (YADE Wall geometry)
-#pragma omp for schedule(static)
-		for (int q = 0; q < (int)nearEnd.size(); q++) {
-			const int       i       = nearEnd[q];
-			const Vector3r& x       = sph[i].x;
-			bool            touched = false;
-			for (int w = 0; w < 2; w++) {
-				const Real yw   = w == 0 ? -halfLength : halfLength;
-				const Real dist = x[1] - yw;
-				if (!(std::abs(dist) < rad[i])) continue;
-				Vector3r normal(0, dist > 0 ? 1. : -1., 0);
-				Vector3r cp = x;
-				cp[1]       = yw;
-				const Vector3r wallPos(0, yw, 0);
-				wallContact(i, -(std::abs(dist) - rad[i]), normal, cp, cp - wallPos, 2);
-				touched = true;
-			}
-			if (touched) E[kOnWalls + 2 + large[i]] += 1;
-		}
-		// 6. thread buffers summed in thread order; one addForce/addTorque per sphere, or the
-		// leapfrog update of the sphere (integrate)
-#pragma omp barrier
-#pragma omp master
-		lap(4);
-		const Real dt = scene->dt;
-		// the bodies get the state on the last step of O.run(n) (and at every O.step()), when
-		// Python may look at them next
-		const bool sync = scene->iter + 1 >= scene->stopAtIter;
-		// (the largest displacement since the last build, for the next step's decision to rebuild)
-#pragma omp for schedule(static) reduction(max : nextDisp2) reduction(+ : nextBad)
-		for (int i = 0; i < n; i++) {
-			Vector3r f = ftBuf[0][i].f, tq = ftBuf[0][i].t;
-			ftBuf[0][i] = ForceTorque();
-			for (int k = 1; k < nt; k++) {
-				f += ftBuf[k][i].f;
-				tq += ftBuf[k][i].t;
-				ftBuf[k][i] = ForceTorque();
-			}
-			if (integrate) {
-				SphereState& p = sph[i];
-				p.v += dt * (f / mass[i] + gravity);
-				p.x += p.v * dt;
-				p.w += dt * tq.cwiseQuotient(inertia[i]);
-				if (sync) putState(i);
-				if (!p.x.allFinite()) nextBad++;
-				else nextDisp2 = std::max(nextDisp2, (p.x - refPos[i]).squaredNorm());
-			} else {
-				if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
-				if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
-			}
-		}
+void DrumContactEngine::wallContact(std::vector<ForceTorque>& FT, Accumulator& E, int i, Real overlap, const Vector3r& normal,
+                                    const Vector3r& cp, const Vector3r& wallArm, int wallKind) const
+{
+	const int      sp   = large[i];
+	const Vector3r arm2 = cp - sph[i].x;
+	const Vector3r u1   = Vector3r(0, omega, 0).cross(wallArm);
+	const Vector3r u2   = sph[i].v + sph[i].w.cross(arm2);
+	const Real     etaN = uniformMass ? etaNWall[sp] : schaefer::normalDamping(kn, restitution, mass[i]);
+	const auto     c    = schaefer::contactForce(kn, etaN, etaT, mu, overlap, normal, u2 - u1);
+	FT[i].f += c.F;
+	FT[i].t += arm2.cross(c.F);
+	const int  cls    = 3 + sp; // sw, lw
+	const Real dissNormal = schaefer::normalDissipation(etaN, c.u_n);
+	E[schaefer::dissIndex(cls)] += dissNormal;
+	E[schaefer::dissIndex(cls) + 1] += c.p_t;
+	E[schaefer::idElastic] += schaefer::elasticEnergy(kn, overlap);
+	E[schaefer::workIndex(wallKind, sp)] += c.F.dot(u1);
+	E[Slots::wallCount(wallKind, sp)] += 1;
+	if (wallKind == 2) {
+		E[schaefer::endDissIndex(sp)] += dissNormal;
+		E[schaefer::endDissIndex(sp) + 1] += c.p_t;
 	}
+}
 
-	lap(5);
-	nextMaxDisp2      = nextDisp2;
-	nextNonFinite     = nextBad;
-	displacementKnown = integrate;
-	std::array<Real, 32> sum = eBuf[0];
-	for (int k = 1; k < nt; k++)
-		for (int a = 0; a < 32; a++)
+// 4. the shell: closest point of each rectangular strip (this thread's share of nearShell)
+void DrumContactEngine::shellContacts(const ShellAtStep& shell, std::vector<ForceTorque>& FT, Accumulator& E)
+{
+	const int                    m = shell.m;
+	const std::vector<Vector2r>& vert = shell.vert;
+	const std::vector<Vector2r>& tang = shell.tang;
+	const Real                   side = shell.side;
+#pragma omp for schedule(static)
+	for (int q = 0; q < (int)nearShell.size(); q++) {
+		const int       i   = nearShell[q];
+		const Vector3r& x   = sph[i].x;
+		const Real      r   = rad[i];
+		const Real      rim = shell.inradius - r; // nearer the axis than this: no strip in reach
+		if (x[0] * x[0] + x[2] * x[2] < rim * rim && rim > 0) continue;
+		const Vector2r p2(x[0], x[2]);
+		// the sphere's sector k0: between the rays through vertices k0 and k0 + 1 (mod m), decided
+		// by which side of each ray the centre lies on, so it is a function of the position and
+		// the polygon alone (the same wherever the search starts: bit-exact resume); the search
+		// starts from the sector of the last step (it moves by at most one in a step), from
+		// atan2 after a list build
+		auto left = [&](int k) { return vert[k][0] * p2[1] - vert[k][1] * p2[0] >= 0; }; // of ray k
+		int  k0   = shellSector[q];
+		if (k0 < 0) {
+			Real alpha = std::atan2(x[2], x[0]) - shell.angle;
+			alpha -= 2 * M_PI * std::floor(alpha / (2 * M_PI));
+			k0 = std::min(m - 1, (int)std::floor(alpha / shell.beta));
+		}
+		for (int walk = 0; walk < m && !left(k0); walk++)
+			k0 = k0 == 0 ? m - 1 : k0 - 1;
+		for (int walk = 0; walk < m && left(k0 + 1 == m ? 0 : k0 + 1); walk++)
+			k0 = k0 + 1 == m ? 0 : k0 + 1;
+		shellSector[q] = k0;
+		bool touched = false;
+		for (int dk = -shell.reach; dk <= shell.reach; dk++) {
+			int k = k0 + dk;
+			if (k < 0) k += m;
+			else if (k >= m) k -= m;
+			// a contact with the point of strip k at (along the strip sAlong, axial yAt) when nearer than r
+			auto touch = [&](Real sAlong, Real yAt) {
+				const Vector2r q2 = vert[k] + sAlong * tang[k];
+				const Vector3r d  = x - Vector3r(q2[0], yAt, q2[1]);
+				const Real     d2 = d.squaredNorm();
+				if (!(d2 < r * r)) return;
+				const Real     dist    = std::sqrt(d2);
+				const Vector3r normal  = dist > 0 ? Vector3r(d / dist) : Vector3r(-tang[k][1], 0, tang[k][0]);
+				const Real     overlap = r - dist;
+				const Vector3r cp      = x - (r - 0.5 * overlap) * normal;
+				wallContact(FT, E, i, overlap, normal, cp, cp, 1);
+				touched = true;
+			};
+			const Real s = (p2 - vert[k]).dot(tang[k]);
+			if (facetTriangles) { // YADE's facets: each triangle of the strip its own contact
+				const Real dy  = 2 * halfLength / axialRings;
+				const int  jLo = std::max(0, (int)std::floor((x[1] - r + halfLength) / dy));
+				const int  jHi = std::min(axialRings - 1, (int)std::floor((x[1] + r + halfLength) / dy));
+				for (int j = jLo; j <= jHi; j++) {
+					const Real y0 = -halfLength + j * dy, y1 = j + 1 == axialRings ? halfLength : -halfLength + (j + 1) * dy;
+					// in (s, y): (a_k, a_k+1, b_k+1) and (a_k, b_k+1, b_k)
+					const Vector2r c1 = closestOnTriangle(Vector2r(s, x[1]), Vector2r(0, y0), Vector2r(side, y0), Vector2r(side, y1));
+					const Vector2r c2 = closestOnTriangle(Vector2r(s, x[1]), Vector2r(0, y0), Vector2r(side, y1), Vector2r(0, y1));
+					touch(c1[0], c1[1]);
+					touch(c2[0], c2[1]);
+				}
+				continue;
+			}
+			if (s <= 0) { // closest point is this strip's first edge: owned by the previous strip if it ends there too
+				const int kp = k == 0 ? m - 1 : k - 1;
+				if ((p2 - vert[kp]).dot(tang[kp]) >= side) continue;
+			}
+			touch(std::min(side, std::max(Real(0), s)), endWalls ? std::min(halfLength, std::max(-halfLength, x[1])) : x[1]);
+		}
+		if (touched) E[Slots::onWall(1, large[i])] += 1;
+	}
+}
+
+// 5. end walls (YADE Wall geometry; this thread's share of nearEnd)
+void DrumContactEngine::endWallContacts(std::vector<ForceTorque>& FT, Accumulator& E)
+{
+#pragma omp for schedule(static)
+	for (int q = 0; q < (int)nearEnd.size(); q++) {
+		const int       i       = nearEnd[q];
+		const Vector3r& x       = sph[i].x;
+		bool            touched = false;
+		for (int w = 0; w < 2; w++) {
+			const Real yw   = w == 0 ? -halfLength : halfLength;
+			const Real dist = x[1] - yw;
+			if (!(std::abs(dist) < rad[i])) continue;
+			Vector3r normal(0, dist > 0 ? 1. : -1., 0);
+			Vector3r cp = x;
+			cp[1]       = yw;
+			const Vector3r wallPos(0, yw, 0);
+			wallContact(FT, E, i, -(std::abs(dist) - rad[i]), normal, cp, cp - wallPos, 2);
+			touched = true;
+		}
+		if (touched) E[Slots::onWall(2, large[i])] += 1;
+	}
+}
+
+// 6. sphere i's force and torque, summed over the thread buffers in thread order (and the buffers
+// zeroed): one addForce/addTorque, or its leapfrog update (integrate), with its displacement since
+// the last build
+void DrumContactEngine::addForcesOrIntegrate(int i, int nt, Real dt, bool sync, Real& nextDisp2, int& nextBad)
+{
+	Vector3r f = ftBuf[0][i].f, tq = ftBuf[0][i].t;
+	ftBuf[0][i] = ForceTorque();
+	for (int k = 1; k < nt; k++) {
+		f += ftBuf[k][i].f;
+		tq += ftBuf[k][i].t;
+		ftBuf[k][i] = ForceTorque();
+	}
+	if (integrate) {
+		SphereState& p = sph[i];
+		p.v += dt * (f / mass[i] + gravity);
+		p.x += p.v * dt;
+		p.w += dt * tq.cwiseQuotient(inertia[i]);
+		if (sync) putState(i);
+		if (!p.x.allFinite()) nextBad++;
+		else nextDisp2 = std::max(nextDisp2, (p.x - refPos[i]).squaredNorm());
+	} else {
+		if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
+		if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
+	}
+}
+
+// 7. the threads' accumulators summed in thread order: contact counts, spheres on walls, and the
+// energies booked into O.energy (rates times dt; the elastic energy set, not added)
+void DrumContactEngine::bookStep()
+{
+	Accumulator sum = eBuf[0];
+	for (int k = 1; k < nThreads; k++)
+		for (int a = 0; a < Slots::size; a++)
 			sum[a] += eBuf[k][a];
-	for (int a = 0; a < 7; a++)
-		contactCounts[a] = (int)sum[kCounts + a];
-	for (int a = 0; a < 4; a++)
-		spheresOnWalls[a] = (int)sum[kOnWalls + a];
+	for (int a = 0; a < Slots::nContactClasses; a++)
+		contactCounts[a] = (int)sum[Slots::counts + a];
+	for (int a = 0; a < Slots::nOnWalls; a++)
+		spheresOnWalls[a] = (int)sum[Slots::onWalls + a];
 	if (bookEnergies || scene->trackEnergy) {
 		EnergyTracker& tracker = *scene->energy;
 		if (energy.tracker != &tracker || energy.size != tracker.names.size()) energy.refresh(tracker);
@@ -785,9 +835,6 @@ void DrumContactEngine::action()
 			else tracker.energies.add(energy.ids[a], sum[a] * dt);
 		}
 	}
-	lap(6);
-	if (omega != 0) rotationSteps++;
-	turnBodies();
 }
 
 void DrumContactEngine::turnBodies()

@@ -75,6 +75,24 @@ namespace yade {
 
 class DrumContactEngine : public GlobalEngine {
 public:
+	// The per-thread accumulator of a step: the energies (schaefer's indices, energyNames' order),
+	// then the contact counts (contactCounts' order), then the spheres on walls (spheresOnWalls').
+	struct Slots {
+		static constexpr int nContactClasses = 7; // ss, sl, ll, small-/large-cylinder, small-/large-end wall
+		static constexpr int nOnWalls        = 4; // cylinder (small, large), end walls (small, large)
+		static constexpr int counts          = schaefer::nEnergies;
+		static constexpr int onWalls         = counts + nContactClasses;
+		static constexpr int size            = 32; // padded
+		static int           pairCount(int cls) { return counts + cls; } // cls 0 ss, 1 sl, 2 ll
+		// wallKind 1 cylinder, 2 end wall; species 0 small, 1 large
+		static int wallCount(int wallKind, int species) { return counts + 3 + 2 * (wallKind - 1) + species; }
+		static int onWall(int wallKind, int species) { return onWalls + 2 * (wallKind - 1) + species; }
+	};
+	static_assert(Slots::onWalls + Slots::nOnWalls <= Slots::size, "per-thread accumulator too small");
+	using Accumulator = std::array<Real, Slots::size>;
+	// the steps of action(), timed in sectionTimes in this order
+	enum Section { kGather, kListBuilds, kPairs, kShell, kEndWalls, kForcesAndIntegration, kEnergies, nSections };
+
 	void     action() override;
 	py::list energyNamesPy() const;
 	void     requestRebuild() { rescan = true; }
@@ -105,13 +123,13 @@ public:
 		((long, stepsSinceSort, -1, , "Steps since the spheres were last ordered (-1: order them at the next step). Part of the run's state with `order`: a checkpoint saves both, a resume restores them."))
 		((std::vector<int>, order, , , "Body ids of the spheres in the engine's order (the order forces are summed in). Set it, then requestRebuild(), to resume a run: a permutation of the spheres is adopted at the next step, anything else is replaced by body order."))
 		((long, sorts, 0, Attr::readonly, "Orderings of the spheres (sortEvery) so far."))
-		((std::vector<int>, contactCounts, std::vector<int>(7, 0), Attr::readonly, "Contacts at the last step: ss, sl, ll, small-cylinder, large-cylinder, small-end wall, large-end wall."))
-		((std::vector<int>, spheresOnWalls, std::vector<int>(4, 0), Attr::readonly, "Spheres touching, at the last step: the cylinder (small, large), an end wall (small, large)."))
+		((std::vector<int>, contactCounts, std::vector<int>(Slots::nContactClasses, 0), Attr::readonly, "Contacts at the last step: ss, sl, ll, small-cylinder, large-cylinder, small-end wall, large-end wall."))
+		((std::vector<int>, spheresOnWalls, std::vector<int>(Slots::nOnWalls, 0), Attr::readonly, "Spheres touching, at the last step: the cylinder (small, large), an end wall (small, large)."))
 		((int, nSpheres, 0, Attr::readonly, "Spheres handled."))
 		((long, rebuilds, 0, Attr::readonly, "Verlet list builds so far."))
 		((int, listEntries, 0, Attr::readonly, "Pairs in the Verlet list."))
 		((int, nonFinite, 0, Attr::readonly, "Spheres whose position was NaN or infinite at the last step."))
-		((std::vector<Real>, sectionTimes, std::vector<Real>(7, 0), Attr::readonly, "Wall time [s] spent so far in: gathering the state, list builds, sphere pairs, shell, end walls, adding forces, energies (the per-functor profile of this engine)."))
+		((std::vector<Real>, sectionTimes, std::vector<Real>(nSections, 0), Attr::readonly, "Wall time [s] spent so far in: gathering the state, list builds, sphere pairs, shell, end walls, adding forces, energies (the per-functor profile of this engine)."))
 		, /*ctor*/
 		, /*py*/ .add_property("energyNames", &DrumContactEngine::energyNamesPy, "Names this engine books into O.energy.")
 		.def("requestRebuild", &DrumContactEngine::requestRebuild, "Scan the bodies (and read the spheres' state from them) and rebuild the list at the next step.")
@@ -171,15 +189,31 @@ private:
 		void reserve(size_t entries);
 	};
 	std::vector<PairBatch> pairBatch;
-	void pairForces(int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FT, std::array<Real, 32>& E,
-	                PairBatch& P) const;
+	void pairForces(int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FT, Accumulator& E,
+	                PairBatch& P) const; // 3.
+	// the steps of action()
+	void resizeThreadBuffers(int nt);
+	void gatherState(Real& maxDisp2, int& bad); // 1.
+	struct ShellAtStep { // the polygon at this step: vertices, strip directions, strips in reach
+		int                   m = 0, reach = 0;
+		Real                  angle = 0, beta = 0, side = 0, inradius = 0;
+		std::vector<Vector2r> vert, tang;
+	};
+	ShellAtStep shellAtStep() const;
+	void shellContacts(const ShellAtStep& shell, std::vector<ForceTorque>& FT, Accumulator& E); // 4.
+	void endWallContacts(std::vector<ForceTorque>& FT, Accumulator& E);                          // 5.
+	void addForcesOrIntegrate(int i, int nt, Real dt, bool sync, Real& nextDisp2, int& nextBad);         // 6.
+	void bookStep();                                                                                     // 7.
+	// a sphere (body 2) against a wall (body 1) whose velocity at the contact point is (0, omega, 0) x wallArm
+	void wallContact(std::vector<ForceTorque>& FT, Accumulator& E, int i, Real overlap, const Vector3r& normal,
+	                 const Vector3r& cp, const Vector3r& wallArm, int wallKind) const;
 	std::vector<Vector3r>    refPos;
 	std::vector<int>      nbrStart, nbr, nbrOwner, nearShell, nearEnd; // nbrOwner: the owner i of each list entry
 	std::vector<int>      shellSector; // per nearShell entry: its sphere's sector at the last step (-1: none yet)
 	// per thread
 	int                                nThreads = 0;
 	std::vector<std::vector<ForceTorque>> ftBuf;
-	std::vector<std::array<Real, 32>>  eBuf; // energies (schaefer::nEnergies), contact counts, spheres on walls (padded)
+	std::vector<Accumulator>           eBuf; // (Slots)
 	schaefer::EnergyIds                energy;
 	// cell list scratch
 	std::vector<int> cellStart, cellNext, cellOf;

@@ -128,16 +128,17 @@ bool Law2_ScGeom_SchaeferPhys_Basic::go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>
 		const auto& ids = energy.ids;
 		const Real  dt  = scene->dt;
 		const int   cls = phys.contactClass;
-		scene->energy->energies.add(ids[2 * cls], phys.etaN * c.u_n * c.u_n * dt);
-		scene->energy->energies.add(ids[2 * cls + 1], c.p_t * dt);
-		scene->energy->energies.add(ids[schaefer::idElastic], 0.5 * phys.kn * overlap * overlap);
+		const Real  normal = schaefer::normalDissipation(phys.etaN, c.u_n);
+		scene->energy->energies.add(ids[schaefer::dissIndex(cls)], normal * dt);
+		scene->energy->energies.add(ids[schaefer::dissIndex(cls) + 1], c.p_t * dt);
+		scene->energy->energies.add(ids[schaefer::idElastic], schaefer::elasticEnergy(phys.kn, overlap));
 		if (phys.wallSide != 0) {
 			// force on the sphere and the wall's velocity at the contact point
 			const Vector3r F_sphere = phys.wallSide == 1 ? F : Vector3r(-F);
 			const Vector3r u_wall   = phys.wallSide == 1 ? u1 : u2;
 			scene->energy->energies.add(ids[schaefer::workIndex(phys.wallKind, cls - 3)], F_sphere.dot(u_wall) * dt);
 			if (phys.wallKind == 2) {
-				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3)], phys.etaN * c.u_n * c.u_n * dt);
+				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3)], normal * dt);
 				scene->energy->energies.add(ids[schaefer::endDissIndex(cls - 3) + 1], c.p_t * dt);
 			}
 		}

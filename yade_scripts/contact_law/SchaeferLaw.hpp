@@ -119,6 +119,12 @@ namespace schaefer {
 	inline int workIndex(int wallKind, int species) { return idWork + 2 * (wallKind - 1) + species; }
 	// index of the end-wall part of a wall class's normal dissipation (+1: tangential), species 0 / 1
 	inline int endDissIndex(int species) { return idEndDiss + 2 * species; }
+	// index of a class's normal dissipation (+1: tangential); cls 0 ss, 1 sl, 2 ll, 3 sw, 4 lw
+	inline int dissIndex(int cls) { return 2 * cls; }
+	// the power of a contact's normal dashpot, eta_n u_n^2 [W]: its normal dissipation rate
+	__attribute__((always_inline)) inline Real normalDissipation(Real etaN, Real u_n) { return etaN * u_n * u_n; }
+	// the elastic energy of a contact, k_n overlap^2 / 2 [J]
+	inline Real elasticEnergy(Real kn, Real overlap) { return 0.5 * kn * overlap * overlap; }
 	// Ids of those names in a tracker; looked up again whenever the tracker or its size changed
 	// (O.energy.clear(), another scene loaded). Call from serial code only.
 	struct EnergyIds {

@@ -1,0 +1,110 @@
+"""The contract between the simulation and the analysis (yade_scripts/layout.py): the plugins
+book the energies it names, nothing else spells a run folder's file names, and the names give
+the columns the committed runs have."""
+import ast
+import os
+import re
+
+import pytest
+
+from conftest import ROOT, case_result
+from yade_scripts import layout
+
+
+def test_both_engines_book_the_contracts_energy_names():
+    got = case_result("names")
+    assert got["fused"] == layout.ENERGY_NAMES
+    assert got["interaction_loop"] == layout.ENERGY_NAMES
+    assert got["contact_counts"] == len(layout.CONTACT_CLASSES)
+    assert got["spheres_on_walls"] == 4  # cylinder (small, large), end walls (small, large)
+
+
+def test_energy_names_hold_the_balance_and_the_wall_split():
+    assert layout.TRACKED == [n for n in layout.ENERGY_NAMES if n != layout.ELASTIC]
+    assert len(layout.DISSIPATION_CLASS_NAMES) == 2 * len(layout.ENERGY_CLASSES)
+    assert set(layout.WALL_WORK.values()) < set(layout.ENERGY_NAMES)
+    assert len(set(layout.COLUMNS)) == len(layout.COLUMNS)
+    # each wall class's split has a column per wall kind, and the end part is booked by the law
+    for c in layout.WALL_CLASSES:
+        assert {layout.wall_split(c, w) for w in layout.WALLS} <= set(layout.COLUMNS)
+        assert {layout.dissipation_name(k, c, "end") for k in layout.DISSIPATION_KINDS} <= set(layout.ENERGY_NAMES)
+
+
+@pytest.mark.parametrize("run", ["demo/seed0", "scaled_d100/seed0", "paper/seed0"])
+def test_committed_runs_have_the_contracts_columns(run):
+    with open(os.path.join(layout.RESULTS, run, layout.TIMESERIES)) as f:
+        assert f.readline().rstrip("\n").split(",") == layout.COLUMNS
+
+
+def test_run_dir_and_snapshot_names_round_trip():
+    d = layout.run_dir("res", "paper", 12)
+    assert d == os.path.join("res", "paper", "seed12") and layout.seed_of(d) == 12
+    assert layout.seed_of("res/paper/seedling") is None
+    assert layout.snapshot_index(layout.snapshot_name(417)) == 417
+    for other in ("snap_00001.npz", "snap_000001.npz.part", "notes.txt", "snap_abcdef.npz"):
+        assert layout.snapshot_index(other) is None
+
+
+FOLDER_FILES = [getattr(layout, n) for n in ("META", "TIMESERIES", "SETTLED", "SETTLING", "CHECKPOINT", "PREV_CHECKPOINT",
+                                             "LOCK", "ORDER_PARAMETERS", "ANALYSIS", "BED_PROFILES", "WALL_CONTACTS",
+                                             "REPOSE_PROFILE", "DISSIPATION_SMOOTHED", "POWER_SMOOTHED")]
+
+
+def code_files():
+    for folder in ("yade_scripts", "analysis", "benchmarks"):
+        for name in sorted(os.listdir(os.path.join(ROOT, folder))):
+            if name.endswith(".py") and name != "layout.py":
+                yield os.path.join(folder, name)
+
+
+def string_literals(path):
+    """The strings of a Python file's code, docstrings left out; an f-string with {} for each of
+    its fields."""
+    tree = ast.parse(open(os.path.join(ROOT, path)).read())
+    skip = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
+                skip.add(id(first.value))
+        if isinstance(node, ast.JoinedStr):
+            skip |= {id(v) for v in node.values}
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.JoinedStr):
+            out.append("".join(v.value if isinstance(v, ast.Constant) else "{}" for v in node.values))
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in skip:
+            out.append(node.value)
+    return out
+
+
+def seed_folders_built_by_hand(path):
+    """os.path.join(..., f"seed{k}", ...) calls: run folders made without layout.run_dir."""
+    tree = ast.parse(open(os.path.join(ROOT, path)).read())
+    return [ast.unparse(n)[:70] for n in ast.walk(tree)
+            if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute) and n.func.attr == "join"
+            and any(isinstance(a, ast.JoinedStr) and a.values and isinstance(a.values[0], ast.Constant)
+                    and a.values[0].value.startswith(layout.SEED_PREFIX) for a in n.args)]
+
+
+NAMES = "|".join(re.escape(f) for f in FOLDER_FILES + ["snap_"])
+# a path, not a sentence (messages may name the files): a file name alone or at the end of a path
+PATH_IN_CODE = re.compile(rf"^[^\s]*(?:{NAMES})[^\s]*$")
+PATH_IN_SHELL = re.compile(rf"/(?:{NAMES})|/seed(?:\$\w+|\d+)(?:/|\"|$)")
+
+
+def test_no_code_but_the_contract_spells_a_run_folder_path():
+    offenders = [f"{path}: {s[:70]!r}" for path in code_files() for s in string_literals(path) if PATH_IN_CODE.search(s)]
+    offenders += [f"{path}: {c}" for path in code_files() for c in seed_folders_built_by_hand(path)]
+    for k, line in enumerate(open(os.path.join(ROOT, "run_all.sh")), 1):
+        if not line.lstrip().startswith("#") and PATH_IN_SHELL.search(line):
+            offenders.append(f"run_all.sh:{k}: {line.strip()[:70]}")
+    assert not offenders, "run folder paths spelled outside yade_scripts/layout.py:\n" + "\n".join(offenders)
+
+
+def test_the_launcher_sets_the_only_import_path():
+    """yade_scripts is a package: no module of it, of the analysis or of the benchmarks puts a
+    folder on sys.path (the launcher puts the project root, tests/conftest.py the same)."""
+    offenders = [p for p in code_files() if p != os.path.join("yade_scripts", "launch.py")
+                 and "sys.path.insert" in open(os.path.join(ROOT, p)).read()]
+    assert not offenders

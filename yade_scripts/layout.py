@@ -1,0 +1,220 @@
+"""The contract between the simulation and the analysis: what a run folder holds and what its
+columns and energies are called. Plain Python (numpy for npz only); the YADE scripts, the
+analysis, the benchmarks, the SLURM script and run_all.sh all ask this module, and nothing else
+spells a file name or an energy name (tests/test_layout.py holds the plugins' names against it).
+
+    results/<study>/seed<k>/                    run_dir(results, study, seed)
+      meta.json            resolved study, seed, versions, counts, state, revolutions, energy closure
+      timeseries.csv       one row per output interval (COLUMNS): powers [W] averaged over the
+                           interval, energies [J] at its end
+      snapshots/snap_NNNNNN.npz   pos, vel, radius, species (0 small, 1 large), t, rev, contacts
+      settled.npz          the settled bed at the onset of rotation (t = 0)
+      settling.npz         a bed still settling (a run paused while settling)
+      checkpoint.npz       latest complete state; checkpoint.prev.npz the one before it
+      run.lock             held (flock) by the process writing the folder
+      -- written by the analysis (analysis.report) --
+      order_parameters.csv, analysis.json, bed_profiles.csv, wall_contacts.csv,
+      repose_profile.csv, dissipation_smoothed.csv, power_smoothed.csv, figures/*.png
+
+Everything is written to a temporary name and renamed (atomic_write), so a killed run leaves
+the last complete file of each kind.
+"""
+import io
+import json
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RESULTS = os.path.join(ROOT, "results")
+
+# --- the run folder ---------------------------------------------------------------------------
+# written by the simulation
+META = "meta.json"
+TIMESERIES = "timeseries.csv"
+SNAPSHOTS = "snapshots"
+SETTLED = "settled.npz"
+SETTLING = "settling.npz"
+CHECKPOINT = "checkpoint.npz"
+PREV_CHECKPOINT = "checkpoint.prev.npz"
+LOCK = "run.lock"
+# written by the analysis
+ORDER_PARAMETERS = "order_parameters.csv"
+ANALYSIS = "analysis.json"
+BED_PROFILES = "bed_profiles.csv"
+WALL_CONTACTS = "wall_contacts.csv"
+REPOSE_PROFILE = "repose_profile.csv"
+DISSIPATION_SMOOTHED = "dissipation_smoothed.csv"
+POWER_SMOOTHED = "power_smoothed.csv"
+FIGURES = "figures"
+SEED_PREFIX = "seed"
+
+
+def run_dir(results, study, seed):
+    """The folder of one run: <results>/<study>/seed<seed>."""
+    return os.path.join(results, study, f"{SEED_PREFIX}{seed}")
+
+
+def seed_of(path):
+    """The seed of a run folder named by run_dir (…/seed<k>), or None."""
+    name = os.path.basename(os.path.normpath(path))
+    rest = name[len(SEED_PREFIX):]
+    return int(rest) if name.startswith(SEED_PREFIX) and rest.isdigit() else None
+
+
+def is_run_dir(path):
+    return os.path.exists(os.path.join(path, META))
+
+
+def snapshot_name(k):
+    """The file of snapshot number k, inside SNAPSHOTS: snap_NNNNNN.npz."""
+    return f"snap_{k:06d}.npz"
+
+
+def snapshot_index(path):
+    """The number of a snapshot file (snap_NNNNNN.npz): its place in the run's sequence, which a
+    thinned folder (analysis.thin) no longer holds in full; None for another file."""
+    name = os.path.basename(path)
+    digits = name[5:11]
+    ok = name.startswith("snap_") and name.endswith(".npz") and len(name) == 15 and digits.isdigit()
+    return int(digits) if ok else None
+
+
+# --- the names of energies, contacts and columns ----------------------------------------------
+# collision classes of the dissipation: small-small, small-large, large-large, small-wall, large-wall
+ENERGY_CLASSES = ("ss", "sl", "ll", "sw", "lw")
+WALL_CLASSES = ("sw", "lw")
+WALLS = ("cyl", "end")
+DISSIPATION_KINDS = ("normal", "tangential")
+# the power a wall kind (cylinder, end walls) delivers to a species, and its cumulative work
+WALL_WORK = {f"power_{wall}_{sp}": f"work_{wall}_{sp}" for wall in WALLS for sp in ("small", "large")}
+ELASTIC = "elastic"
+
+
+def dissipation_name(kind, cls, wall=None):
+    """diss_<normal|tangential>_<class>[_<wall>]: a cumulative dissipation booked by the law."""
+    return f"diss_{kind}_{cls}" + (f"_{wall}" if wall else "")
+
+
+def class_dissipation(cls):
+    """diss_<class>: a class's dissipation [W], normal + tangential (a timeseries column)."""
+    return f"diss_{cls}"
+
+
+def wall_split(cls, wall):
+    """diss_<sw|lw>_<cyl|end>: a wall class's dissipation [W] at one wall kind (a timeseries column)."""
+    return f"diss_{cls}_{wall}"
+
+
+DISSIPATION_CLASS_NAMES = [dissipation_name(kind, c) for c in ENERGY_CLASSES for kind in DISSIPATION_KINDS]
+# the energies of the balance (work of the walls = dissipation + change of mechanical energy)
+CUMULATIVE = DISSIPATION_CLASS_NAMES + list(WALL_WORK.values())
+# the end walls' part of the wall classes' dissipation (already inside diss_*_sw, diss_*_lw)
+END_WALL_PARTS = [dissipation_name(kind, c, "end") for c in WALL_CLASSES for kind in DISSIPATION_KINDS]
+TRACKED = CUMULATIVE + END_WALL_PARTS
+# what both contact engines book into O.energy, in the plugins' order (their energyNames)
+ENERGY_NAMES = CUMULATIVE + [ELASTIC] + END_WALL_PARTS
+WALL_SPLIT = [wall_split(c, wall) for c in WALL_CLASSES for wall in WALLS]
+# the fused engine's contact counts (contactCounts, and a snapshot's "contacts"), in its order
+CONTACT_CLASSES = ("ss", "sl", "ll", "small_cylinder", "large_cylinder", "small_end", "large_end")
+# timeseries.csv; new columns go at the end: an older file keeps its columns in place and gains
+# these (recorders.Timeseries)
+COLUMNS = (["t", "rev"] + [class_dissipation(c) for c in ENERGY_CLASSES] + list(WALL_WORK) + ["e_kin", "e_pot", "e_elastic"]
+           + DISSIPATION_CLASS_NAMES + ["diss_total", "power_total"] + WALL_SPLIT)
+
+
+# --- writing ----------------------------------------------------------------------------------
+def atomic_write(path, write):
+    """write(tmp) then rename over path; the file and its folder are fsynced, so after a crash of
+    the node the path holds the old or the new content, complete."""
+    tmp = path + ".part"
+    try:
+        write(tmp)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError as e:  # e.g. a full disk: no partial file is left, and the error names the file
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        if e.filename is None:
+            e.filename = path
+        raise
+    os.replace(tmp, path)
+    fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def json_text(data):
+    """JSON as a run folder keeps it: indent 1, keys in their order, a final newline."""
+    return json.dumps(data, indent=1, sort_keys=False) + "\n"
+
+
+def write_all(fd, data):
+    """os.write until every byte of data is written (a short write goes on; an error raises)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def write_json(path, data):
+    def w(tmp):
+        with open(tmp, "w") as f:
+            f.write(json_text(data))
+    atomic_write(path, w)
+
+
+def write_json_in_place(path, data):
+    """Overwrite an existing JSON file in place, in the blocks it already has: the last resort
+    when the disk is too full for atomic_write's temporary file (not atomic: a crash during it can
+    leave the file garbled)."""
+    text = json_text(data).encode()
+    fd = os.open(path, os.O_WRONLY)
+    try:
+        write_all(fd, text)
+        os.ftruncate(fd, len(text))
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def save_npz(path, **arrays):
+    """Compressed npz, made in memory and then written (a write error, e.g. a full disk, then
+    leaves no half-closed archive behind: atomic_write removes the partial file)."""
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+
+    def w(tmp):
+        with open(tmp, "wb") as f:
+            f.write(buf.getbuffer())
+    atomic_write(path, w)
+
+
+
+def run_state(results, study, seed):
+    """The "state" in a run's meta.json, or "no run folder" (unreadable or missing)."""
+    try:
+        with open(os.path.join(run_dir(results, study, seed), META)) as f:
+            return str(json.load(f)["state"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return "no run folder"
+
+
+def main(argv):
+    """For run_all.sh and the SLURM script, so that no shell line spells the folder's layout:
+    `python3 -m yade_scripts.layout run-dir|state RESULTS STUDY SEED` prints run_dir or run_state."""
+    commands = {"run-dir": run_dir, "state": run_state}
+    if len(argv) == 4 and argv[0] in commands:
+        print(commands[argv[0]](*argv[1:]))
+        return 0
+    print("usage: python3 -m yade_scripts.layout run-dir|state RESULTS STUDY SEED", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
