@@ -14,8 +14,8 @@
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
 #   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
-#   ./run_all.sh thin RUN_DIR            analyse every snapshot, then keep one per revolution, the last two
-#                                        revolutions' and the figures' (a large folder before a commit)
+#   ./run_all.sh thin RUN_DIR            analyse every snapshot, then keep one per revolution and the last,
+#                                        without velocities (a large folder before a commit; README)
 #   ./run_all.sh vtk RUN_DIR [--every K] snapshots and the turning drum as VTK + run.pvd (ParaView)
 #   ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--dry-run]   an sbatch array (one task per seed,
 #                                        checkpoint before the limit, requeue until finished)

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis import energy, report, runs  # noqa: E402
+from analysis import energy, figures, report, runs  # noqa: E402
 from yade_scripts import layout  # noqa: E402
 
 
@@ -86,8 +86,7 @@ def main(argv=None):
     os.makedirs(out, exist_ok=True)
     pd.DataFrame(rows).to_csv(os.path.join(out, f"{name}.csv"), index=False)
     fig = fig_comparison(tables)
-    fig.savefig(os.path.join(out, f"{name}.png"), dpi=110)
-    plt.close(fig)
+    figures.save(fig, os.path.join(out, f"{name}.png"))
     print(f"compare: {len(rows)} runs -> {os.path.join(out, name + '.csv')}")
     return 0
 

@@ -14,8 +14,7 @@ them (older or interaction_loop segments) give NaN rows. Output columns (one row
 import numpy as np
 import pandas as pd
 
-from yade_scripts.layout import CONTACT_CLASSES
-SPECIES = ("small", "large")
+from yade_scripts.layout import CONTACT_CLASSES, SPECIES
 
 
 def snapshot_row(snap):

@@ -9,14 +9,13 @@ import pandas as pd
 from yade_scripts import layout
 
 # the columns of the tables below and their labels (the timeseries' names: yade_scripts/layout.py)
-SPECIES_OF_WALL_CLASS = {"sw": "small", "lw": "large"}
 DISSIPATION = {layout.class_dissipation("ss"): "small-small", layout.class_dissipation("sl"): "small-large",
                layout.class_dissipation("ll"): "large-large", "diss_walls": "particle-wall"}
 # the wall class split by wall (runs from before the split have no such columns, or empty ones)
-WALL_DISSIPATION = {layout.wall_split(c, wall): f"{SPECIES_OF_WALL_CLASS[c]}-{label}"
+WALL_DISSIPATION = {layout.wall_split(c, wall): f"{layout.SPECIES_OF_WALL_CLASS[c]}-{label}"
                     for wall, label in (("cyl", "cylinder"), ("end", "end wall")) for c in layout.WALL_CLASSES}
-POWER_CYLINDER = {p: p.rsplit("_", 1)[1] for p in layout.WALL_WORK if p.startswith("power_cyl_")}
-POWER_END_WALLS = {p: p.rsplit("_", 1)[1] for p in layout.WALL_WORK if p.startswith("power_end_")}
+POWER_CYLINDER = {layout.power_name("cyl", sp): sp for sp in layout.SPECIES}
+POWER_END_WALLS = {layout.power_name("end", sp): sp for sp in layout.SPECIES}
 CLASS_COLUMNS = [layout.class_dissipation(c) for c in layout.ENERGY_CLASSES]
 
 

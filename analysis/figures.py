@@ -8,7 +8,12 @@ fig5_wall_dissipation   particle-wall dissipation split into cylinder and end wa
 fig6_power              power delivered by the cylinder and the end walls, by species, and total
 fig6_wall_contacts      fraction of each species touching the cylinder, and the cylinder's power per species
 fig_repose_profile      angle of repose along the axis
+
+save(fig, path) writes any of them (and the comparison and reproduction figures) as an 8-bit
+palette PNG.
 """
+import io
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -16,11 +21,28 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from PIL import Image  # noqa: E402  (matplotlib's own dependency)
 
 from analysis import energy  # noqa: E402
+from yade_scripts import layout  # noqa: E402
 
 SPECIES_COLOURS = {0: "#9be39b", 1: "#8b1a1a"}  # small: light green, large: dark red (as in the paper)
-SPECIES_NAMES = {0: "small", 1: "large"}
+SPECIES_NAMES = dict(enumerate(layout.SPECIES))
+DPI = 110
+PALETTE_COLOURS = 256
+
+
+def save(fig, path, dpi=DPI):
+    """Write a figure as a PNG of PALETTE_COLOURS colours (median cut: the same bytes for the same
+    figure) and close it. A third of the size of matplotlib's RGBA PNG, with no visible change:
+    a long run's figures are redrawn at every commit, and each version stays in the history."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        img = im.convert("RGB").quantize(colors=PALETTE_COLOURS)
+    layout.atomic_write(path, lambda tmp: img.save(tmp, format="PNG", optimize=True))
 
 
 def fig1_order_parameters(op, smooth_rev=0.25, title=None):
@@ -158,9 +180,9 @@ def fig6_wall_contacts(walls, ts, smooth_rev=0.25):
     cylinder, less power into them)."""
     power = energy.smoothed(energy.power_table(ts), smooth_rev)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for k, sp in enumerate(("small", "large")):
+    for k, sp in enumerate(layout.SPECIES):
         top.plot(walls["rev"], walls[f"fraction_on_cylinder_{sp}"], color=f"C{k}", label=sp)
-        bottom.plot(power["rev"], power[f"power_cyl_{sp}"], color=f"C{k}", label=sp)
+        bottom.plot(power["rev"], power[layout.power_name("cyl", sp)], color=f"C{k}", label=sp)
     top.set_ylabel("fraction touching the cylinder")
     top.legend()
     bottom.set_ylabel("cylinder power [W]")

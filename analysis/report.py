@@ -84,8 +84,9 @@ def update_order_parameters(run_dir, params, rebuild=False, written=None):
 
 
 def nearest_snapshot(snaps, k):
-    """The loaded snapshot of a run whose number is nearest to k (snaps: {number: snapshot})."""
-    return snaps[min(snaps, key=lambda j: (abs(j - k), j))]
+    """The number of the snapshot on disk nearest to k (snaps: {number: snapshot}; a thinned folder
+    no longer holds every row's)."""
+    return min(snaps, key=lambda j: (abs(j - k), j))
 
 
 def update_snapshot_table(run_dir, name, snaps, written, row_of):
@@ -153,15 +154,43 @@ def clean(obj):
     return obj
 
 
+def code_of_analysis():
+    """The files whose code an analysis of a run runs: this module and the project modules it
+    imports, transitively (analysis.*, yade_scripts.layout), found by reading their imports.
+    reproduction and compare, which only read the analyses, are not among them."""
+    import ast
+
+    def path_of(module):
+        return os.path.join(layout.ROOT, *module.split(".")) + ".py"
+
+    def imported(module):
+        out = set()
+        for node in ast.walk(ast.parse(open(path_of(module)).read())):
+            if isinstance(node, ast.ImportFrom) and node.module in ("analysis", "yade_scripts"):
+                out |= {f"{node.module}.{a.name}" for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ("analysis", "yade_scripts"):
+                out.add(node.module)
+            elif isinstance(node, ast.Import):
+                out |= {a.name for a in node.names if a.name.split(".")[0] in ("analysis", "yade_scripts")}
+        return {m for m in out if os.path.exists(path_of(m))}
+
+    seen, todo = set(), [__name__ if __name__ != "__main__" else "analysis.report"]
+    while todo:
+        module = todo.pop()
+        if module not in seen:
+            seen.add(module)
+            todo += sorted(imported(module))
+    return sorted(path_of(m) for m in seen)
+
+
 def analysis_version():
-    """Hash of the analysis code (every analysis/*.py, and the contract it reads the folder by,
-    yade_scripts/layout.py): analyses made by other code are redone."""
+    """Hash of the code an analysis runs (code_of_analysis: this module, the analysis modules it
+    imports and the contract it reads the folder by, yade_scripts/layout.py): analyses made by other
+    code are redone, and a change to a module that only reads them (reproduction) redoes none."""
     h = hashlib.sha256()
-    folder = os.path.dirname(os.path.abspath(__file__))
-    paths = [os.path.join(folder, f) for f in sorted(os.listdir(folder)) if f.endswith(".py")]
-    for path in paths + [os.path.abspath(layout.__file__)]:
+    for path in code_of_analysis():
         with open(path, "rb") as f:
-            h.update(os.path.basename(path).encode() + b"\0" + f.read())
+            h.update(os.path.relpath(path, layout.ROOT).encode() + b"\0" + f.read())
     return h.hexdigest()[:16]
 
 
@@ -239,18 +268,18 @@ def analyse_run(run_dir, force=False):
         # the paper's fig. 2: the bed at the deepest minimum of phi_o; fig. 4: front views half an
         # oscillation apart around the largest excursion of the detrended phi_a (the nearest
         # snapshot on disk to the row's)
-        k_min = int(op["phi_o_smooth"].idxmin())
-        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(nearest_snapshot(snaps, int(op.loc[k_min, "snapshot"])))
-        shown["fig2_bed_views_min_phi_o.png"] = [int(op.loc[k_min, "snapshot"])]
+        k_min = nearest_snapshot(snaps, int(op.loc[int(op["phi_o_smooth"].idxmin()), "snapshot"]))
+        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(snaps[k_min])
+        shown["fig2_bed_views_min_phi_o.png"] = [k_min]
         period = (summary["fast_oscillations"] or {}).get("period_rev_a")
         step = float(np.median(np.diff(op["rev"])))
         half = int(round(0.5 * period / step)) if period and np.isfinite(period) else 1
         k = int(np.argmax(np.abs(oscillations.detrend(op["phi_a"].to_numpy(), op["rev"].to_numpy()))))
         k = min(max(k, half), len(op) - 1 - half) if len(op) > 2 * half else len(op) // 2
         ks = sorted({max(0, k - half), k, min(len(op) - 1, k + half)})
-        made["fig4_front_views.png"] = figures.fig4_front_views(
-            [nearest_snapshot(snaps, int(op.loc[i, "snapshot"])) for i in ks])
-        shown["fig4_front_views.png"] = [int(op.loc[i, "snapshot"]) for i in ks]
+        front = sorted({nearest_snapshot(snaps, int(op.loc[i, "snapshot"])) for i in ks})  # (fewer in a thinned folder)
+        made["fig4_front_views.png"] = figures.fig4_front_views([snaps[j] for j in front])
+        shown["fig4_front_views.png"] = front
     if len(ts):
         for name, table in ((layout.DISSIPATION_SMOOTHED, energy.dissipation_table(ts)),
                             (layout.POWER_SMOOTHED, energy.power_table(ts))):
@@ -272,8 +301,7 @@ def analyse_run(run_dir, force=False):
         profile.to_csv(os.path.join(run_dir, layout.REPOSE_PROFILE), index=False)
         made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"])
     for name, fig in made.items():
-        fig.savefig(os.path.join(fig_dir, name), dpi=110)
-        figures.plt.close(fig)
+        figures.save(fig, os.path.join(fig_dir, name))
     if not bidisperse:  # fig1 is meaningless for one species: say so in place of the figure
         open(os.path.join(fig_dir, "fig1_order_parameters.png.txt"), "w").write(
             "one species only: the order parameters are undefined\n")

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from analysis import compare, contacts, energy, report, runs, stages  # noqa: E402
+from analysis import compare, contacts, energy, figures, report, runs, stages  # noqa: E402
 from yade_scripts import layout  # noqa: E402
 from analysis.order_parameters import large_fraction_by_eighth  # noqa: E402,F401 (the claims' name for it)
 
@@ -38,6 +38,8 @@ THRESHOLDS = {
     "middle_eighths": ((3, 4), "axial", "the eighths in the middle"),
     "axial_excess": (0.0, "axial", "large fraction at the ends minus the middle, last 2 rev: above this"),
     "repose_excess_deg": (0.0, "repose", "end - middle angle of repose above this (periodic: within 'sigmas' of 0)"),
+    "paper_repose_deg": ((4.0, 6.0), "repose at the paper's scale", "the paper's end - middle angle: reproduced "
+                                                                    "within 'sigmas' of this range"),
     "periodic_phi_a": (0.95, "periodic", "phi_a over the last 2 rev above this: no axial segregation (segregated "
                                          "beds reach 0.90 at D = 0.10 m)"),
     "minima_within_rev": (1.5, "stages", "minima of phi_o and phi_a this close are together; a first one with a "
@@ -420,11 +422,12 @@ def collect(results):
 
 class Evidence:
     """What the claims read: the runs by study (collect()), their figures, and each scaled study's
-    seeds' rows (read once, for the dissipation and the power claims)."""
+    seeds' rows and their dissipation claims (each computed once, for the claims that share them)."""
 
     def __init__(self, data, results):
         self.data, self.results = data, results
         self._seeds = {}
+        self._dissipation = {}
 
     def first(self, name):
         """(run_dir, summary, row) of a study's first seed, or None."""
@@ -436,6 +439,20 @@ class Evidence:
             self._seeds[name] = seeds_timeseries(self.data.get(name, []))
         return self._seeds[name]
 
+    def dissipation(self, name):
+        """(total, classes, where, end) of dissipation_claims over a study's seeds: the verdicts of
+        the total and by class, the words that say which seeds and revolutions, the window's end."""
+        if name not in self._dissipation:
+            dirs, tss = self.seeds(name)
+            if tss:
+                total, classes = dissipation_claims(tss)
+            else:
+                total = classes = {"shows": "no run", "verdict": f"not yet ({name})"}
+            window = total.get("window")
+            self._dissipation[name] = (total, classes, (f"{name} {seed_words(dirs, window)}: " if window else ""),
+                                       window["end"] if window else 0.0)
+        return self._dissipation[name]
+
     def shared(self, stem):
         """A figure of results/reproduction/."""
         return os.path.join(self.results, "reproduction", stem)
@@ -446,15 +463,26 @@ class Evidence:
         return os.path.join(run[0], layout.FIGURES, stem) if run else ""
 
 
+def radial_minimum(run_dir):
+    """(revolution, uncertainty) of phi_r's minimum (quarter-revolution means) in the first
+    radial_search_rev revolutions of a run, or (None, None) with fewer than 5 rows there."""
+    op = runs.load_order_parameters(run_dir)
+    early = op[op["rev"] <= T("radial_search_rev")] if len(op) else op
+    if len(early) <= 4:
+        return None, None
+    col = "phi_r_smooth" if "phi_r_smooth" in op else "phi_r"
+    return float(early.loc[early[col].idxmin(), "rev"]), T("rev_resolution")
+
+
+def range_verdict(value, uncertainty, lo, hi):
+    """'reproduced' when value is within 'sigmas' uncertainties of [lo, hi], 'not' otherwise."""
+    u = T("sigmas") * (uncertainty or 0.0)
+    return "reproduced" if lo - u <= value <= hi + u else "not"
+
+
 def claim_radial_first(ev):
     main = ev.first("scaled_d100")
-    value = unc = None
-    if main:
-        op = runs.load_order_parameters(main[0])
-        early = op[op["rev"] <= T("radial_search_rev")]
-        if len(early) > 4:
-            k = early["phi_r_smooth"].idxmin()
-            value, unc = float(early.loc[k, "rev"]), T("rev_resolution")
+    value, unc = radial_minimum(main[0]) if main else (None, None)
     return {"claim": "radial segregation first: phi_r has its minimum by ~2.5 revolutions",
             "shows": f"scaled_d100 seed0: first-5-rev minimum of phi_r at rev {value:.2f} (+- {unc})"
                      if value is not None else "no run",
@@ -521,19 +549,8 @@ def claim_stages(ev, name):
             "verdict": res["verdict"], "figure": ev.shared(f"fig1_{name}.png")}
 
 
-def _dissipation(ev, name):
-    """(total, classes, where, end) of dissipation_claims over a study's seeds."""
-    dirs, tss = ev.seeds(name)
-    if tss:
-        total, classes = dissipation_claims(tss)
-    else:
-        total = classes = {"shows": "no run", "verdict": f"not yet ({name})"}
-    window = total.get("window")
-    return total, classes, (f"{name} {seed_words(dirs, window)}: " if window else ""), (window["end"] if window else 0.0)
-
-
 def claim_dissipation_lower(ev, name):
-    total, _, where, end = _dissipation(ev, name)
+    total, _, where, end = ev.dissipation(name)
     return {"claim": f"{name}: total dissipation ~25 % lower in the final state than in the mixed start",
             "shows": where + total["shows"],
             "verdict": total["verdict"] + (f" (at {end:.0f} of the paper's 80-100 revolutions)" if end else ""),
@@ -541,7 +558,7 @@ def claim_dissipation_lower(ev, name):
 
 
 def claim_dissipation_by_class(ev, name):
-    _, classes, where, _ = _dissipation(ev, name)
+    _, classes, where, _ = ev.dissipation(name)
     return {"claim": f"{name}: the drop carried by the small-large collisions most, small-small slightly, "
                      "large-large about constant", "shows": where + classes["shows"],
             "verdict": classes["verdict"], "figure": ev.shared(f"fig5_{name}.png")}
@@ -642,6 +659,21 @@ PAPER_SCALE_CLAIMS = (
 )
 
 
+def campaign_cost(meta):
+    """Revolutions, wall hours, rev/h and CPU-hours per revolution of a run's ended sessions
+    (meta.json "sessions"), by CPU model (the session's build; "?" before it was recorded) and
+    thread count."""
+    by = {}
+    for s in meta.get("sessions") or ():
+        if "ended" not in s or not s.get("wall_s"):
+            continue
+        key = ((s.get("build") or {}).get("cpu") or "?", int(s.get("threads") or 1))
+        revs, hours = by.get(key, (0.0, 0.0))
+        by[key] = (revs + s["to_rev"] - s["from_rev"], hours + s["wall_s"] / 3600)
+    return [{"cpu": cpu, "threads": nt, "revs": revs, "hours": hours, "rate": revs / hours,
+             "cpu_hours_per_rev": nt * hours / revs} for (cpu, nt), (revs, hours) in sorted(by.items()) if revs > 0]
+
+
 def paper_scale_rows(run):
     """The paper-scale section: each claim, the revolution it needs, and what the paper run shows
     so far (run: (run_dir, analysis summary, row) of paper seed0, or None)."""
@@ -653,8 +685,14 @@ def paper_scale_rows(run):
             shows = f"rev {done:.2f}: ready to be judged"
             rep = run[1].get("repose") or {}
             if "angle of repose" in claim and rep.get("end_minus_middle_deg") is not None:
-                shows = (f"end - middle {rep['end_minus_middle_deg']:+.1f} +- {rep['uncertainty_deg']:.1f} deg "
-                         f"(rev {rep['from_rev']:.1f}-{rep['to_rev']:.1f})")
+                value, unc = rep["end_minus_middle_deg"], rep["uncertainty_deg"]
+                shows = (f"end - middle {value:+.1f} +- {unc:.1f} deg (rev {rep['from_rev']:.1f}-{rep['to_rev']:.1f}): "
+                         + range_verdict(value, unc, *T("paper_repose_deg")))
+            elif claim.startswith("radial segregation first"):
+                value, unc = radial_minimum(run[0])
+                if value is not None:
+                    shows = (f"phi_r's first-{T('radial_search_rev'):g}-rev minimum at rev {value:.2f} (+- {unc}): "
+                             + verdict(value, unc, T("radial_by_rev"), larger_is_reproduced=False))
         rows.append({"claim": claim, "needs": needs, "shows": shows})
     return rows
 
@@ -691,11 +729,9 @@ def scale_row(run):
             k = op[col].idxmin()
             row[phi] = f"{op.loc[k, col]:.3f} at rev {op.loc[k, 'rev']:.1f}" + \
                 (" (still falling)" if op.loc[k, "rev"] > row["rev"] - 0.25 else "")
-    early = op[op["rev"] <= 5] if len(op) else op
-    if len(early) > 4:
-        col = "phi_r_smooth" if "phi_r_smooth" in op else "phi_r"
-        k = early[col].idxmin()
-        row["phi_r_early"] = f"rev {early.loc[k, 'rev']:.2f}" + ("" if row["rev"] >= 5 else f" (of {row['rev']:.1f})")
+    value, _ = radial_minimum(run_dir)
+    if value is not None:
+        row["phi_r_early"] = f"rev {value:.2f}" + ("" if row["rev"] >= T("radial_search_rev") else f" (of {row['rev']:.1f})")
     ts = runs.load_timeseries(run_dir)
     if len(ts):
         row["dissipation"] = fmt_change(*window_change(energy.dissipation_table(ts), "diss_total", SCALE_WINDOW_REV))
@@ -735,30 +771,27 @@ def write(results, out):
     data = collect(results)
     fig_dir = os.path.join(results, "reproduction")
     os.makedirs(fig_dir, exist_ok=True)
-    figures = []
+    written = []
     for name in ("scaled_d100", "scaled_d150", "seeds_d100"):
         ops = [op for op in (runs.load_order_parameters(d) for d, _, _ in data.get(name, [])) if len(op)]
         if ops:
             path = os.path.join(fig_dir, f"fig1_{name}.png")
-            fig1_seed_band(ops, f"{name}: order parameters, {len(ops)} run(s)").savefig(path, dpi=110)
-            plt.close("all")
-            figures.append(path)
+            figures.save(fig1_seed_band(ops, f"{name}: order parameters, {len(ops)} run(s)"), path)
+            written.append(path)
     for name in ("scaled_d100", "scaled_d150"):
         tss = [runs.load_timeseries(d) for d, _, _ in data.get(name, [])]
         tss = [t for t in tss if len(t)]
         if not tss:
             continue
+        power_columns = {**{c: f"cylinder, {sp}" for c, sp in energy.POWER_CYLINDER.items()},
+                         **{c: f"end walls, {sp}" for c, sp in energy.POWER_END_WALLS.items()}, "power_total": "total"}
         for stem, table, columns, ylabel in (
                 ("fig5", energy.dissipation_table, dict(energy.DISSIPATION, diss_total="total"), "dissipation [W]"),
-                ("fig6", energy.power_table, dict(energy.POWER_CYLINDER, **{"power_end_small": "end walls, small",
-                                                  "power_end_large": "end walls, large", "power_total": "total"}),
-                 "power [W]")):
-            columns = {c: (f"cylinder, {v}" if c in energy.POWER_CYLINDER else v) for c, v in columns.items()}
+                ("fig6", energy.power_table, power_columns, "power [W]")):
             path = os.path.join(fig_dir, f"{stem}_{name}.png")
-            fig_energy_seed_means([table(t) for t in tss], columns, f"{name}: {stem} over {len(tss)} run(s)",
-                                  ylabel).savefig(path, dpi=110)
-            plt.close("all")
-            figures.append(path)
+            figures.save(fig_energy_seed_means([table(t) for t in tss], columns,
+                                               f"{name}: {stem} over {len(tss)} run(s)", ylabel), path)
+            written.append(path)
     profiles = {}
     for name in ("scaled_d100", "mono_small", "mono_large", "periodic"):
         for d, _, _ in data.get(name, [])[:1]:
@@ -767,18 +800,16 @@ def write(results, out):
                 profiles[name] = (profile, runs.load_meta(d)["params"]["L"])
     if profiles:
         path = os.path.join(fig_dir, "repose_profiles.png")
-        fig_repose_side_by_side(profiles).savefig(path, dpi=110)
-        plt.close("all")
-        figures.append(path)
+        figures.save(fig_repose_side_by_side(profiles), path)
+        written.append(path)
     table = pd.DataFrame([r for name in data for _, _, r in data[name]])
     lines = ["# Reproduction of Arntz et al.: claim by claim", "",
              "Written by `./run_all.sh report` (analysis/reproduction.py) from the committed runs; "
              "rerun it when runs have gone on. Scaled drums (D/d ≈ 25 at D = 0.10 m instead of 75) may "
              "change the time scale of segregation and its outcome (compare the scaled_d100 and scaled_d150 rows, D/d ≈ 25 "
              "and 37: the depth and timing of the minima of the order parameters and the period of the fast oscillations); "
-             "the paper runs 80–100 revolutions. "
-             "A paper-scale seed costs ~0.95 CPU-hours per revolution on one thread, ~0.55 hours on two "
-             "(BENCHMARKS.md): ~75 CPU-hours for the paper's 80-revolution main run.", "",
+             "the paper runs 80–100 revolutions; what a paper-scale revolution costs is under \"At the "
+             "paper's scale\", measured by the campaign's own sessions.", "",
              "| claim | what the runs show | verdict | figure |", "|---|---|---|---|"]
     here = os.path.dirname(os.path.abspath(out))
     lines += [f"| {c['claim']} | {c['shows']} | {c['verdict']} | "
@@ -796,6 +827,13 @@ def write(results, out):
               "before it can be judged, and where the run is.", "",
               "| claim | needs rev | paper seed0 |", "|---|---|---|"]
     lines += [f"| {r['claim']} | {r['needs']:g} | {r['shows']} |" for r in paper_scale_rows(paper)]
+    cost = campaign_cost(runs.load_meta(paper[0])) if paper else []
+    if cost:
+        lines += ["", "What a revolution has cost, from meta.json's sessions (wall time of each session, the CPU "
+                      "it ran on, threads; beside other work or alone, as each session's notes say):", "",
+                  "| CPU | threads | revolutions | hours | rev/h | CPU-hours per rev |", "|---|---|---|---|---|---|"]
+        lines += [f"| {c['cpu']} | {c['threads']} | {c['revs']:.2f} | {c['hours']:.1f} | {c['rate']:.2f} | "
+                  f"{c['cpu_hours_per_rev']:.2f} |" for c in cost]
     lines += ["", "## How the phenomena grow with the drum", "",
               "seed0 of each drum, the same windows and definitions (quarter-revolution means of the order "
               "parameters; energy changes from the first to the last 2 revolutions reached, with block-mean "
@@ -815,7 +853,7 @@ def write(results, out):
         cells = [f"{r[p][0]:.3f} → {r[p][1]:.3f} (random {r[p][2]:.3f})" for p in ("phi_o", "phi_r", "phi_a")]
         lines.append(f"| {r['run']} | " + " | ".join(cells) + " | " +
                      " | ".join(f"{r[p][3]:+.3f}" for p in ("phi_o", "phi_r", "phi_a")) + " |")
-    lines += ["", "## Figures", ""] + [f"- `{os.path.relpath(f, os.path.dirname(out))}`" for f in figures]
+    lines += ["", "## Figures", ""] + [f"- `{os.path.relpath(f, os.path.dirname(out))}`" for f in written]
     with open(out + ".part", "w") as f:
         f.write("\n".join(lines) + "\n")
     os.replace(out + ".part", out)

@@ -7,15 +7,20 @@ A paper-scale snapshot is ~1.4 MB (42k particles); eight a revolution would put 
 the repository over 80 revolutions. So a large folder is committed thinned:
 
 1. every snapshot is analysed first (analysis.report: order_parameters.csv, wall_contacts.csv,
-   bed_profiles.csv, the figures), so every analysis row exists before any snapshot is deleted;
+   bed_profiles.csv), so every analysis row exists before any snapshot is deleted;
 2. kept: one snapshot per revolution (numbers that are multiples of snapshots_per_rev), every
-   snapshot of the last `--last-revs` revolutions (default 0: none more), the last one, and those
-   the figures show (analysis.json "figure_snapshots");
+   snapshot of the last `--last-revs` revolutions (default 0: none more) and the last one;
 3. the others are deleted, and meta.json's "thinned_snapshots" ([first, last] ranges) says which:
    a resumed run accepts their absence, while it refuses a folder that lost any other snapshot.
    Their rows stay in the three tables, and a later analysis keeps them (rows are keyed by
    snapshot number): the thinned folder gives the same numbers. The run still resumes from its
-   checkpoint.
+   checkpoint;
+4. the kept snapshots are made compact: their velocities (layout.SNAPSHOT_DYNAMICS), which no
+   analysis reads, are dropped (~11 B a particle instead of ~34, 0.46 MB at paper scale; positions stay float32, as
+   written, so every number computed from them is unchanged; a VTK export of a compact snapshot
+   has no velocity field);
+5. the folder is analysed again: the figures then show kept snapshots only (the nearest kept one
+   to the row they are about), and no snapshot is kept for a figure's sake.
 
 A folder that a run is writing (run.lock held) is refused (exit 2), nothing deleted. Plain
 Python, no YADE.
@@ -25,32 +30,48 @@ import json
 import os
 import sys
 
+import numpy as np
+
 from analysis import report, runs
 from yade_scripts import layout, runlock
 
-def snapshots_to_keep(numbers, per_rev, figure_snapshots, last_revs=0.0):
+
+def snapshots_to_keep(numbers, per_rev, last_revs=0.0):
     """The snapshot numbers a thinned folder keeps (see the module's docstring)."""
     if not numbers:
         return set()
     last = max(numbers)
-    keep = {k for k in numbers if k % per_rev == 0 or k >= last - last_revs * per_rev}
-    keep |= {k for ks in figure_snapshots.values() for k in ks if k in numbers}
-    return keep
+    return {k for k in numbers if k % per_rev == 0 or k >= last - last_revs * per_rev}
+
+
+def compact(path):
+    """Rewrite a snapshot without its velocities (atomic_write: a failure leaves it whole).
+    True when it had any."""
+    with np.load(path) as s:
+        arrays = {k: s[k] for k in s.files}
+    if not any(k in arrays for k in layout.SNAPSHOT_DYNAMICS):
+        return False
+    layout.save_npz(path, **{k: v for k, v in arrays.items() if k not in layout.SNAPSHOT_DYNAMICS})
+    return True
 
 
 def thin(run_dir, last_revs=0.0, dry_run=False):
-    """Analyse, then delete the snapshots a thinned folder does not keep. Returns (kept, deleted)."""
-    summary = report.analyse_run(run_dir)
+    """Analyse, delete the snapshots a thinned folder does not keep, make the kept ones compact,
+    analyse again. Returns (kept, deleted, compacted)."""
+    report.analyse_run(run_dir)
     meta = runs.load_meta(run_dir)
     per_rev = int(meta["params"]["snapshots_per_rev"])
     paths = {layout.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
-    keep = snapshots_to_keep(set(paths), per_rev, summary.get("figure_snapshots") or {}, last_revs)
+    keep = snapshots_to_keep(set(paths), per_rev, last_revs)
     deleted = sorted(set(paths) - keep)
-    if not dry_run:
-        for k in deleted:
-            os.remove(paths[k])
-        record_thinned(run_dir, meta, set(paths) - set(deleted))
-    return sorted(keep), deleted
+    if dry_run:
+        return sorted(keep), deleted, []
+    for k in deleted:
+        os.remove(paths[k])
+    record_thinned(run_dir, meta, keep)
+    compacted = [k for k in sorted(keep) if compact(paths[k])]
+    report.analyse_run(run_dir)
+    return sorted(keep), deleted, compacted
 
 
 def ranges(numbers):
@@ -96,11 +117,12 @@ def main(argv=None):
         print(f"thin: {args.run_dir} is being written by a run ({layout.LOCK} held); nothing was deleted", file=sys.stderr)
         return 2
     try:
-        kept, deleted = thin(args.run_dir, args.last_revs, args.dry_run)
+        kept, deleted, compacted = thin(args.run_dir, args.last_revs, args.dry_run)
     except runs.RunDataError as e:
         print(f"thin: {e}; nothing was deleted", file=sys.stderr)
         return 2
-    print(json.dumps({"run": args.run_dir, "kept": len(kept), "deleted": len(deleted), "dry_run": args.dry_run}))
+    print(json.dumps({"run": args.run_dir, "kept": len(kept), "deleted": len(deleted), "compacted": len(compacted),
+                      "dry_run": args.dry_run}))
     return 0
 
 

@@ -3,8 +3,9 @@
     /usr/bin/python3 -m analysis.vtk_export RUN_DIR [--every K] [--out DIR]    (./run_all.sh vtk)
 
 Writes into RUN_DIR/vtk/ (or --out): for every K-th snapshot `spheres_NNNNNN.vtp` (points at
-the sphere centres with point data radius [m], species (0 small, 1 large), velocity [m/s]
-and angular_velocity [rad/s] when the snapshot has it) and `drum_NNNNNN.vtp` (the shell's
+the sphere centres with point data radius [m], species (0 small, 1 large), and velocity [m/s]
+and angular_velocity [rad/s] when the snapshot has them: a thinned folder's compact snapshots
+have neither) and `drum_NNNNNN.vtp` (the shell's
 strips and, with end walls, the two end discs, at the drum's angle at that time: the
 polygon's vertex k at polar angle 2 pi k / sides - omega t in the x-z plane), plus
 `run.pvd`, a collection with the snapshots' times, which ParaView opens as one animation
@@ -81,9 +82,10 @@ def export(run_dir, every=1, out=None):
             continue
         s = runs.load_snapshot(path)
         stem = f"{layout.snapshot_index(path):06d}"
-        data = {"radius": s["radius"], "species": s["species"].astype(float), "velocity": s["vel"]}
-        if "ang_vel" in s:
-            data["angular_velocity"] = s["ang_vel"]
+        data = {"radius": s["radius"], "species": s["species"].astype(float)}
+        for name, key in (("velocity", "vel"), ("angular_velocity", "ang_vel")):
+            if key in s:
+                data[name] = s[key]
         write_polydata(os.path.join(out, f"spheres_{stem}.vtp"), s["pos"], data)
         points, polys = drum_geometry(params, float(s["t"]))
         write_polydata(os.path.join(out, f"drum_{stem}.vtp"), points, polys=polys)

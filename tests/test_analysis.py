@@ -126,6 +126,29 @@ def test_figures_render_with_their_panels():
     assert len(figures.fig6_power(ts).axes) == 2
 
 
+def test_figures_are_saved_as_palette_pngs(tmp_path):
+    """figures.save: 8 bit a pixel (at most PALETTE_COLOURS colours) at matplotlib's size, each
+    pixel within a few levels of matplotlib's own PNG, a third of its bytes or less, and the same
+    bytes for the same figure (a run's figures are redrawn at every commit)."""
+    from PIL import Image
+
+    snap = {"pos": np.random.default_rng(0).uniform(-0.1, 0.1, (3000, 3)) * [1, 1, 0.5] - [0, 0, 0.05],
+            "radius": np.full(3000, 0.002), "species": (np.arange(3000) % 9 == 0).astype(int), "rev": 1.0}
+    ref = str(tmp_path / "ref.png")
+    fig = figures.fig_bed_views(snap)
+    fig.savefig(ref, dpi=figures.DPI)
+    paths = [str(tmp_path / f"bed{k}.png") for k in range(2)]
+    for path in paths:
+        figures.save(figures.fig_bed_views(snap), path)
+    with Image.open(paths[0]) as im, Image.open(ref) as full:
+        assert im.mode == "P" and im.size == full.size
+        assert len(im.getcolors(maxcolors=1 << 16)) <= figures.PALETTE_COLOURS
+        diff = np.abs(np.asarray(im.convert("RGB"), float) - np.asarray(full.convert("RGB"), float))
+    assert diff.mean() < 1 and np.percentile(diff, 99) < 12  # of 255 levels (0.27 and 6 here)
+    assert os.path.getsize(paths[0]) < os.path.getsize(ref) / 2.5
+    assert open(paths[0], "rb").read() == open(paths[1], "rb").read()
+
+
 def test_report_on_a_synthetic_run_and_a_growing_one(tmp_path):
     run = str(tmp_path / "synthetic" / "seed0")
     # phi_a oscillates: large particles move between the end walls and everywhere with period 2 rev
@@ -236,11 +259,44 @@ def test_vtk_export_reads_back_in_vtk(tmp_path):
     np.testing.assert_allclose(vtk_to_numpy(poly.GetPointData().GetArray("radius")), snap["radius"], rtol=1e-6)
     np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("species")), snap["species"])
     np.testing.assert_allclose(vtk_to_numpy(poly.GetPoints().GetData()), snap["pos"], rtol=1e-6, atol=1e-9)
+    assert poly.GetPointData().GetArray("velocity") is not None
     reader.SetFileName(os.path.join(out, "drum_000004.vtp"))
     reader.Update()
     pts = vtk_to_numpy(reader.GetOutput().GetPoints().GetData())
     np.testing.assert_allclose(np.hypot(pts[:, 0], pts[:, 2]), D / 2, rtol=1e-6)
     assert reader.GetOutput().GetNumberOfPolys() == 16 + 2  # strips and the two end discs
+    from analysis import thin  # a compact snapshot (a thinned folder's): the same, without velocities
+    assert thin.compact(str(run / "snapshots" / "snap_000004.npz"))
+    vtk_export.export(str(run), every=2)
+    reader.SetFileName(os.path.join(out, "spheres_000004.vtp"))
+    reader.Update()
+    assert reader.GetOutput().GetPointData().GetArray("velocity") is None
+    np.testing.assert_allclose(vtk_to_numpy(reader.GetOutput().GetPoints().GetData()), snap["pos"], rtol=1e-6, atol=1e-9)
+
+
+def test_a_compact_snapshot_is_11_bytes_a_particle(tmp_path):
+    """The storage rule of a large folder (README, "Large folders"): a kept snapshot of a bed in the
+    drum, as the run writes it (float32 positions, velocities and angular velocities), is ~34 B a
+    particle; compact, ~11 (the float32 positions, 12 B, compress a little, the species and the
+    radii to almost nothing; 11.0 on the paper run's bed), with the arrays the analysis reads unchanged."""
+    from analysis import thin
+
+    rng = np.random.default_rng(3)
+    n = 20000
+    species = (rng.uniform(size=n) < 1 / 9).astype(np.int8)
+    pos = np.column_stack([rng.uniform(-0.15, 0.15, n), rng.uniform(-0.11, 0.11, n), rng.uniform(-0.15, 0, n)])
+    path = str(tmp_path / "snap_000000.npz")
+    arrays = dict(pos=pos.astype(np.float32), vel=rng.normal(0, 0.1, (n, 3)).astype(np.float32),
+                  ang_vel=rng.normal(0, 10, (n, 3)).astype(np.float32), radius=np.where(species, 0.004, 0.002).astype(np.float32),
+                  species=species, t=np.float64(1.0), rev=np.float64(0.25), contacts=np.arange(7, dtype=np.int32))
+    np.savez_compressed(path, **arrays)
+    assert os.path.getsize(path) / n > 30
+    assert thin.compact(path) and not thin.compact(path)  # the second time: nothing to drop
+    assert 9 < os.path.getsize(path) / n < 13
+    with np.load(path) as s:
+        assert sorted(s.files) == sorted(set(arrays) - {"vel", "ang_vel"})
+        for k in s.files:
+            np.testing.assert_array_equal(s[k], arrays[k])
 
 
 def test_analysis_rows_are_keyed_by_snapshot_and_code_version(tmp_path, monkeypatch):
@@ -338,10 +394,11 @@ def test_deep_minima_stand_out_and_shallow_ones_do_not():
 
 
 def test_a_thinned_folder_gives_the_numbers_of_the_full_one(tmp_path):
-    """analysis.thin keeps one snapshot per revolution, the last one and the figures'; analysing the
-    thinned folder again, even from scratch, gives every row and number of the full folder (rows
-    are keyed by snapshot number, the rows of deleted snapshots are kept; the angle of repose of
-    the last two revolutions comes from bed_profiles.csv)."""
+    """analysis.thin keeps one snapshot per revolution and the last one, without their velocities;
+    the figures then show kept snapshots only; analysing the thinned folder again, even from
+    scratch, gives every row and number of the full folder (rows are keyed by snapshot number, the
+    rows of deleted snapshots are kept; the angle of repose of the last two revolutions comes from
+    bed_profiles.csv)."""
     import shutil
     from analysis import thin
 
@@ -362,10 +419,16 @@ def test_a_thinned_folder_gives_the_numbers_of_the_full_one(tmp_path):
     before = report.analyse_run(full)
     thinned = str(tmp_path / "thinned" / "synthetic" / "seed0")
     shutil.copytree(full, thinned)
-    kept, deleted = thin.thin(thinned)
-    figs = {k for ks in before["figure_snapshots"].values() for k in ks}
-    assert set(kept) == {0, 8, 16, 24, 32, 40} | figs and len(deleted) >= 41 - 6 - 4
+    kept, deleted, compacted = thin.thin(thinned)
+    assert kept == compacted == [0, 8, 16, 24, 32, 40] and len(deleted) == 41 - 6
     assert not any(os.path.exists(os.path.join(thinned, "snapshots", f"snap_{k:06d}.npz")) for k in deleted)
+    for k in kept:
+        with np.load(os.path.join(thinned, "snapshots", f"snap_{k:06d}.npz")) as s:
+            assert "vel" not in s.files and "pos" in s.files and s["pos"].dtype == np.float32
+    shown = json.load(open(os.path.join(thinned, "analysis.json")))["figure_snapshots"]
+    assert {k for ks in shown.values() for k in ks} <= set(kept) and shown["fig2_bed_views.png"] == [40]
+    assert {k for ks in before["figure_snapshots"].values() for k in ks} - set(kept)  # the full folder's were others
+    assert thin.thin(thinned)[1:] == ([], [])  # a thinned folder is thinned: nothing more to do
     after = report.analyse_run(thinned, force=True)
     for name in ("order_parameters.csv", "wall_contacts.csv", "bed_profiles.csv"):
         a, b = pd.read_csv(os.path.join(full, name)), pd.read_csv(os.path.join(thinned, name))
@@ -374,6 +437,23 @@ def test_a_thinned_folder_gives_the_numbers_of_the_full_one(tmp_path):
     for key in ("order_parameters", "fast_oscillations", "repose", "wall_contacts", "dissipation_drop_first_to_last"):
         assert json.dumps(after[key], sort_keys=True) == json.dumps(before[key], sort_keys=True), key
     assert thin.main([thinned, "--last-revs", "-1"]) == 2
+
+
+def test_the_analysis_version_hashes_the_code_an_analysis_runs():
+    """analysis_version() reads the files of code_of_analysis(): exactly the project's modules that
+    importing analysis.report loads (a module it misses would not redo analyses it changes), and
+    not those that only read the analyses (editing a claim of reproduction redoes nothing)."""
+    import subprocess
+    import sys
+    from yade_scripts import layout
+
+    loaded = subprocess.run([sys.executable, "-c", "import sys, analysis.report; print(' '.join(sorted("
+                             "m for m in sys.modules if m.startswith(('analysis.', 'yade_scripts.')))))"],
+                            cwd=layout.ROOT, capture_output=True, text=True, check=True).stdout.split()
+    files = {os.path.relpath(p, layout.ROOT) for p in report.code_of_analysis()}
+    assert files == {m.replace(".", "/") + ".py" for m in loaded}
+    assert {"analysis/report.py", "analysis/order_parameters.py", "analysis/figures.py", "yade_scripts/layout.py"} <= files
+    assert not files & {"analysis/reproduction.py", "analysis/compare.py", "analysis/thin.py"}
 
 
 def test_currency_is_by_content_not_by_file_time(tmp_path):

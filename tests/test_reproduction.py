@@ -281,10 +281,27 @@ def test_paper_scale_rows_wait_for_the_revolutions_each_claim_needs():
     rows = {r["claim"]: r for r in reproduction.paper_scale_rows(("run", summary, {}))}
     assert len(rows) == len(reproduction.PAPER_SCALE_CLAIMS)
     angle = next(r for c, r in rows.items() if "angle of repose" in c)
-    assert angle["shows"].startswith("end - middle +4.6 +- 0.7 deg")
+    assert angle["shows"] == "end - middle +4.6 +- 0.7 deg (rev 1.0-3.0): reproduced"  # in the paper's 4-6
     first_min = next(r for c, r in rows.items() if "rev 11" in c)
     assert first_min["shows"] == "not yet (rev 3.00 of 15)"
     assert all(r["shows"] == "no run" for r in reproduction.paper_scale_rows(None))
+    for value, expected in ((3.3, "reproduced"), (3.1, "not"), (6.7, "reproduced"), (6.9, "not")):  # 4 - 0.8, 6 + 0.8
+        summary["repose"].update(end_minus_middle_deg=value, uncertainty_deg=0.4)
+        angle = next(r for r in reproduction.paper_scale_rows(("run", summary, {})) if "angle of repose" in r["claim"])
+        assert angle["shows"].endswith(f": {expected}"), (value, angle["shows"])
+
+
+@pytest.mark.parametrize("rev_min, expected", [(1.75, "reproduced"), (2.5, "partly"), (3.25, "not")])
+def test_paper_scale_radial_row_judges_the_minimum_of_phi_r(tmp_path, rev_min, expected):
+    """Known answers: phi_r's first-5-rev minimum (quarter-revolution means) where a synthetic run
+    puts it, judged against the paper's ~2.5 rev with the quarter-revolution resolution."""
+    run_dir = tmp_path / "seed0"
+    rev = np.arange(49) / 8
+    pd.DataFrame({"rev": rev, "phi_r_smooth": 0.9 + 0.01 * (rev - rev_min) ** 2}).to_csv(
+        run_dir.mkdir() or run_dir / "order_parameters.csv", index=False)
+    rows = reproduction.paper_scale_rows((str(run_dir), {"revolutions_done": 6.0}, {}))
+    radial = next(r for r in rows if r["claim"].startswith("radial segregation first"))
+    assert radial["shows"] == f"phi_r's first-5-rev minimum at rev {rev_min:.2f} (+- 0.25): {expected}"
 
 
 def test_scale_row_reads_a_drum_with_the_same_windows_and_definitions(tmp_path):
@@ -334,3 +351,19 @@ def test_every_claim_is_one_function_with_a_row(tmp_path):
     assert len(rows) == len(reproduction.CLAIMS)
     assert all(set(r) == {"claim", "shows", "verdict", "figure"} for r in rows)
     assert all(r["verdict"].startswith("not yet") for r in rows)
+
+
+def test_campaign_cost_adds_up_the_sessions_by_cpu_and_threads():
+    """Known answer: three ended sessions (two on one thread of one CPU, one on two threads) and a
+    running one (not counted): revolutions and hours add up per CPU and thread count."""
+    cpu = {"build": {"cpu": "X"}}
+    meta = {"sessions": [dict(cpu, threads=1, from_rev=0.0, to_rev=0.5, wall_s=3600, ended="t"),
+                         dict(cpu, threads=1, from_rev=0.5, to_rev=1.5, wall_s=7200, ended="t"),
+                         dict(cpu, threads=2, from_rev=1.5, to_rev=3.5, wall_s=7200, ended="t"),
+                         dict(cpu, threads=2, from_rev=3.5)]}
+    one, two = reproduction.campaign_cost(meta)
+    assert (one["cpu"], one["threads"], one["revs"], one["hours"]) == ("X", 1, 1.5, 3.0)
+    assert one["rate"] == pytest.approx(0.5) and one["cpu_hours_per_rev"] == pytest.approx(2.0)
+    assert (two["threads"], two["rate"], two["cpu_hours_per_rev"]) == (2, 1.0, 2.0)
+    assert reproduction.campaign_cost({"sessions": [{"threads": 1, "from_rev": 0, "to_rev": 1, "wall_s": 36,
+                                                      "ended": "t"}]})[0]["cpu"] == "?"

@@ -7,7 +7,8 @@ spells a file name or an energy name (tests/test_layout.py holds the plugins' na
       meta.json            resolved study, seed, versions, counts, state, revolutions, energy closure
       timeseries.csv       one row per output interval (COLUMNS): powers [W] averaged over the
                            interval, energies [J] at its end
-      snapshots/snap_NNNNNN.npz   pos, vel, radius, species (0 small, 1 large), t, rev, contacts
+      snapshots/snap_NNNNNN.npz   pos, vel, ang_vel, radius, species (0 small, 1 large), t, rev,
+                           contacts (a thinned folder's are compact: no vel, ang_vel)
       settled.npz          the settled bed at the onset of rotation (t = 0)
       settling.npz         a bed still settling (a run paused while settling)
       checkpoint.npz       latest complete state; checkpoint.prev.npz the one before it
@@ -70,6 +71,12 @@ def snapshot_name(k):
     return f"snap_{k:06d}.npz"
 
 
+# a snapshot's arrays besides these two are what the analysis reads again (positions, radii, species,
+# t, rev, the contact statistics); a compact snapshot (analysis.thin) is one without them: ~11 B a
+# particle instead of ~34
+SNAPSHOT_DYNAMICS = ("vel", "ang_vel")
+
+
 def snapshot_index(path):
     """The number of a snapshot file (snap_NNNNNN.npz): its place in the run's sequence, which a
     thinned folder (analysis.thin) no longer holds in full; None for another file."""
@@ -85,9 +92,19 @@ ENERGY_CLASSES = ("ss", "sl", "ll", "sw", "lw")
 WALL_CLASSES = ("sw", "lw")
 WALLS = ("cyl", "end")
 DISSIPATION_KINDS = ("normal", "tangential")
-# the power a wall kind (cylinder, end walls) delivers to a species, and its cumulative work
-WALL_WORK = {f"power_{wall}_{sp}": f"work_{wall}_{sp}" for wall in WALLS for sp in ("small", "large")}
+# the species by their number in a snapshot's "species" (0 small, 1 large), and the wall class of each
+SPECIES = ("small", "large")
+SPECIES_OF_WALL_CLASS = dict(zip(WALL_CLASSES, SPECIES))
 ELASTIC = "elastic"
+
+
+def power_name(wall, species):
+    """power_<cyl|end>_<small|large>: the power [W] a wall kind delivers to a species (a timeseries column)."""
+    return f"power_{wall}_{species}"
+
+
+# the power a wall kind delivers to a species, and its cumulative work (an energy the law books)
+WALL_WORK = {power_name(wall, sp): f"work_{wall}_{sp}" for wall in WALLS for sp in SPECIES}
 
 
 def dissipation_name(kind, cls, wall=None):
@@ -193,7 +210,6 @@ def save_npz(path, **arrays):
         with open(tmp, "wb") as f:
             f.write(buf.getbuffer())
     atomic_write(path, w)
-
 
 
 def run_state(results, study, seed):

@@ -207,17 +207,17 @@ class Run:
 
         arrays = rec.sphere_arrays(self.ids)
         layout.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
-                     species=self.species, settle_steps=steps_done, **scene.engine_state(self.p))
+                        species=self.species, settle_steps=steps_done, **scene.engine_state(self.p))
         self.meta.update(state=state, settle_time_s=steps_done * self.p["dt"], updated=now())
         self.folder.write_meta(self.meta)
 
-    def resume(self, ck, meta, params):
+    def resume(self, ck, meta):
         """Continue from a checkpoint (RunFolder.load_checkpoint()); meta: the folder's meta.json, whose
         non-physics parameters (engine, revolutions, ...) become the study's as it is now."""
         from yade_scripts import scene
 
         self.meta = meta
-        self.meta["params"] = params
+        self.meta["params"] = self.p
         self.meta["finished"] = None
         p = self.p
         self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
@@ -254,9 +254,9 @@ class Run:
             pos = pos.copy()
             pos[:, 1] = (pos[:, 1] + self.p["L"] / 2) % self.p["L"] - self.p["L"] / 2
         layout.save_npz(self.folder.snapshot(self.snaps), pos=pos.astype(np.float32),
-                     vel=vel.astype(np.float32), ang_vel=ang_vel.astype(np.float32),
-                     radius=self.radius.astype(np.float32), species=self.species, t=self.t(), rev=self.rev(),
-                     **rec.contact_statistics(self.p))
+                        vel=vel.astype(np.float32), ang_vel=ang_vel.astype(np.float32),
+                        radius=self.radius.astype(np.float32), species=self.species, t=self.t(), rev=self.rev(),
+                        **rec.contact_statistics(self.p))
         self.snaps += 1
 
     def checkpoint(self, arrays, state=None, mech=None):
@@ -379,7 +379,7 @@ def main(argv):
     run = Run(name, params, chain, seed, run_dir, target, Stopper(args.max_minutes), args.checkpoint_minutes)
     lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
     try:
-        return proceed(run, params)
+        return proceed(run)
     except OSError as e:  # a full disk (or another I/O error) while writing the folder
         return run.fail_to_write(e)
 
@@ -437,7 +437,7 @@ def check_folder_params(run_dir, params):
                   "Use another study name or --results folder.")
 
 
-def proceed(run, params):
+def proceed(run):
     """With the folder's lock held: resume the run from its checkpoint or settling, or start it
     afresh; then rotate to the target. Returns the exit code."""
     import json
@@ -457,7 +457,7 @@ def proceed(run, params):
         if int(ck["rows"]) >= run.schedule.n_rows_target:
             print(f"{label}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
             return EXIT["done"]
-        run.resume(ck, meta, params)
+        run.resume(ck, meta)
     elif os.path.exists(run.folder.settling):  # paused while settling
         if not run.resume_settling(meta):
             return EXIT["done"]
