@@ -661,13 +661,13 @@ PAPER_SCALE_CLAIMS = (
 
 def campaign_cost(meta):
     """Revolutions, wall hours, rev/h and CPU-hours per revolution of a run's ended sessions
-    (meta.json "sessions"), by CPU model (the session's build; "?" before it was recorded) and
+    (meta.json "sessions"), by CPU model (the session's build; "not recorded" before sessions kept it) and
     thread count."""
     by = {}
     for s in meta.get("sessions") or ():
         if "ended" not in s or not s.get("wall_s"):
             continue
-        key = ((s.get("build") or {}).get("cpu") or "?", int(s.get("threads") or 1))
+        key = ((s.get("build") or {}).get("cpu") or "not recorded", int(s.get("threads") or 1))
         revs, hours = by.get(key, (0.0, 0.0))
         by[key] = (revs + s["to_rev"] - s["from_rev"], hours + s["wall_s"] / 3600)
     return [{"cpu": cpu, "threads": nt, "revs": revs, "hours": hours, "rate": revs / hours,

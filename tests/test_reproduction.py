@@ -366,4 +366,4 @@ def test_campaign_cost_adds_up_the_sessions_by_cpu_and_threads():
     assert one["rate"] == pytest.approx(0.5) and one["cpu_hours_per_rev"] == pytest.approx(2.0)
     assert (two["threads"], two["rate"], two["cpu_hours_per_rev"]) == (2, 1.0, 2.0)
     assert reproduction.campaign_cost({"sessions": [{"threads": 1, "from_rev": 0, "to_rev": 1, "wall_s": 36,
-                                                      "ended": "t"}]})[0]["cpu"] == "?"
+                                                      "ended": "t"}]})[0]["cpu"] == "not recorded"
