@@ -122,14 +122,15 @@ def test_the_last_snapshot_lost_is_written_again(half_run, smoke_run, tmp_path):
 
 def test_a_thinned_folder_resumes_and_a_lost_snapshot_is_still_refused(half_run, smoke_run, tmp_path):
     """analysis.thin records what it removed (meta.json thinned_snapshots, only snapshots with an
-    analysis row); the run resumes over those gaps to the rows of the uninterrupted run. A snapshot
-    removed by hand is not one of them."""
+    analysis row); the run resumes over those gaps, and over the kept snapshots made compact, to the
+    rows of the uninterrupted run. A snapshot removed by hand is not one of them."""
     from analysis import report, thin
 
     results, run_dir = _copy(half_run, tmp_path)
     report.analyse_run(str(run_dir))
     (run_dir / "snapshots" / "snap_000001.npz").unlink()  # as thin removes one (the smoke drum's are all kept)
     thin.record_thinned(str(run_dir), json.load(open(run_dir / "meta.json")), {0, 2})
+    assert all(thin.compact(str(run_dir / "snapshots" / f"snap_{k:06d}.npz")) for k in (0, 2))
     assert json.load(open(run_dir / "meta.json"))["thinned_snapshots"] == [[1, 1]]
     spare = tmp_path / "spare"
     shutil.copytree(results, spare)
