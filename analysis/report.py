@@ -163,16 +163,14 @@ def code_of_analysis():
     def path_of(module):
         return os.path.join(layout.ROOT, *module.split(".")) + ".py"
 
-    def imported(module):
-        out = set()
+    def imported(module):  # from analysis import x; from analysis.x import y; import analysis.x
+        names = set()
         for node in ast.walk(ast.parse(open(path_of(module)).read())):
-            if isinstance(node, ast.ImportFrom) and node.module in ("analysis", "yade_scripts"):
-                out |= {f"{node.module}.{a.name}" for a in node.names}
-            elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in ("analysis", "yade_scripts"):
-                out.add(node.module)
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
             elif isinstance(node, ast.Import):
-                out |= {a.name for a in node.names if a.name.split(".")[0] in ("analysis", "yade_scripts")}
-        return {m for m in out if os.path.exists(path_of(m))}
+                names |= {a.name for a in node.names}
+        return {m for m in names if m.split(".")[0] in ("analysis", "yade_scripts") and os.path.exists(path_of(m))}
 
     seen, todo = set(), [__name__ if __name__ != "__main__" else "analysis.report"]
     while todo:

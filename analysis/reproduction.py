@@ -48,6 +48,10 @@ THRESHOLDS = {
     "dissipation_drop": (0.20, "dissipation", "the total's relative drop above this (paper: ~25 %)"),
     "about_constant": (0.10, "dissipation, power", "a relative change within this, or within 'sigmas', is "
                                                    "'about constant' (large-large, the end walls)"),
+    "early_until_rev": (8.0, "early dissipation", "the paper's early stage: up to this revolution (its relaxation "
+                                                  "starts there); the first and the last 2 rev of it are compared"),
+    "considerable_change": (0.2, "early dissipation", "a class's relative change beyond this and 'sigmas' is "
+                                                      "considerable (the paper gives no number)"),
     "cylinder_share": (0.5, "power", "the cylinder's share of the delivered power above this"),
     "paper_period_rev": (1.5, "oscillations", "the paper's period of the fast oscillations"),
     "period_factor": (1.5, "oscillations", "a period within this factor of the paper's is the paper's (all three "
@@ -295,6 +299,30 @@ def dissipation_claims(ts):
                                                             for c in ("diss_ss", "diss_sl", "diss_ll")),
                "verdict": "reproduced" if all(parts) else ("partly" if parts[0] and (parts[1] or parts[2]) else "not")}
     return total, classes
+
+
+def early_dissipation_claim(ts, until_rev=T("early_until_rev")):
+    """'During the early stage the total dissipation hardly changes, despite considerable changes in
+    the individual contributions' (fig. 5): from the first 2 to the last 2 revolutions up to
+    until_rev, the total's relative change is within about_constant (or 'sigmas'), and some
+    class's (ss, sl, ll, walls) is beyond considerable_change and 'sigmas'. Reproduced: both;
+    partly: the total flat, no class changing that much; not: the total changes. Returns {"shows",
+    "verdict"}; "not yet" before the run reaches until_rev."""
+    table = energy.dissipation_table(ts)
+    if not len(table) or float(table["rev"].max()) < until_rev:
+        return {"shows": f"needs rev {until_rev:g}", "verdict": f"not yet (rev {until_rev:g})"}
+    table = table[table["rev"] <= until_rev]
+    rel = {}
+    for c in ("diss_total", "diss_ss", "diss_sl", "diss_ll", "diss_walls"):
+        first, last, unc = window_change(table, c)
+        rel[c] = ((last - first) / first, unc / abs(first))
+    (total, u_total), classes = rel.pop("diss_total"), rel
+    flat = abs(total) <= max(T("about_constant"), T("sigmas") * u_total)
+    considerable = [c for c, (r, u) in classes.items() if abs(r) > max(T("considerable_change"), T("sigmas") * u)]
+    w = T("last_rev")
+    shows = (f"rev 0-{w:g} -> {until_rev - w:g}-{until_rev:g}: total {100 * total:+.1f} +- {100 * u_total:.1f} %; "
+             + ", ".join(f"{c[5:]} {100 * r:+.1f} +- {100 * u:.1f} %" for c, (r, u) in classes.items()))
+    return {"shows": shows, "verdict": "not" if not flat else "reproduced" if considerable else "partly"}
 
 
 def stages_claim(op, paper_second_rev=T("paper_second_rev"), within_rev=T("minima_within_rev")):
@@ -564,6 +592,16 @@ def claim_dissipation_by_class(ev, name):
             "verdict": classes["verdict"], "figure": ev.shared(f"fig5_{name}.png")}
 
 
+def claim_early_dissipation(ev, name):
+    run = ev.first(name)
+    res = early_dissipation_claim(runs.load_timeseries(run[0])) if run else {"shows": "no run",
+                                                                              "verdict": f"not yet ({name})"}
+    return {"claim": f"{name}: early dissipation flat (to rev {T('early_until_rev'):g}) despite considerable changes "
+                     "in the individual contributions",
+            "shows": (f"{name} seed0, " if run else "") + res["shows"], "verdict": res["verdict"],
+            "figure": ev.own(run, "fig5_dissipation.png")}
+
+
 def claim_oscillations(ev, name):
     res = oscillations_over_seeds(name, ev.data.get(name, []))
     return {"claim": f"{name}: fast oscillations of phi_a and phi_r in anti-phase (~1.5 rev), hardly visible "
@@ -601,6 +639,7 @@ CLAIMS = ((claim_radial_first, ()), (claim_axial_at_the_ends, ()),
           *((claim_repose_at_the_ends, (name,)) for name in ("scaled_d100", "mono_small", "mono_large", "periodic")),
           (claim_periodic_no_axial, ()),
           *((claim_stages, (name,)) for name in ("scaled_d100", "scaled_d150")),
+          *((claim_early_dissipation, (name,)) for name in ("scaled_d100", "scaled_d150")),
           *((f, (name,)) for name in ("scaled_d100", "scaled_d150")
             for f in (claim_dissipation_lower, claim_dissipation_by_class)),
           *((claim_oscillations, (name,)) for name in ("scaled_d100", "scaled_d150")),
@@ -650,7 +689,7 @@ def literal_vs_merged(data):
 PAPER_SCALE_CLAIMS = (
     ("radial segregation first: phi_r has its minimum by ~2.5 revolutions", 5.0),
     ("the end walls' angle of repose 4-6 deg above the middle's", 2.5),
-    ("early dissipation flat despite considerable changes in the individual contributions", 8.0),
+    ("early dissipation flat despite considerable changes in the individual contributions", T("early_until_rev")),
     ("fast oscillations of phi_a and phi_r, period ~1.5 rev", 10.0),
     ("first minimum of phi_o and phi_a at rev 11", 15.0),
     ("dissipation relaxes between rev 8 and 30 (~25 % lower)", 30.0),
@@ -688,6 +727,9 @@ def paper_scale_rows(run):
                 value, unc = rep["end_minus_middle_deg"], rep["uncertainty_deg"]
                 shows = (f"end - middle {value:+.1f} +- {unc:.1f} deg (rev {rep['from_rev']:.1f}-{rep['to_rev']:.1f}): "
                          + range_verdict(value, unc, *T("paper_repose_deg")))
+            elif claim.startswith("early dissipation flat"):
+                res = early_dissipation_claim(runs.load_timeseries(run[0]), needs)
+                shows = f"{res['shows']}: {res['verdict']}"
             elif claim.startswith("radial segregation first"):
                 value, unc = radial_minimum(run[0])
                 if value is not None:
@@ -731,7 +773,8 @@ def scale_row(run):
                 (" (still falling)" if op.loc[k, "rev"] > row["rev"] - 0.25 else "")
     value, _ = radial_minimum(run_dir)
     if value is not None:
-        row["phi_r_early"] = f"rev {value:.2f}" + ("" if row["rev"] >= T("radial_search_rev") else f" (of {row['rev']:.1f})")
+        short = row["rev"] < T("radial_search_rev")
+        row["phi_r_early"] = f"rev {value:.2f}" + (f" (of {row['rev']:.1f})" if short else "")
     ts = runs.load_timeseries(run_dir)
     if len(ts):
         row["dissipation"] = fmt_change(*window_change(energy.dissipation_table(ts), "diss_total", SCALE_WINDOW_REV))

@@ -16,9 +16,9 @@ the repository over 80 revolutions. So a large folder is committed thinned:
    snapshot number): the thinned folder gives the same numbers. The run still resumes from its
    checkpoint;
 4. the kept snapshots are made compact: their velocities (layout.SNAPSHOT_DYNAMICS), which no
-   analysis reads, are dropped (~11 B a particle instead of ~34, 0.46 MB at paper scale; positions stay float32, as
-   written, so every number computed from them is unchanged; a VTK export of a compact snapshot
-   has no velocity field);
+   analysis reads, are dropped (~11 B a particle instead of ~34, 0.46 MB at paper scale;
+   positions stay float32, as written, so every number computed from them is unchanged; a VTK
+   export of a compact snapshot has no velocity field);
 5. the folder is analysed again: the figures then show kept snapshots only (the nearest kept one
    to the row they are about), and no snapshot is kept for a figure's sake.
 

@@ -367,3 +367,21 @@ def test_campaign_cost_adds_up_the_sessions_by_cpu_and_threads():
     assert (two["threads"], two["rate"], two["cpu_hours_per_rev"]) == (2, 1.0, 2.0)
     assert reproduction.campaign_cost({"sessions": [{"threads": 1, "from_rev": 0, "to_rev": 1, "wall_s": 36,
                                                       "ended": "t"}]})[0]["cpu"] == "not recorded"
+
+
+@pytest.mark.parametrize("drop_sl, drop_ss, expected", [
+    (0.6, -0.45, "reproduced"),  # sl -49 %, ss +32 % between the windows, the total (0.1 W) unchanged
+    (0.0, 0.0, "partly"),        # nothing changes
+    (0.6, 0.2, "not"),           # sl and ss both fall: the total -20 %
+])
+def test_early_dissipation_claim_follows_the_numbers(drop_sl, drop_ss, expected):
+    """Known answers: classes changing linearly over 8 revolutions (the first window's mean at rev
+    1, the last's at 7: 3/4 of each class's change), judged as the paper's fig. 5 words say: the
+    total flat, some class changing considerably."""
+    res = reproduction.early_dissipation_claim(_dissipation_ts(drop_sl, drop_ss, rev_max=8.0))
+    assert res["verdict"] == expected, res
+    assert res["shows"].startswith("rev 0-2 -> 6-8: total ")
+    short = reproduction.early_dissipation_claim(_dissipation_ts(0.6, -0.45, rev_max=6.0))
+    assert short["verdict"] == "not yet (rev 8)"
+    longer = reproduction.early_dissipation_claim(_dissipation_ts(0.6, -0.45, rev_max=16.0))  # read to rev 8 only
+    assert longer["shows"].startswith("rev 0-2 -> 6-8: ")
