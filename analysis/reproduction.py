@@ -311,11 +311,8 @@ def early_dissipation_claim(ts, until_rev=T("early_until_rev")):
     table = energy.dissipation_table(ts)
     if not len(table) or float(table["rev"].max()) < until_rev:
         return {"shows": f"needs rev {until_rev:g}", "verdict": f"not yet (rev {until_rev:g})"}
-    table = table[table["rev"] <= until_rev]
-    rel = {}
-    for c in ("diss_total", "diss_ss", "diss_sl", "diss_ll", "diss_walls"):
-        first, last, unc = window_change(table, c)
-        rel[c] = ((last - first) / first, unc / abs(first))
+    res = seed_changes([table[table["rev"] <= until_rev]], ("diss_total", "diss_ss", "diss_sl", "diss_ll", "diss_walls"))
+    rel = {c: (res["rel"][c], res["unc"][c]) for c in res["rel"]}
     (total, u_total), classes = rel.pop("diss_total"), rel
     flat = abs(total) <= max(T("about_constant"), T("sigmas") * u_total)
     considerable = [c for c, (r, u) in classes.items() if abs(r) > max(T("considerable_change"), T("sigmas") * u)]
