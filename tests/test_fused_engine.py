@@ -12,11 +12,14 @@ import pytest
 from conftest import case_result
 
 
-@pytest.mark.parametrize("name", ["scaled_d100", "periodic"])
-def test_same_forces_as_the_interaction_loop_on_a_dense_turning_bed(name):
+@pytest.mark.parametrize("name, masses", [("scaled_d100", "per_species"), ("periodic", "per_species"),
+                                          ("periodic", "unequal")])
+def test_same_forces_as_the_interaction_loop_on_a_dense_turning_bed(name, masses):
     """Sphere pairs and end walls (periodic: minimum image along y) on the committed
-    checkpoint of a run: every sphere's force and torque within 1e-10 of YADE's functors."""
-    res = case_result("equivalence", name)
+    checkpoint of a run: every sphere's force and torque within 1e-10 of YADE's functors. The
+    pair kernel has a version for each kind of scene (periodic or not, one mass per species or
+    not); "unequal" makes every third sphere heavier, so that eta_n comes from each pair's masses."""
+    res = case_result("equivalence", name, masses)
     assert res["n"] > 1000
     assert res["force_rel"] < 1e-10 and res["torque_rel"] < 1e-10
     assert res["per_sphere_force_rel"] < 1e-10

@@ -6,7 +6,7 @@ Each case prints one line 'RESULT {json}' with what it measured. Cases:
   restitution PAIR   head-on collision of ss, sl, ll, sw/lw (against a facet), sw_plane/lw_plane (a Wall)
   sliding            sphere resting on a facet with imposed slip: forces of one step vs the formulas
   gas [ENGINE]       frictionless elastic gas in the closed smoke drum: energy drift
-  equivalence STUDY  forces and torques of the two contact engines on the study's committed dense bed
+  equivalence STUDY [unequal]  forces and torques of the two contact engines on the study's committed dense bed
   shell              single spheres against the turning shell and end walls (fused engine): forces,
                      torques, booked energies, contact counts
   seam               a sphere pushed at constant depth across a strip's diagonal, both engines
@@ -180,9 +180,11 @@ def one_step_forces(ids):
     return np.array([O.forces.f(i) for i in ids]), np.array([O.forces.t(i) for i in ids])
 
 
-def equivalence(name):
+def equivalence(name, masses="per_species"):
     """Both engines on the committed dense bed of a study (checkpoint: a turning bed), shell left
-    out (its facets are what the fused engine replaces): sphere pairs and end walls."""
+    out (its facets are what the fused engine replaces): sphere pairs and end walls. masses =
+    "unequal": every third sphere 1.5 times heavier, so that the fused engine takes eta_n from each
+    pair's masses instead of from its class."""
     p = study.load(name)[1]
     folder = layout.run_dir(layout.RESULTS, name, 0)
     bed = np.load(os.path.join(folder, "checkpoint.npz"))
@@ -205,6 +207,10 @@ def equivalence(name):
         for w in walls:
             O.bodies[w].state.angVel = Vector3(0, q["omega"], 0)
         ids = scene.add_spheres(bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
+        if masses == "unequal":
+            for i in ids[::3]:
+                O.bodies[i].state.mass *= 1.5
+                O.bodies[i].state.inertia *= 1.5
         f, t = one_step_forces(ids)
         out[engine] = {"f": f, "t": t, "energy": {k: O.energy[k] for k in O.energy.keys() if k in layout.TRACKED
                                                   or k == "elastic"}}
@@ -482,7 +488,7 @@ def names():
 if __name__ == "__main__":
     case = sys.argv[1]
     {"restitution": lambda: restitution(sys.argv[2]), "sliding": lambda: sliding(*sys.argv[2:3]),
-     "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(sys.argv[2]),
+     "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(*sys.argv[2:4]),
      "facet_equivalence": lambda: facet_equivalence(sys.argv[2]), "orbit": orbit,
      "shell": shell, "seam": seam, "kink": kink, "integrator": integrator,
      "collision": lambda: collision(sys.argv[2], sys.argv[3]), "list_margin": list_margin,

@@ -83,6 +83,9 @@ void DrumContactEngine::scanBodies()
 		large.push_back((b->groupMask & largeMask) != 0 ? 1 : 0);
 	}
 	bodiesSeen = scene->bodies->size();
+	if (ids.size() >= (size_t)kMaxSpheres)
+		throw std::invalid_argument("DrumContactEngine: " + std::to_string(ids.size()) + " spheres; at most "
+		                            + std::to_string(kMaxSpheres - 1) + " (packPair)");
 	nSpheres   = (int)ids.size();
 	// the internal order: `order` when it is a permutation of these spheres (a resumed run),
 	// else body order
@@ -331,10 +334,9 @@ void DrumContactEngine::rebuild()
 
 void DrumContactEngine::PairBatch::reserve(size_t entries)
 {
-	if (i.size() >= entries) return;
-	for (auto* v : { &i, &j, &cls })
-		v->resize(entries);
-	for (auto* v : { &dx, &dy, &dz, &d2, &etaN, &F0, &F1, &F2, &T10, &T11, &T12, &T20, &T21, &T22, &eN, &pT, &ov2 })
+	if (pair.size() >= entries) return;
+	pair.resize(entries);
+	for (auto* v : { &shiftY, &etaN, &F0, &F1, &F2, &C0, &C1, &C2, &a1, &a2, &eN, &pT, &ov2 })
 		v->resize(entries);
 }
 
@@ -356,25 +358,41 @@ namespace {
 // torques (c - x_k) x (-+F) only see F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t.
 // The range's list entries (owner i, partner j: nbrOwner, nbr) are taken in batches of
 // kBatchEntries, in three passes each, none with a branch that depends on the data:
-//   1. every entry: the branch vector d, |d|^2 and the class, written at the batch's next free
-//      slot, which advances only when the pair touches (|d| < r_1 + r_2): a compaction without a
-//      jump, so that the ~40 % of the entries that do not touch cost no mispredicted branch;
-//   2. every touching pair: eqs. (1)-(3) (schaefer::contactForce's arithmetic in plain scalars,
-//      both tangential branches computed and one selected), in a loop without branches or
-//      dependencies between iterations, which the compiler vectorises (#pragma omp simd);
-//   3. the pairs' forces and torques added to both spheres, their energies to their class, in the
-//      list's order: a fixed scalar order, so the sums are the same to the bit whatever the
-//      vector width of pass 2 (native and portable builds give the same rows).
-// Its own function (not inlined), so that its machine code does not change with the code around it.
-__attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, bool periodic, Real period,
-                                                             std::vector<ForceTorque>& FTv, Accumulator& E,
-                                                             PairBatch& P) const
+//   1. every entry: |d|^2 against (r_1 + r_2)^2, and the pair as one word (packPair) written at the
+//      batch's next free slot, which advances only when the pair touches: a compaction without a
+//      jump, so that the entries that do not touch (~40 %) cost no mispredicted branch, and one
+//      store per entry (the pass is bound by its stores);
+//   2. every touching pair: the branch vector again (the same operations as pass 1, so the same
+//      bits), eqs. (1)-(3) (schaefer::contactForce's arithmetic in plain scalars, both tangential
+//      branches computed and one selected), in a loop without branches or dependencies between
+//      iterations, which the compiler vectorises (#pragma omp simd);
+//   3. the pairs' forces and torques (a_k times n x F_t) added to both spheres, their energies to
+//      their class, in the list's order: a fixed scalar order, so the sums are the same to the bit
+//      whatever the vector width of pass 2 (native and portable builds give the same rows).
+// Its own function (not inlined), so that its machine code does not change with the code around it;
+// a version for each kind of scene, periodic or not, spheres of one mass per species (eta_n of the
+// pair's class: no store in pass 1) or not (eta_n of each pair, from pass 1): gcc does not
+// vectorise pass 2 with either choice inside.
+void DrumContactEngine::pairForces(int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FT, Accumulator& E,
+                                   PairBatch& P) const
+{
+	if (periodic) {
+		if (uniformMass) pairForcesOf<true, true>(iLo, iHi, period, FT, E, P);
+		else pairForcesOf<true, false>(iLo, iHi, period, FT, E, P);
+	} else {
+		if (uniformMass) pairForcesOf<false, true>(iLo, iHi, period, FT, E, P);
+		else pairForcesOf<false, false>(iLo, iHi, period, FT, E, P);
+	}
+}
+
+template <bool Periodic, bool UniformMass>
+__attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi, Real period, std::vector<ForceTorque>& FTv,
+                                                               Accumulator& E, PairBatch& P) const
 {
 	// the law's constants as locals: the stores could otherwise alias them, and they would be read
 	// again from the engine after each one
 	const Real kn = this->kn, etaT = this->etaT, mu = this->mu, restitution = this->restitution;
-	const Real etaNPair[3] = { this->etaNPair[0], this->etaNPair[1], this->etaNPair[2] };
-	const bool uniformMass = this->uniformMass;
+	const Real etaNss = this->etaNPair[0], etaNsl = this->etaNPair[1], etaNll = this->etaNPair[2];
 	const Real* const  mass  = this->mass.data();
 	const char* const  large = this->large.data();
 	const int* const   nbr   = this->nbr.data();
@@ -387,23 +405,17 @@ __attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, b
 	Real eN0 = 0, eN1 = 0, eN2 = 0, eT0 = 0, eT1 = 0, eT2 = 0, eEl = 0;
 	int  cnt0 = 0, cnt1 = 0, cnt2 = 0;
 	P.reserve(kBatchEntries);
-	int* const  pI  = P.i.data();
-	int* const  pJ  = P.j.data();
-	int* const  pC  = P.cls.data();
-	Real* const dx  = P.dx.data();
-	Real* const dy  = P.dy.data();
-	Real* const dz  = P.dz.data();
-	Real* const d2  = P.d2.data();
+	std::uint64_t* const pair = P.pair.data();
+	Real* const shY = P.shiftY.data();
 	Real* const eta = P.etaN.data();
 	Real* const F0  = P.F0.data();
 	Real* const F1  = P.F1.data();
 	Real* const F2  = P.F2.data();
-	Real* const T10 = P.T10.data();
-	Real* const T11 = P.T11.data();
-	Real* const T12 = P.T12.data();
-	Real* const T20 = P.T20.data();
-	Real* const T21 = P.T21.data();
-	Real* const T22 = P.T22.data();
+	Real* const C0  = P.C0.data();
+	Real* const C1  = P.C1.data();
+	Real* const C2  = P.C2.data();
+	Real* const A1  = P.a1.data();
+	Real* const A2  = P.a2.data();
 	Real* const pEN = P.eN.data();
 	Real* const pPT = P.pT.data();
 	Real* const pOV = P.ov2.data();
@@ -416,31 +428,30 @@ __attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, b
 		for (int e = e0; e < e1; e++) {
 			const int i = owner[e], j = nbr[e];
 			Real      ex = S[10 * j] - S[10 * i], ey = S[10 * j + 1] - S[10 * i + 1], ez = S[10 * j + 2] - S[10 * i + 2];
-			if (periodic) ey -= period * std::round(ey / period);
-			const Real s   = S[10 * i + 3] + S[10 * j + 3];
-			const Real dd  = sum3(ex * ex, ey * ey, ez * ez);
-			pI[k] = i;
-			pJ[k] = j;
-			const int  cls = large[i] + large[j];
-			pC[k]  = cls;
-			dx[k]  = ex;
-			dy[k]  = ey;
-			dz[k]  = ez;
-			d2[k]  = dd;
-			eta[k] = uniformMass ? etaNPair[cls] : schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
+			if (Periodic) {
+				shY[k] = period * std::round(ey / period);
+				ey -= shY[k];
+			}
+			const Real s  = S[10 * i + 3] + S[10 * j + 3];
+			const Real dd = sum3(ex * ex, ey * ey, ez * ez);
+			pair[k]       = packPair(i, j, large[i] + large[j]);
+			if (!UniformMass) eta[k] = schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
 			k += (dd < s * s) ? 1 : 0; // (a NaN distance does not touch)
 		}
 		// pass 2: the law, pair by pair, vectorised
 #pragma omp simd
 		for (int q = 0; q < k; q++) {
-			const int  i = pI[q], j = pJ[q];
-			const Real dist    = std::sqrt(d2[q]);
+			const std::uint64_t pq = pair[q];
+			const int  i = pairOwner(pq), j = pairPartner(pq), cls = pairClass(pq);
+			const Real ex = S[10 * j] - S[10 * i], ez = S[10 * j + 2] - S[10 * i + 2];
+			const Real ey = Periodic ? (S[10 * j + 1] - S[10 * i + 1]) - shY[q] : S[10 * j + 1] - S[10 * i + 1];
+			const Real dist    = std::sqrt(sum3(ex * ex, ey * ey, ez * ez));
 			const Real inv     = 1 / dist;
-			const Real n0 = dx[q] * inv, n1 = dy[q] * inv, n2 = dz[q] * inv;
+			const Real n0 = ex * inv, n1 = ey * inv, n2 = ez * inv;
 			const Real overlap = (S[10 * i + 3] + S[10 * j + 3]) - dist;
 			const Real a1      = S[10 * i + 3] - 0.5 * overlap;
 			const Real a2      = dist - a1;
-			const Real etaN    = eta[q];
+			const Real etaN    = !UniformMass ? eta[q] : cls == 0 ? etaNss : cls == 1 ? etaNsl : etaNll;
 			// u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n
 			const Real s0 = a1 * S[10 * i + 7] + a2 * S[10 * j + 7];
 			const Real s1 = a1 * S[10 * i + 8] + a2 * S[10 * j + 8];
@@ -467,34 +478,34 @@ __attribute__((noinline)) void DrumContactEngine::pairForces(int iLo, int iHi, b
 			F1[q]  = fn * n1 + Ft1;
 			F2[q]  = fn * n2 + Ft2;
 			// n x F_t
-			const Real c0 = n1 * Ft2 - n2 * Ft1, c1 = n2 * Ft0 - n0 * Ft2, c2 = n0 * Ft1 - n1 * Ft0;
-			T10[q] = a1 * c0;
-			T11[q] = a1 * c1;
-			T12[q] = a1 * c2;
-			T20[q] = a2 * c0;
-			T21[q] = a2 * c1;
-			T22[q] = a2 * c2;
+			C0[q]  = n1 * Ft2 - n2 * Ft1;
+			C1[q]  = n2 * Ft0 - n0 * Ft2;
+			C2[q]  = n0 * Ft1 - n1 * Ft0;
+			A1[q]  = a1;
+			A2[q]  = a2;
 			pEN[q] = schaefer::normalDissipation(etaN, un);
 			pOV[q] = overlap * overlap;
 		}
 		// pass 3: into both spheres and the classes, in the list's order (adding a zero to the
 		// classes a pair is not of changes nothing)
 		for (int q = 0; q < k; q++) {
-			ForceTorque& A = FT[pI[q]];
-			ForceTorque& B = FT[pJ[q]];
+			const std::uint64_t pq = pair[q];
+			ForceTorque&        A  = FT[pairOwner(pq)];
+			ForceTorque&        B  = FT[pairPartner(pq)];
+			const Real          a1 = A1[q], a2 = A2[q], c0 = C0[q], c1 = C1[q], c2 = C2[q];
 			A.f[0] -= F0[q];
 			A.f[1] -= F1[q];
 			A.f[2] -= F2[q];
 			B.f[0] += F0[q];
 			B.f[1] += F1[q];
 			B.f[2] += F2[q];
-			A.t[0] -= T10[q];
-			A.t[1] -= T11[q];
-			A.t[2] -= T12[q];
-			B.t[0] -= T20[q];
-			B.t[1] -= T21[q];
-			B.t[2] -= T22[q];
-			const int  c   = pC[q];
+			A.t[0] -= a1 * c0;
+			A.t[1] -= a1 * c1;
+			A.t[2] -= a1 * c2;
+			B.t[0] -= a2 * c0;
+			B.t[1] -= a2 * c1;
+			B.t[2] -= a2 * c2;
+			const int  c   = pairClass(pq);
 			const Real en  = pEN[q], pt = pPT[q];
 			eN0 += c == 0 ? en : 0;
 			eN1 += c == 1 ? en : 0;

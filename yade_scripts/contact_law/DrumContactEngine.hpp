@@ -68,6 +68,7 @@
 // empty); contactCounts / spheresOnWalls give the contact statistics instead.
 #pragma once
 #include "SchaeferLaw.hpp"
+#include <cstdint>
 #include <core/GlobalEngine.hpp>
 #include <vector>
 
@@ -182,15 +183,29 @@ private:
 	// The pair kernel's scratch, one per thread (pairForces): a batch of list entries' touching
 	// pairs, found by a branch-free compaction (pass 1), their forces computed element by element in
 	// a loop the compiler vectorises (pass 2), and added to the spheres in the list's order (pass 3).
+	// Pass 1 writes one word per entry (a store per entry: the pass is bound by its stores); pass 2
+	// computes the branch vector again from the spheres' records it reads anyway.
 	struct PairBatch {
-		std::vector<int>  i, j, cls;                 // pair: owner, partner, class (0 ss, 1 sl, 2 ll)
-		std::vector<Real> dx, dy, dz, d2, etaN;      // pass 1: branch vector (owner to partner), |d|^2, eta_n
-		std::vector<Real> F0, F1, F2, T10, T11, T12, T20, T21, T22, eN, pT, ov2; // pass 2: F on 2, a_1 n x F_t, a_2 n x F_t, energies
+		std::vector<std::uint64_t> pair;      // pass 1: the pair in one word (packPair)
+		std::vector<Real>          shiftY;    // pass 1, periodic only: the image shift along the axis
+		std::vector<Real>          etaN;      // pass 1, unequal masses only: eta_n of the pair
+		std::vector<Real>          F0, F1, F2, C0, C1, C2, a1, a2, eN, pT, ov2; // pass 2: F on 2, n x F_t, lever arms, energies
 		void reserve(size_t entries);
 	};
+	// a pair as one word: owner i (bits 0-31), partner j (32-61), class (62-63: 0 ss, 1 sl, 2 ll)
+	static constexpr int kMaxSpheres = 1 << 30;
+	static std::uint64_t packPair(int i, int j, int cls)
+	{
+		return (std::uint64_t)(std::uint32_t)i | ((std::uint64_t)j << 32) | ((std::uint64_t)cls << 62);
+	}
+	static int pairOwner(std::uint64_t p) { return (int)(std::uint32_t)p; }
+	static int pairPartner(std::uint64_t p) { return (int)((p >> 32) & (kMaxSpheres - 1)); }
+	static int pairClass(std::uint64_t p) { return (int)(p >> 62); }
 	std::vector<PairBatch> pairBatch;
 	void pairForces(int iLo, int iHi, bool periodic, Real period, std::vector<ForceTorque>& FT, Accumulator& E,
 	                PairBatch& P) const; // 3.
+	template <bool Periodic, bool UniformMass>
+	void pairForcesOf(int iLo, int iHi, Real period, std::vector<ForceTorque>& FT, Accumulator& E, PairBatch& P) const;
 	// the steps of action()
 	void resizeThreadBuffers(int nt);
 	void gatherState(Real& maxDisp2, int& bad); // 1.
