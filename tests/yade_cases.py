@@ -175,7 +175,7 @@ def one_step_forces(ids):
     if type(O.engines[-1]).__name__ == "NewtonIntegrator":
         O.engines[-1].dead = True
     if type(O.engines[1]).__name__ == "DrumContactEngine":
-        O.engines[1].integrate = False
+        scene.hand_forces_to_yade()
     O.step()
     return np.array([O.forces.f(i) for i in ids]), np.array([O.forces.t(i) for i in ids])
 
@@ -395,7 +395,7 @@ def integrator(steps=2000):
         ids = scene.add_spheres(bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
         scene.start_rotation(p, rotation, steps_turned=int(bed["steps"]))
         if not own:  # Newton integrates the spheres (the engine still turns the walls)
-            O.engines[1].integrate = False
+            scene.hand_forces_to_yade()
             O.engines = O.engines + [scene.newton_integrator(p, mask=drum.SMALL_MASK | drum.LARGE_MASK)]
         O.run(steps, True)
         out[own] = recorders.sphere_arrays(ids)

@@ -1,10 +1,12 @@
 """Build a YADE scene from a resolved study: materials, the law, engines, drum, spheres.
 
 Two engine chains compute the same law (study key ``contact_engine``):
-- ``fused``: ForceResetter, DrumContactEngine (contact_law/DrumContactEngine.hpp: sphere
+- ``fused``: ForceResetter (dead), DrumContactEngine (contact_law/DrumContactEngine.hpp: sphere
   pairs, the shell as rectangular strips, the end walls, in one engine, which also
   integrates the spheres and turns the walls), RotationEngine (the walls' velocities). No
-  NewtonIntegrator: it would visit every body to move the few walls. The facets and walls are
+  NewtonIntegrator: it would visit every body to move the few walls. Nothing adds to O.forces
+  (the engine keeps its forces), so the ForceResetter is dead: clearing the container of every
+  body each step cost 2.5 % of a paper-scale step. hand_forces_to_yade() revives it. The facets and walls are
   still in the scene (and turned), but the contacts are computed from the drum's geometry;
   O.interactions stays empty.
 - ``interaction_loop``: ForceResetter, InsertionSortCollider, InteractionLoop with YADE's
@@ -70,12 +72,21 @@ def install_engines(p, *kinematic_engines, drum_present=False):
     drum_present: the fused engine computes the study's shell and end walls (the
     interaction_loop chain finds whatever facets and walls the scene has)."""
     # the fused engine integrates the spheres and turns the walls itself: no Newton
-    newton = [] if p["contact_engine"] == "fused" else [newton_integrator(p)]
-    O.engines = [ForceResetter(), *contact_engines(p, drum_present), *kinematic_engines, *newton]
+    fused = p["contact_engine"] == "fused"
+    newton = [] if fused else [newton_integrator(p)]
+    O.engines = [ForceResetter(dead=fused, label="force_resetter"), *contact_engines(p, drum_present),
+                 *kinematic_engines, *newton]
     O.dt = p["dt"]
     # the fused engine books the law's energies itself (bookEnergies); YADE's own energy
     # terms (NewtonIntegrator's) are not used and cost time
     O.trackEnergy = p["contact_engine"] != "fused"
+
+
+def hand_forces_to_yade():
+    """The fused engine adds its forces and torques to O.forces instead of integrating the
+    spheres (for NewtonIntegrator, or to read them), and O.forces is cleared each step again."""
+    O.engines[1].integrate = False
+    O.engines[0].dead = False
 
 
 def newton_integrator(p, mask=-1):
