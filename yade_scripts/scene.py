@@ -6,9 +6,9 @@ Two engine chains compute the same law (study key ``contact_engine``):
   integrates the spheres and turns the walls), RotationEngine (the walls' velocities). No
   NewtonIntegrator: it would visit every body to move the few walls. Nothing adds to O.forces
   (the engine keeps its forces), so the ForceResetter is dead: clearing the container of every
-  body each step cost 2.5 % of a paper-scale step. hand_forces_to_yade() revives it. The facets and walls are
-  still in the scene (and turned), but the contacts are computed from the drum's geometry;
-  O.interactions stays empty.
+  body each step cost 2.5 % of a paper-scale step. hand_forces_to_yade() revives it. The
+  facets and walls are still in the scene (and turned), but the contacts are computed from the
+  drum's geometry; O.interactions stays empty.
 - ``interaction_loop``: ForceResetter, InsertionSortCollider, InteractionLoop with YADE's
   Ig2 functors on the facets and walls, Ip2/Law2 of SchaeferLaw.hpp, RotationEngine, Newton.
 """
@@ -79,7 +79,7 @@ def install_engines(p, *kinematic_engines, drum_present=False):
     O.dt = p["dt"]
     # the fused engine books the law's energies itself (bookEnergies); YADE's own energy
     # terms (NewtonIntegrator's) are not used and cost time
-    O.trackEnergy = p["contact_engine"] != "fused"
+    O.trackEnergy = not fused
 
 
 def hand_forces_to_yade():
