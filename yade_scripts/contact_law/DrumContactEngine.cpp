@@ -348,6 +348,16 @@ namespace {
 	// kernel keeps that order and Eigen's cross product's, so that its forces are those of
 	// schaefer::contactForce to the bit (with -ffp-contract=off: no fused multiply-adds)
 	inline Real sum3(Real a0, Real a1, Real a2) { return a0 + (a1 + a2); }
+	// the branch vector x_j - x_i of spheres i and j from the kernel's state (S: 10 numbers a
+	// sphere, x at 0-2), before any periodic shift. Passes 1 and 2 both take it from here: pass 2
+	// must find the bits pass 1 judged "touching" by
+	struct Branch {
+		Real x, y, z;
+	};
+	[[gnu::always_inline]] inline Branch branchOf(const Real* S, int i, int j)
+	{
+		return { S[10 * j] - S[10 * i], S[10 * j + 1] - S[10 * i + 1], S[10 * j + 2] - S[10 * i + 2] };
+	}
 }
 
 // 3. sphere pairs of the spheres iLo..iHi-1 (body 1 = i, the pair's owner; body 2 = j), into a
@@ -362,7 +372,7 @@ namespace {
 //      batch's next free slot, which advances only when the pair touches: a compaction without a
 //      jump, so that the entries that do not touch (~40 %) cost no mispredicted branch, and one
 //      store per entry (the pass is bound by its stores);
-//   2. every touching pair: the branch vector again (the same operations as pass 1, so the same
+//   2. every touching pair: the branch vector again (branchOf, as in pass 1: the same
 //      bits), eqs. (1)-(3) (schaefer::contactForce's arithmetic in plain scalars, both tangential
 //      branches computed and one selected), in a loop without branches or dependencies between
 //      iterations, which the compiler vectorises (#pragma omp simd);
@@ -426,8 +436,10 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 		// pass 1: the touching pairs of the batch, in list order
 		int k = 0;
 		for (int e = e0; e < e1; e++) {
-			const int i = owner[e], j = nbr[e];
-			Real      ex = S[10 * j] - S[10 * i], ey = S[10 * j + 1] - S[10 * i + 1], ez = S[10 * j + 2] - S[10 * i + 2];
+			const int    i = owner[e], j = nbr[e];
+			const Branch b  = branchOf(S, i, j);
+			const Real   ex = b.x, ez = b.z;
+			Real         ey = b.y;
 			if (Periodic) {
 				shY[k] = period * std::round(ey / period);
 				ey -= shY[k];
@@ -443,8 +455,9 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 		for (int q = 0; q < k; q++) {
 			const std::uint64_t pq = pair[q];
 			const int  i = pairOwner(pq), j = pairPartner(pq), cls = pairClass(pq);
-			const Real ex = S[10 * j] - S[10 * i], ez = S[10 * j + 2] - S[10 * i + 2];
-			const Real ey = Periodic ? (S[10 * j + 1] - S[10 * i + 1]) - shY[q] : S[10 * j + 1] - S[10 * i + 1];
+			const Branch b  = branchOf(S, i, j);
+			const Real   ex = b.x, ez = b.z;
+			const Real   ey = Periodic ? b.y - shY[q] : b.y;
 			const Real dist    = std::sqrt(sum3(ex * ex, ey * ey, ez * ez));
 			const Real inv     = 1 / dist;
 			const Real n0 = ex * inv, n1 = ey * inv, n2 = ez * inv;
