@@ -286,7 +286,7 @@ class Run:
         changed = changes_since(previous, session)
         if changed:
             print(f"{self.name}/seed{self.seed}: NOTE: {', '.join(changed)} changed since the last session "
-                  f"({previous.get('git_commit')} -> {session['git_commit']}); recorded in meta.json's sessions",
+                  f"(commit {previous.get('git_commit')} -> {session['git_commit']}); recorded in meta.json's sessions",
                   flush=True)
             session["changed"] = changed
         self.meta["sessions"].append(session)
