@@ -211,10 +211,15 @@ def test_frictionless_elastic_gas_conserves_energy_in_the_fused_drum():
 def test_own_leapfrog_is_newtons():
     """With integrate=True the engine updates the spheres itself (the chain has no Newton):
     2000 steps of a turning bed give the trajectory of YADE's Newton, to the bit. The engine also
-    turns the facets: their vertices are those of the drum built at the angle it has turned."""
+    turns the facets: their vertices are those of the drum built at the angle it has turned, and
+    the walls' velocities those a RotationEngine gives them (the chain's is dead)."""
     res = case_result("integrator")
     assert res["steps"] == 2000 and res["facet_vertex_max_diff_m"] < 1e-13
     assert res["facet_turn_m"] > 1e-3  # they did turn
+    # (x turned by omega dt - x) / dt: round-off ~1e-17 m / dt ~ 1e-11 m/s; velocities left from
+    # the start of the run would be off by the 2000 steps' turn, ~0.016 * omega R ~ 1e-3 m/s
+    assert res["rotation_engine_dead"]
+    assert res["wall_vel_max_diff"] < 1e-9 * res["wall_speed"] and res["wall_ang_vel_max_diff"] == 0.0
     assert res["vel_scale"] > 0.01 and res["ang_vel_scale"] > 1  # the bed really moves
     assert res["pos_max_diff_m"] == 0.0 and res["vel_max_diff"] == 0.0 and res["ang_vel_max_diff"] == 0.0
 

@@ -11,7 +11,8 @@ Each case prints one line 'RESULT {json}' with what it measured. Cases:
                      torques, booked energies, contact counts
   seam               a sphere pushed at constant depth across a strip's diagonal, both engines
   kink               a sphere pushed at constant depth across a vertex of the polygon (fused engine)
-  integrator         the fused engine's own leapfrog against NewtonIntegrator's, 2000 steps of a turning bed
+  integrator         the fused engine's own leapfrog against NewtonIntegrator's, 2000 steps of a turning bed;
+                     the walls it turned: vertices and velocities
   list_margin        sphere pairs just inside and just outside contact, all in the Verlet list: one step
   collision PAIR ENGINE  two spheres (ss, sl, ll) meeting head-on or obliquely in the middle of a drum
                      at rest, no gravity: every booked energy and the kinetic energy lost
@@ -22,7 +23,7 @@ import os
 import sys
 
 import numpy as np
-from yade import O, utils, Vector3, FrictMat, Facet
+from yade import O, utils, Vector3, FrictMat, Facet, Sphere
 
 from yade_scripts import drum, layout, packing, recorders, scene, study
 
@@ -404,11 +405,25 @@ def integrator(steps=2000):
             now = np.array([[np.array(b.state.pos + b.state.ori * v) for v in b.shape.vertices] for b in facets])
             expected = drum.cylinder_triangles(p, phase=-p["omega"] * p["dt"] * (int(bed["steps"]) + steps))
             start = drum.cylinder_triangles(p, phase=-p["omega"] * p["dt"] * int(bed["steps"]))
+            # their velocities, RotationEngine's (which is dead here): the chord of the next turn
+            # by omega dt about +y, (x, z) -> (x cos a + z sin a, -x sin a + z cos a), over dt
+            walls = [b for b in O.bodies if not isinstance(b.shape, Sphere)]
+            x = np.array([np.array(b.state.pos) for b in walls])
+            a = p["omega"] * p["dt"]
+            turned = np.column_stack([x[:, 0] * math.cos(a) + x[:, 2] * math.sin(a), x[:, 1],
+                                      -x[:, 0] * math.sin(a) + x[:, 2] * math.cos(a)])
+            wall_vel = np.array([np.array(b.state.vel) for b in walls])
+            wall_vel_diff = float(np.abs(wall_vel - (turned - x) / p["dt"]).max())
+            wall_ang_vel_diff = float(np.abs(np.array([np.array(b.state.angVel) for b in walls])
+                                             - [0, p["omega"], 0]).max())
+            rotation_engine_dead = bool(rotation.dead)
     a, b = out[True], out[False]
     result(pos_max_diff_m=float(np.abs(a[0] - b[0]).max()), vel_max_diff=float(np.abs(a[1] - b[1]).max()),
            ang_vel_max_diff=float(np.abs(a[2] - b[2]).max()), vel_scale=float(np.abs(b[1]).max()),
            ang_vel_scale=float(np.abs(b[2]).max()), steps=steps,
-           facet_vertex_max_diff_m=float(np.abs(now - expected).max()), facet_turn_m=float(np.abs(start - expected).max()))
+           facet_vertex_max_diff_m=float(np.abs(now - expected).max()), facet_turn_m=float(np.abs(start - expected).max()),
+           wall_vel_max_diff=wall_vel_diff, wall_ang_vel_max_diff=wall_ang_vel_diff, wall_speed=p["omega"] * p["D"] / 2,
+           rotation_engine_dead=rotation_engine_dead)
 
 
 def collision(pair, engine):

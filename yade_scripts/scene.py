@@ -3,12 +3,14 @@
 Two engine chains compute the same law (study key ``contact_engine``):
 - ``fused``: ForceResetter (dead), DrumContactEngine (contact_law/DrumContactEngine.hpp: sphere
   pairs, the shell as rectangular strips, the end walls, in one engine, which also
-  integrates the spheres and turns the walls), RotationEngine (the walls' velocities). No
-  NewtonIntegrator: it would visit every body to move the few walls. Nothing adds to O.forces
-  (the engine keeps its forces), so the ForceResetter is dead: clearing the container of every
-  body each step cost 2.5 % of a paper-scale step. hand_forces_to_yade() revives it. The
-  facets and walls are still in the scene (and turned), but the contacts are computed from the
-  drum's geometry; O.interactions stays empty.
+  integrates the spheres and turns the walls, positions and velocities), RotationEngine
+  (dead). No NewtonIntegrator: it would visit every body to move the few walls. Nothing adds
+  to O.forces (the engine keeps its forces), so the ForceResetter is dead: clearing the
+  container of every body each step cost 2.5 % of a paper-scale step. hand_forces_to_yade()
+  revives it. The RotationEngine is dead because the engine gives the walls the velocities
+  it would (it took a sine and cosine per wall body, 4 % of a step at D = 0.10 m); it stays in
+  the chain for start_rotation. The facets and walls are still in the scene (and turned), but
+  the contacts are computed from the drum's geometry; O.interactions stays empty.
 - ``interaction_loop``: ForceResetter, InsertionSortCollider, InteractionLoop with YADE's
   Ig2 functors on the facets and walls, Ip2/Law2 of SchaeferLaw.hpp, RotationEngine, Newton.
 """
@@ -36,7 +38,8 @@ def build(p, steps_turned=0):
                                            label="particles"))
     facet_ids = drum.add_drum(p, material, phase=-p["omega"] * p["dt"] * steps_turned)
     rotation = RotationEngine(ids=facet_ids, rotationAxis=(0, 1, 0), angularVelocity=0.0,
-                              rotateAroundZero=True, zeroPoint=(0, 0, 0), label="rotation")
+                              rotateAroundZero=True, zeroPoint=(0, 0, 0), label="rotation",
+                              dead=p["contact_engine"] == "fused")
     install_engines(p, rotation, drum_present=True)
     if p["contact_engine"] == "fused":
         O.engines[1].turnedBodies = facet_ids

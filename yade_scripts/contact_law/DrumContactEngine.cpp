@@ -874,11 +874,17 @@ void DrumContactEngine::turnBodies()
 		}
 		turnedFrom = rotationSteps - (omega != 0 ? 1 : 0); // they were seen before this step's turn
 	}
-	const Quaternionr q(AngleAxisr(omega * scene->dt * (Real)(rotationSteps - turnedFrom), Vector3r::UnitY()));
+	const Real        dt = scene->dt;
+	const Quaternionr q(AngleAxisr(omega * dt * (Real)(rotationSteps - turnedFrom), Vector3r::UnitY()));
+	// the velocities YADE's RotationEngine gives bodies turning about the axis through the origin:
+	// the chord of the next step's turn, and omega along y
+	const Quaternionr qStep(AngleAxisr(omega * dt, Vector3r::UnitY()));
 	for (size_t k = 0; k < turnedBodies.size(); k++) {
 		State& s = *Body::byId(turnedBodies[k], scene)->state;
 		s.pos    = q * turnedPos[k];
 		s.ori    = q * turnedOri[k];
+		s.vel    = (qStep * s.pos - s.pos) / dt;
+		s.angVel = Vector3r(0, omega, 0);
 	}
 }
 

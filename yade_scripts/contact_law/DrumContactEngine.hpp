@@ -2,7 +2,9 @@
 // of the drum with the law of SchaeferLaw.hpp (the same inline functions), instead of
 // YADE's collider + InteractionLoop (Ig2/Ip2/Law2 functors).
 //
-// What it does each step (chain: ForceResetter, DrumContactEngine, RotationEngine, Newton):
+// What it does each step (chain, scene.install_engines: ForceResetter, dead while the engine
+// integrates; DrumContactEngine; RotationEngine, dead: the engine turns the walls; NewtonIntegrator
+// after them when the engine does not integrate):
 //   1. gathers position, velocity and angular velocity of every sphere (bodies with a
 //      Sphere shape, in body-id order);
 //   2. rebuilds its Verlet list when a sphere has moved more than skin/2 since the last
@@ -115,8 +117,8 @@ public:
 		((bool, facetTriangles, false, , "The shell as YADE's facets instead of strips, to compare with the interaction_loop chain: each strip is the two triangles of drum.cylinder_triangles, (a_k, a_k+1, b_k+1) and (a_k, b_k+1, b_k) (a at the lower y of a ring, b at the upper), in axialRings rings along y, and every triangle nearer than the radius is a contact of its own, at its closest point (face, edge or vertex: Ig2_Facet_Sphere_ScGeom's geometry). It brings back the double contacts at the seams and kinks. Walled drums only."))
 		((int, axialRings, 1, , "Rings of triangles along y when facetTriangles."))
 		((Real, halfLength, 0, , "Half the drum's length [m]: end walls and the strips' extent along y."))
-		((std::vector<int>, turnedBodies, , , "Bodies turned with the drum at every step (the shell's facets and the end walls: for whoever looks at the scene, since the contacts come from the polygon): their position and orientation become those the engine first saw, turned about the axis by omega*dt*(steps turned since). NewtonIntegrator then need not move them: with integrate, the chain needs no NewtonIntegrator at all (it would visit every body to find the few walls)."))
-		((bool, integrate, false, , "Integrate the spheres here, right after their forces: leapfrog as NewtonIntegrator's for spheres without damping, v += dt (F/m + gravity), x += dt v, w += dt T/I. Their forces then never go through O.forces (give NewtonIntegrator a mask that leaves the spheres out: it still moves the walls). Sphere orientations are not integrated: nothing depends on them."))
+		((std::vector<int>, turnedBodies, , , "Bodies turned with the drum at every step (the shell's facets and the end walls: for whoever looks at the scene, since the contacts come from the polygon): their position and orientation become those the engine first saw, turned about the axis by omega*dt*(steps turned since), their velocity the chord of the next step's turn, (x turned by omega*dt - x)/dt, and their angular velocity omega along y, as YADE's RotationEngine (rotateAroundZero about the origin) gives them. Neither NewtonIntegrator nor a RotationEngine then need visit them: with integrate, the chain needs neither (Newton would visit every body to find the few walls; the RotationEngine took a sine and cosine per body)."))
+		((bool, integrate, false, , "Integrate the spheres here, right after their forces: leapfrog as NewtonIntegrator's for spheres without damping, v += dt (F/m + gravity), x += dt v, w += dt T/I. Their forces then never go through O.forces (a NewtonIntegrator in the chain needs a mask that leaves the spheres out; the walls need none: turnedBodies). Sphere orientations are not integrated: nothing depends on them."))
 		((Vector3r, gravity, Vector3r::Zero(), , "Gravitational acceleration for integrate [m/s^2]."))
 		((bool, bookEnergies, true, , "Book the law's energies into O.energy every step, also when O.trackEnergy is False (the fused chain turns it off: NewtonIntegrator's own energy terms are not needed and cost time). The elastic energy is set, not added."))
 		((Real, skin, 1e-3, , "Verlet skin [m]: the list holds pairs closer than r_i + r_j + skin and is rebuilt when a sphere has moved skin/2."))
