@@ -8,7 +8,7 @@ Two engine chains compute the same law (study key ``contact_engine``):
   to O.forces (the engine keeps its forces), so the ForceResetter is dead: clearing the
   container of every body each step cost 2.5 % of a paper-scale step. hand_forces_to_yade()
   revives it. The RotationEngine is dead because the engine gives the walls the velocities
-  it would (it took a sine and cosine per wall body, 4 % of a step at D = 0.10 m); it stays in
+  it would (it took a sine and cosine per wall body, 3 % of a step at D = 0.10 m); it stays in
   the chain for start_rotation. The facets and walls are still in the scene (and turned), but
   the contacts are computed from the drum's geometry; O.interactions stays empty.
 - ``interaction_loop``: ForceResetter, InsertionSortCollider, InteractionLoop with YADE's
@@ -32,6 +32,7 @@ def build(p, steps_turned=0):
     """Empty scene with the drum and engines, the drum at rest after having turned
     `steps_turned` steps at omega; returns the RotationEngine."""
     O.reset()
+    fused = p["contact_engine"] == "fused"
     if p["boundary"] == "periodic":
         drum.set_periodic_cell(p)
     material = O.materials.append(FrictMat(density=p["density"], frictionAngle=math.atan(p["mu"]), young=1.0,
@@ -39,9 +40,9 @@ def build(p, steps_turned=0):
     facet_ids = drum.add_drum(p, material, phase=-p["omega"] * p["dt"] * steps_turned)
     rotation = RotationEngine(ids=facet_ids, rotationAxis=(0, 1, 0), angularVelocity=0.0,
                               rotateAroundZero=True, zeroPoint=(0, 0, 0), label="rotation",
-                              dead=p["contact_engine"] == "fused")
+                              dead=fused)
     install_engines(p, rotation, drum_present=True)
-    if p["contact_engine"] == "fused":
+    if fused:
         O.engines[1].turnedBodies = facet_ids
     return rotation
 
