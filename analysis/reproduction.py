@@ -44,6 +44,8 @@ THRESHOLDS = {
                                          "beds reach 0.90 at D = 0.10 m)"),
     "minima_within_rev": (1.5, "stages", "minima of phi_o and phi_a this close are together; a first one with a "
                                          "rise after each: partly; two deep ones (stages.py): reproduced"),
+    "paper_first_rev": (11.0, "first minimum at the paper's scale", "the paper's first minimum of phi_o and phi_a: "
+                                                                       "the run's is at it within minima_within_rev"),
     "paper_second_rev": (38.0, "stages", "the paper's second minimum: two need runs 2 rev past it"),
     "dissipation_drop": (0.20, "dissipation", "the total's relative drop above this (paper: ~25 %)"),
     "about_constant": (0.10, "dissipation, power", "a relative change within this, or within 'sigmas', is "
@@ -682,16 +684,147 @@ def literal_vs_merged(data):
     return rows
 
 
-# The paper's claims at its own scale (D/d = 75) and the revolution each needs before it can be judged
-PAPER_SCALE_CLAIMS = (
-    ("radial segregation first: phi_r has its minimum by ~2.5 revolutions", 5.0),
-    ("the end walls' angle of repose 4-6 deg above the middle's", 2.5),
-    ("early dissipation flat despite considerable changes in the individual contributions", T("early_until_rev")),
-    ("fast oscillations of phi_a and phi_r, period ~1.5 rev", 10.0),
-    ("first minimum of phi_o and phi_a at rev 11", 15.0),
-    ("dissipation relaxes between rev 8 and 30 (~25 % lower)", 30.0),
-    ("power to the large particles at the cylinder falls as they leave it", 30.0),
-    ("second cycle: phi_o minimum at rev 38; minimal-dissipation final state", 45.0),
+# The paper's claims at its own scale (D/d = 75): each is judged, by the function beside it, once the
+# run has reached the revolution it needs. judge(run_dir, summary, needs) -> what the run shows, ending
+# in ": <verdict>".
+
+def paper_radial_first(run_dir, summary, needs):
+    value, unc = radial_minimum(run_dir)
+    if value is None:
+        return "no order parameters: not yet"
+    return (f"phi_r's first-{T('radial_search_rev'):g}-rev minimum at rev {value:.2f} (+- {unc}): "
+            + verdict(value, unc, T("radial_by_rev"), larger_is_reproduced=False))
+
+
+def paper_repose(run_dir, summary, needs):
+    rep = summary.get("repose") or {}
+    if rep.get("end_minus_middle_deg") is None:
+        return "no angle of repose in the analysis: not yet"
+    value, unc = rep["end_minus_middle_deg"], rep["uncertainty_deg"]
+    return (f"end - middle {value:+.1f} +- {unc:.1f} deg (rev {rep['from_rev']:.1f}-{rep['to_rev']:.1f}): "
+            + range_verdict(value, unc, *T("paper_repose_deg")))
+
+
+NO_TIMESERIES = "no timeseries: not yet"
+
+
+def paper_early_dissipation(run_dir, summary, needs):
+    ts = runs.load_timeseries(run_dir)
+    if not len(ts):
+        return NO_TIMESERIES
+    res = early_dissipation_claim(ts, needs)
+    return f"{res['shows']}: {res['verdict']}"
+
+
+def paper_oscillations(run_dir, summary, needs):
+    """The scaled drums' reading (oscillation_claim on the whole run's analysis), so that the scale
+    table compares like with like; the paper sees the oscillations during the fast rises after its
+    minima, so the row waits for the first one (rev 11) and a few revolutions of the rise."""
+    res = oscillation_claim(summary.get("fast_oscillations"))
+    return f"{res['shows']}: {res['verdict']}"
+
+
+def paper_first_minimum(run_dir, summary, needs):
+    """The first minimum of phi_o and of phi_a after the radial stage, read up to rev `needs` (so
+    that a later one, the paper's second at rev 38, is not taken for it; stages.stage: one-revolution
+    means, the rise after it to the 2 revolutions before `needs`): reproduced when both rise after
+    it by more than 'sigmas' uncertainties, lie within minima_within_rev of each other and of the
+    paper's rev 11; partly when they do all that at another revolution; not otherwise (a bed still
+    falling has no minimum by that revolution)."""
+    op = runs.load_order_parameters(run_dir)
+    op = op[op["rev"] <= needs] if len(op) else op
+    found = {c: stages.stage(op, c) for c in ("phi_o", "phi_a")} if len(op) else {}
+    if not found or any(f is None for f in found.values()):
+        return "order parameters too short: not yet"
+    o, a = found["phi_o"], found["phi_a"]
+    shows = "; ".join(f"{c} lowest at rev {f['min_rev']:.1f} ({f['min_value']:.3f}), then {f['rise']:+.3f} +- "
+                      f"{f['rise_uncertainty']:.3f} to the last 2 rev" for c, f in found.items())
+    rises = all(f["rise"] > T("sigmas") * f["rise_uncertainty"] for f in (o, a))
+    together = abs(o["min_rev"] - a["min_rev"]) <= T("minima_within_rev")
+    at_paper = all(abs(f["min_rev"] - T("paper_first_rev")) <= T("minima_within_rev") for f in (o, a))
+    if not rises:
+        return f"{shows}: not (no rise after the lowest point yet)"
+    if not together:
+        return f"{shows}: not (the two minima are apart)"
+    return f"{shows}: " + ("reproduced" if at_paper else f"partly (together, but at rev {o['min_rev']:.1f} / "
+                                                        f"{a['min_rev']:.1f})")
+
+
+def paper_dissipation_relaxes(run_dir, summary, needs):
+    """'Between revolutions 8 and 30 the total dissipation gradually relaxes to a quasi-stationary
+    minimum' (fig. 5; the row quotes the overall ~25 %): the total's mean over the last_rev
+    revolutions before rev early_until_rev against those before `needs`, block-mean uncertainties;
+    verdict() on the relative drop against dissipation_drop."""
+    ts = runs.load_timeseries(run_dir)
+    if not len(ts):
+        return NO_TIMESERIES
+    table = energy.dissipation_table(ts)
+    rev, values = table["rev"].to_numpy(dtype=float), table["diss_total"].to_numpy(dtype=float)
+    w, start = T("last_rev"), T("early_until_rev")
+    (first, u1), (last, u2) = (stages.window_mean(values, rev, (rev > end - w) & (rev <= end), T("rev_resolution"))
+                               for end in (start, needs))
+    rel, unc = (last - first) / first, float(np.hypot(u1, u2)) / first
+    return (f"total, rev {start - w:g}-{start:g} -> {needs - w:g}-{needs:g}: {1e3 * first:.1f} -> {1e3 * last:.1f} "
+            f"mW, {100 * rel:+.1f} +- {100 * unc:.1f} %: " + verdict(-rel, unc, T("dissipation_drop")))
+
+
+def paper_power(run_dir, summary, needs):
+    ts, walls = runs.load_timeseries(run_dir), runs.load_table(run_dir, layout.WALL_CONTACTS)
+    if not len(ts):
+        return NO_TIMESERIES
+    res = power_claim(ts, walls if len(walls) else None)
+    return f"{res['shows']}: {res['verdict']}"
+
+
+def final_dissipation_claim(ts, before_rev=T("paper_second_rev"), window_rev=T("last_rev")):
+    """'A final stationary state with an even lower energy dissipation rate than before the
+    transition' (fig. 5; the state 'requiring the least work of all traversed states'): the total
+    dissipation's mean over the last window_rev revolutions against the lowest centred window_rev
+    running mean lying wholly before before_rev (the paper's second minimum), verdict() on how much
+    lower the final one is (above 0 by 'sigmas' uncertainties, the final window's block-mean one
+    for each of the two). Returns {"shows", "verdict"}; "not yet" until the run has a final window
+    past before_rev."""
+    table = energy.dissipation_table(ts)
+    rev, values = table["rev"].to_numpy(dtype=float), table["diss_total"].to_numpy(dtype=float)
+    if len(rev) < 2 or rev[-1] - window_rev < before_rev or rev[0] > before_rev - window_rev:
+        return {"shows": f"needs a final {window_rev:g} rev past rev {before_rev:g}", "verdict": "not yet"}
+    final, unc = stages.window_mean(values, rev, rev > rev[-1] - window_rev, T("rev_resolution"))
+    smooth = energy.running_mean(table, ["diss_total"], window_rev)["diss_total"].to_numpy()
+    earlier = np.flatnonzero((rev >= window_rev / 2) & (rev <= before_rev - window_rev / 2))
+    k = earlier[np.argmin(smooth[earlier])]
+    u = float(np.hypot(unc, unc))
+    return {"shows": f"dissipation over the last {window_rev:g} rev {1e3 * final:.1f} mW, the lowest {window_rev:g}-rev "
+                     f"mean before rev {before_rev:g} {1e3 * smooth[k]:.1f} mW (at rev {rev[k]:.1f}): "
+                     f"{1e3 * (smooth[k] - final):+.1f} +- {1e3 * u:.1f} mW lower",
+            "verdict": verdict(float(smooth[k] - final), u, 0.0)}
+
+
+def paper_second_cycle(run_dir, summary, needs):
+    """Two parts: the stages claim (two deep minima of phi_o and phi_a together, stages_claim) and
+    the final state's dissipation below every earlier one (final_dissipation_claim). Both
+    reproduced: reproduced; one of them reproduced or partly: partly; else not."""
+    op, ts = runs.load_order_parameters(run_dir), runs.load_timeseries(run_dir)
+    if not len(op) or not len(ts):
+        return "no order parameters or timeseries: not yet"
+    parts = [stages_claim(op), final_dissipation_claim(ts)]
+    both = all(p["verdict"] == "reproduced" for p in parts)
+    some = any(p["verdict"].startswith(("reproduced", "partly")) for p in parts)
+    return "; ".join(p["shows"] for p in parts) + ": " + ("reproduced" if both else "partly" if some else "not")
+
+
+FIRST_RISE_REV = 15.0  # the paper's first minimum (rev 11) and four revolutions of the fast rise after it
+PAPER_SCALE_CLAIMS = (  # (claim, the revolution it needs, its judge)
+    ("radial segregation first: phi_r has its minimum by ~2.5 revolutions", 5.0, paper_radial_first),
+    ("the end walls' angle of repose 4-6 deg above the middle's", 2.5, paper_repose),
+    ("early dissipation flat despite considerable changes in the individual contributions", T("early_until_rev"),
+     paper_early_dissipation),
+    ("fast oscillations of phi_a and phi_r in anti-phase, period ~1.5 rev, in the rise after the first minimum",
+     FIRST_RISE_REV, paper_oscillations),
+    ("first minimum of phi_o and phi_a at rev 11", FIRST_RISE_REV, paper_first_minimum),
+    ("dissipation relaxes between rev 8 and 30 (~25 % lower)", 30.0, paper_dissipation_relaxes),
+    ("power to the large particles at the cylinder falls as they leave it", 30.0, paper_power),
+    ("second cycle: phi_o minimum at rev 38; minimal-dissipation final state", 45.0,
+     paper_second_cycle),
 )
 
 
@@ -712,26 +845,13 @@ def campaign_cost(meta):
 
 def paper_scale_rows(run):
     """The paper-scale section: each claim, the revolution it needs, and what the paper run shows
-    so far (run: (run_dir, analysis summary, row) of paper seed0, or None)."""
+    so far (run: (run_dir, analysis summary, row) of paper seed0, or None): its judge's words once
+    the run has reached that revolution."""
     done = float(run[1].get("revolutions_done") or 0) if run else 0.0
     rows = []
-    for claim, needs in PAPER_SCALE_CLAIMS:
-        shows = "no run" if not run else f"not yet (rev {done:.2f} of {needs:g})"
-        if run and done >= needs:
-            shows = f"rev {done:.2f}: ready to be judged"
-            rep = run[1].get("repose") or {}
-            if "angle of repose" in claim and rep.get("end_minus_middle_deg") is not None:
-                value, unc = rep["end_minus_middle_deg"], rep["uncertainty_deg"]
-                shows = (f"end - middle {value:+.1f} +- {unc:.1f} deg (rev {rep['from_rev']:.1f}-{rep['to_rev']:.1f}): "
-                         + range_verdict(value, unc, *T("paper_repose_deg")))
-            elif claim.startswith("early dissipation flat"):
-                res = early_dissipation_claim(runs.load_timeseries(run[0]), needs)
-                shows = f"{res['shows']}: {res['verdict']}"
-            elif claim.startswith("radial segregation first"):
-                value, unc = radial_minimum(run[0])
-                if value is not None:
-                    shows = (f"phi_r's first-{T('radial_search_rev'):g}-rev minimum at rev {value:.2f} (+- {unc}): "
-                             + verdict(value, unc, T("radial_by_rev"), larger_is_reproduced=False))
+    for claim, needs, judge in PAPER_SCALE_CLAIMS:
+        shows = ("no run" if not run else judge(run[0], run[1], needs) if done >= needs
+                 else f"not yet (rev {done:.2f} of {needs:g})")
         rows.append({"claim": claim, "needs": needs, "shows": shows})
     return rows
 
@@ -740,7 +860,7 @@ def paper_scale_rows(run):
 # same windows and definitions
 SCALE_STUDIES = ("scaled_d100", "scaled_d150", "paper")
 SCALE_WINDOW_REV = T("last_rev")  # the first and the last windows of the energy changes
-OSCILLATIONS_NEED_REV = dict(PAPER_SCALE_CLAIMS)["fast oscillations of phi_a and phi_r, period ~1.5 rev"]
+PERIOD_NEED_REV = 10.0  # the phi_a period is read from this revolution on (2.5 of the longest period searched, 4 rev)
 
 
 def fmt_change(first, last, unc):
@@ -781,7 +901,7 @@ def scale_row(run):
     if rep.get("end_minus_middle_deg") is not None:
         row["end_minus_middle"] = f"{rep['end_minus_middle_deg']:+.1f} +- {rep['uncertainty_deg']:.1f} deg"
     pa = (summary.get("fast_oscillations") or {}).get("period_a") or {}
-    row["period_a"] = (f"needs {OSCILLATIONS_NEED_REV:g} rev" if row["rev"] < OSCILLATIONS_NEED_REV
+    row["period_a"] = (f"needs {PERIOD_NEED_REV:g} rev" if row["rev"] < PERIOD_NEED_REV
                        else f"{pa['period_rev']:.2f} rev (p = {pa['p_value']:.2f})" if pa.get("period_rev")
                        else f"none ({pa.get('reason') or 'too short'})")
     return row

@@ -385,3 +385,93 @@ def test_early_dissipation_claim_follows_the_numbers(drop_sl, drop_ss, expected)
     assert short["verdict"] == "not yet (rev 8)"
     longer = reproduction.early_dissipation_claim(_dissipation_ts(0.6, -0.45, rev_max=16.0))  # read to rev 8 only
     assert longer["shows"].startswith("rev 0-2 -> 6-8: ")
+
+
+def _paper_run(tmp_path, name, op=None, diss_total=None, rev_max=46.0):
+    """A paper-scale run folder with order parameters (a DataFrame) and/or a timeseries whose total
+    dissipation is diss_total(rev) [W], split over the classes in fixed shares, the power too."""
+    run_dir = tmp_path / name
+    run_dir.mkdir()
+    if op is not None:
+        op.assign(phi_r=op.get("phi_r", 0.95)).to_csv(run_dir / "order_parameters.csv", index=False)
+    if diss_total is not None:
+        rev = np.arange(1, int(rev_max * 40) + 1) / 40
+        total = diss_total(rev) + np.random.default_rng(0).normal(0, 1e-5, len(rev))
+        pd.DataFrame({"rev": rev, "t": 4 * rev, **{c: s * total for c, s in (
+            ("diss_ss", 0.4), ("diss_sl", 0.3), ("diss_ll", 0.1), ("diss_sw", 0.15), ("diss_lw", 0.05),
+            ("power_cyl_small", 0.6), ("power_cyl_large", 0.3), ("power_end_small", 0.07),
+            ("power_end_large", 0.03))}}).to_csv(run_dir / "timeseries.csv", index=False)
+    return str(run_dir)
+
+
+def _row(run_dir, start, rev_done, summary=None):
+    rows = reproduction.paper_scale_rows((run_dir, dict(summary or {}, revolutions_done=rev_done), {}))
+    return next(r for r in rows if r["claim"].startswith(start))["shows"]
+
+
+@pytest.mark.parametrize("minima, expected", [
+    ([11.0], "reproduced"),                       # the paper's rev 11
+    ([13.0], "partly (together, but at rev 13."),  # 2 rev late: beyond minima_within_rev
+    ([], "not (no rise after the lowest point yet)"),
+])
+def test_paper_scale_first_minimum_row_judges_its_timing(tmp_path, minima, expected):
+    """Known answers: phi_o and phi_a with a Gaussian dip (depth 0.1, width 1.5 rev) where a
+    synthetic 16-revolution run puts it, and a bed still falling (a linear decline, no dip)."""
+    op = _stages_op(minima, 16.0)
+    if not minima:
+        op[["phi_o", "phi_a"]] = op[["phi_o", "phi_a"]].sub(0.01 * op["rev"], axis=0)
+    shows = _row(_paper_run(tmp_path, "seed0", op), "first minimum", 16.0)
+    assert f": {expected}" in shows, shows
+    assert _row(_paper_run(tmp_path, "short", op), "first minimum", 14.9) == "not yet (rev 14.90 of 15)"
+
+
+@pytest.mark.parametrize("drop, expected", [(0.30, "reproduced"), (0.20, "partly"), (0.05, "not")])
+def test_paper_scale_dissipation_row_reads_rev_8_against_rev_30(tmp_path, drop, expected):
+    """Known answers: a total of 0.1 W, flat to rev 8, falling linearly by `drop` to rev 28 and flat
+    after it: the windows rev 6-8 and 28-30 lie on the flat parts (what comes after rev 30, a
+    further fall, is not read). A drop of 20 %, the threshold, is 'partly'."""
+    def total(rev):
+        return 0.1 * (1 - drop * np.clip((rev - 8) / 20, 0, 1) - 0.2 * (rev > 30))
+    shows = _row(_paper_run(tmp_path, "seed0", diss_total=total, rev_max=32.0), "dissipation relaxes", 32.0)
+    assert shows.startswith(f"total, rev 6-8 -> 28-30: 100.0 -> {100 * (1 - drop):.1f} mW, {-100 * drop:+.1f} +- ")
+    assert shows.endswith(f": {expected}"), shows
+
+
+def test_final_dissipation_claim_compares_the_final_state_with_those_before_the_transition():
+    """Known answers: a total falling to rev 40, flat after it (0.08 W at the end, the lowest
+    2-rev mean before rev 38 centred at 37: 0.0815 W: reproduced); the same with a dip of 21 mW
+    around rev 20 (the dip's lowest 2-rev mean at its right end, rev 22: 0.089 - 0.021 W: not); and a
+    run that ends before rev 40 (not yet)."""
+    rev = np.arange(1, 46 * 40 + 1) / 40
+    base = 0.1 - 0.02 * np.clip(rev / 40, 0, 1) + np.random.default_rng(0).normal(0, 1e-5, len(rev))
+
+    def ts(total):
+        zero = 0 * rev
+        return pd.DataFrame({"rev": rev, "diss_ss": total, "diss_sl": zero, "diss_ll": zero, "diss_sw": zero,
+                             "diss_lw": zero})
+    res = reproduction.final_dissipation_claim(ts(base))
+    assert res["verdict"] == "reproduced" and "80.0 mW" in res["shows"] and "81.5 mW (at rev 37.0)" in res["shows"]
+    res = reproduction.final_dissipation_claim(ts(base - 0.021 * (np.abs(rev - 20) < 3)))
+    assert res["verdict"] == "not" and "68.0 mW (at rev 22.0)" in res["shows"], res["shows"]
+    assert reproduction.final_dissipation_claim(ts(base)[rev <= 39.0])["verdict"] == "not yet"
+
+
+def test_paper_scale_rows_all_give_a_verdict_once_reached(tmp_path):
+    """At rev 46 every row is judged: each ends in one of the verdicts, none is left 'to be judged';
+    the second cycle with two common minima (rev 11, 38) and the dissipation lowest at the end is
+    reproduced."""
+    run_dir = _paper_run(tmp_path, "seed0", _stages_op([11.0, 38.0], 46.0),
+                         diss_total=lambda rev: 0.1 - 0.02 * np.clip(rev / 40, 0, 1))
+    summary = {"repose": {"end_minus_middle_deg": 5.0, "uncertainty_deg": 0.3, "from_rev": 44.0, "to_rev": 46.0},
+               "fast_oscillations": {"period_a": {"period_rev": 1.6, "p_value": 0.01, "significant": True},
+                                     "phase_a_r_deg": -178.0, "correlation_a_r": -0.5,
+                                     "amplitude_at_period": {"a": 0.01, "r": 0.008, "o": 0.001}}}
+    rows = reproduction.paper_scale_rows((run_dir, dict(summary, revolutions_done=46.0), {}))
+    verdicts = ("reproduced", "partly", "not", "not yet")
+    for r in rows:
+        assert any(r["shows"].split(": ")[-1].startswith(v) for v in verdicts), r
+    shows = {r["claim"].split(":")[0].split(" (")[0]: r["shows"] for r in rows}
+    assert shows["second cycle"].endswith(": reproduced"), shows["second cycle"]
+    assert shows["fast oscillations of phi_a and phi_r in anti-phase, period ~1.5 rev, in the rise after the first "
+                 "minimum"].endswith(": reproduced")
+    assert shows["first minimum of phi_o and phi_a at rev 11"].endswith(": reproduced")
