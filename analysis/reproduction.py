@@ -737,8 +737,9 @@ def paper_first_minimum(run_dir, summary, needs):
     if not found or any(f is None for f in found.values()):
         return "order parameters too short: not yet"
     o, a = found["phi_o"], found["phi_a"]
+    last = f"rev {needs - T('last_rev'):g}-{needs:g}"
     shows = "; ".join(f"{c} lowest at rev {f['min_rev']:.1f} ({f['min_value']:.3f}), then {f['rise']:+.3f} +- "
-                      f"{f['rise_uncertainty']:.3f} to the last 2 rev" for c, f in found.items())
+                      f"{f['rise_uncertainty']:.3f} to {last}" for c, f in found.items())
     rises = all(f["rise"] > T("sigmas") * f["rise_uncertainty"] for f in (o, a))
     together = abs(o["min_rev"] - a["min_rev"]) <= T("minima_within_rev")
     at_paper = all(abs(f["min_rev"] - T("paper_first_rev")) <= T("minima_within_rev") for f in (o, a))
