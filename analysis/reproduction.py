@@ -324,6 +324,13 @@ def early_dissipation_claim(ts, until_rev=T("early_until_rev")):
     return {"shows": shows, "verdict": "not" if not flat else "reproduced" if considerable else "partly"}
 
 
+def first_minimum_parts(o, a, within_rev=T("minima_within_rev")):
+    """(both rise after their minimum by more than 'sigmas' uncertainties, the two minima within
+    within_rev of each other) for the stages.stage results of phi_o and phi_a."""
+    return (all(f["rise"] > T("sigmas") * f["rise_uncertainty"] for f in (o, a)),
+            abs(o["min_rev"] - a["min_rev"]) <= within_rev)
+
+
 def stages_claim(op, paper_second_rev=T("paper_second_rev"), within_rev=T("minima_within_rev")):
     """Numbers and verdict for 'phi_o and phi_a reach deep minima together (rev 11 and 38), rising
     quickly to a quasi-plateau after each' (analysis/stages.py). Partly: a first minimum of both
@@ -340,8 +347,7 @@ def stages_claim(op, paper_second_rev=T("paper_second_rev"), within_rev=T("minim
                 f"{f['rise_uncertainty']:.3f} to the last 2 rev")
         return text + (f", within reach of that level from rev {f['plateau_rev'][0]:.1f}" if f["plateau_rev"] else "")
     shows = part("phi_o", o) + "; " + part("phi_a", a)
-    first = (abs(o["min_rev"] - a["min_rev"]) <= within_rev
-             and all(f["rise"] > T("sigmas") * f["rise_uncertainty"] for f in (o, a)))
+    first = all(first_minimum_parts(o, a, within_rev))
     end = float(op["rev"].max())
     if end < paper_second_rev + 2:
         if first:
@@ -740,8 +746,7 @@ def paper_first_minimum(run_dir, summary, needs):
     last = f"rev {needs - T('last_rev'):g}-{needs:g}"
     shows = "; ".join(f"{c} lowest at rev {f['min_rev']:.1f} ({f['min_value']:.3f}), then {f['rise']:+.3f} +- "
                       f"{f['rise_uncertainty']:.3f} to {last}" for c, f in found.items())
-    rises = all(f["rise"] > T("sigmas") * f["rise_uncertainty"] for f in (o, a))
-    together = abs(o["min_rev"] - a["min_rev"]) <= T("minima_within_rev")
+    rises, together = first_minimum_parts(o, a)
     at_paper = all(abs(f["min_rev"] - T("paper_first_rev")) <= T("minima_within_rev") for f in (o, a))
     if not rises:
         return f"{shows}: not (no rise after the lowest point yet)"
