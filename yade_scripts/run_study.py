@@ -50,21 +50,18 @@ def law_sources_sha256():
 
 
 def plugin_build():
-    """How the contact-law plugin in use was compiled (contact_law/build.py's stamp: target and
-    compiler flags) and the CPU this run is on."""
+    """How the contact-law plugin in use was compiled (contact_law/build.py's stamp: target, compiler
+    flags and what -march=native resolved to) and the CPU this run is on (build.host_cpu)."""
     import json
+
+    from yade_scripts.contact_law.build import host_cpu
 
     try:
         stamp = json.load(open(os.path.join(ROOT, ".build", "plugin.stamp.json")))
     except (OSError, ValueError):
         stamp = {}
-    cpu = None
-    try:
-        cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo") if line.startswith("model name")),
-                   None)
-    except OSError:
-        pass
-    return {"target": stamp.get("target"), "flags": stamp.get("flags"), "cpu": cpu}
+    return {"target": stamp.get("target"), "flags": stamp.get("flags"),
+            "march": (stamp.get("native") or {}).get("march"), "cpu": host_cpu()}
 
 
 def git_commit():

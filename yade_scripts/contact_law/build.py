@@ -15,6 +15,7 @@ import glob
 import hashlib
 import json
 import os
+import platform
 import re
 import shutil
 import subprocess
@@ -205,16 +206,37 @@ def make_prefix(yade, plugin_dir):
     return os.path.join(libdir, plugin_dir)
 
 
-def cpu_model(cpuinfo="/proc/cpuinfo"):
-    """The CPU's model name (as the kernel reports it), or the machine type."""
+def host_cpu(cpuinfo="/proc/cpuinfo"):
+    """The CPU as a build and a run's session record it: the kernel's model name with its family and
+    model, e.g. "AMD EPYC (family 25, model 1)". A virtual machine may name CPUs of different
+    generations alike ("AMD EPYC" for Zen 1 and Zen 3), so the name alone says too little. The
+    machine type where /proc/cpuinfo has none."""
+    fields = {}
     try:
         for line in open(cpuinfo):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+            if not line.strip():
+                break  # the first processor's block is enough
+            key, _, value = line.partition(":")
+            fields[key.strip()] = value.strip()
     except OSError:
         pass
-    import platform
-    return platform.machine()
+    name = fields.get("model name")
+    if not name:
+        return platform.machine()
+    if "cpu family" in fields and "model" in fields:
+        return f"{name} (family {fields['cpu family']}, model {fields['model']})"
+    return name
+
+
+def native_arch(compiler="g++"):
+    """What -march=native means to the compiler on this host: the architecture it resolves to and a
+    hash of every target option it then enables (instruction sets, tuning). A native plugin is redone
+    when this changes, and only then: the same CPU name can hide other instruction sets."""
+    r = subprocess.run([compiler, "-march=native", "-Q", "--help=target"], capture_output=True, text=True)
+    if r.returncode != 0:
+        fail(f"{compiler} -march=native -Q --help=target failed: {r.stderr.strip()}")
+    march = next((line.split()[-1] for line in r.stdout.splitlines() if line.strip().startswith("-march=")), None)
+    return {"march": march, "options_sha256": hashlib.sha256(r.stdout.encode()).hexdigest()}
 
 
 def read_stamp(path=None):
@@ -262,7 +284,9 @@ def main(argv=()):
     flags = compile_flags(yade, headers_dir, target)
     stamp = {"yade": yade, "headers": upstream, "sources_sha256": h.hexdigest(), "target": target,
              "flags": [f for f in flags if f.startswith(("-O", "-f", "-m"))],
-             "cpu": cpu_model() if target == "native" else None}  # a native build is redone on another CPU
+             # a native build is redone where -march=native means something else; a portable one is not
+             "cpu": host_cpu() if target == "native" else None,
+             "native": native_arch() if target == "native" else None}
     if os.path.exists(plugin) and previous == stamp:
         return
     headers = fetch_headers(upstream, sha256)
