@@ -127,6 +127,9 @@ void DrumContactEngine::scanBodies()
 		etaNWall[a] = massBySpecies[a] > 0 ? schaefer::normalDamping(kn, restitution, massBySpecies[a]) : 0;
 	}
 	const size_t n = ids.size();
+	divisor.resize(n);
+	for (size_t i = 0; i < n; i++)
+		divisor[i] = { mass[i], mass[i], mass[i], inertia[i][0], inertia[i][1], inertia[i][2] };
 	sph.assign(n, SphereState());
 	for (size_t i = 0; i < n; i++)
 		sph[i].r = rad[i];
@@ -149,6 +152,7 @@ void DrumContactEngine::permute(const std::vector<int>& perm)
 	apply(mass);
 	apply(inertia);
 	apply(large);
+	if (divisor.size() == perm.size()) apply(divisor); // (scanBodies sets divisor up after permuting)
 	if (sph.size() == perm.size()) apply(sph); // (scanBodies sets sph up after permuting)
 }
 
@@ -612,9 +616,15 @@ void DrumContactEngine::action()
 		// displacement since the last build is kept for the next step's decision to rebuild
 		const Real dt   = scene->dt;
 		const bool sync = scene->iter + 1 >= scene->stopAtIter;
+		const int  blocks = (n + kIntegrateBlock - 1) / kIntegrateBlock;
 #pragma omp for schedule(static) reduction(max : nextDisp2) reduction(+ : nextBad)
-		for (int i = 0; i < n; i++)
-			addForcesOrIntegrate(i, nt, dt, sync, nextDisp2, nextBad);
+		for (int b = 0; b < blocks; b++) {
+			const int i0 = b * kIntegrateBlock, i1 = std::min(n, i0 + kIntegrateBlock);
+			if (integrate) integrateBlock(i0, i1, nt, dt, sync, nextDisp2, nextBad);
+			else
+				for (int i = i0; i < i1; i++)
+					addForces(i, nt);
+		}
 	}
 	lap(kForcesAndIntegration);
 	nextMaxDisp2      = nextDisp2;
@@ -815,7 +825,9 @@ void DrumContactEngine::endWallContacts(std::vector<ForceTorque>& FT, Accumulato
 // 6. sphere i's force and torque, summed over the thread buffers in thread order (and the buffers
 // zeroed): one addForce/addTorque, or its leapfrog update (integrate), with its displacement since
 // the last build
-void DrumContactEngine::addForcesOrIntegrate(int i, int nt, Real dt, bool sync, Real& nextDisp2, int& nextBad)
+// 6. the force and torque of sphere i (its thread buffers summed in thread order, and zeroed) to
+// O.forces, for a NewtonIntegrator after the engine
+void DrumContactEngine::addForces(int i, int nt)
 {
 	Vector3r f = ftBuf[0][i].f, tq = ftBuf[0][i].t;
 	ftBuf[0][i] = ForceTorque();
@@ -824,17 +836,49 @@ void DrumContactEngine::addForcesOrIntegrate(int i, int nt, Real dt, bool sync, 
 		tq += ftBuf[k][i].t;
 		ftBuf[k][i] = ForceTorque();
 	}
-	if (integrate) {
-		SphereState& p = sph[i];
-		p.v += dt * (f / mass[i] + gravity);
-		p.x += p.v * dt;
-		p.w += dt * tq.cwiseQuotient(inertia[i]);
+	if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
+	if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
+}
+
+// 6. (integrate) the leapfrog update of spheres i0..i1-1 (at most kIntegrateBlock), as
+// NewtonIntegrator's: v += dt (F/m + g), x += dt v, w += dt (T / I) component by component. The
+// thread buffers are summed in thread order into buffer 0 and zeroed; then the block's six
+// quotients per sphere (F_x/m, F_y/m, F_z/m, T_x/I_x, T_y/I_y, T_z/I_z) in one loop over contiguous
+// numbers, which the compiler vectorises: a division is correctly rounded however many lanes it
+// has, so the bits are those of the scalar F/m, and the divisions (the update's cost, one at a
+// time) go four at a time. The largest displacement since the last build and the non-finite
+// positions are measured on the way.
+void DrumContactEngine::integrateBlock(int i0, int i1, int nt, Real dt, bool sync, Real& nextDisp2, int& nextBad)
+{
+	static_assert(sizeof(ForceTorque) == 6 * sizeof(Real) && sizeof(std::array<Real, 6>) == 6 * sizeof(Real),
+	              "ForceTorque and divisor: six numbers a sphere");
+	const int   nq  = 6 * (i1 - i0);
+	Real* const f0  = ftBuf[0][i0].f.data();
+	for (int k = 1; k < nt; k++) {
+		Real* const fk = ftBuf[k][i0].f.data();
+		for (int c = 0; c < nq; c++) {
+			f0[c] += fk[c];
+			fk[c] = 0;
+		}
+	}
+	const Real* const d = divisor[i0].data();
+	Real              q[6 * kIntegrateBlock];
+#pragma omp simd
+	for (int c = 0; c < nq; c++) {
+		q[c]  = f0[c] / d[c];
+		f0[c] = 0;
+	}
+	for (int i = i0; i < i1; i++) {
+		const Real* const a = q + 6 * (i - i0);
+		SphereState&      p = sph[i];
+		for (int c = 0; c < 3; c++) {
+			p.v[c] += dt * (a[c] + gravity[c]);
+			p.x[c] += p.v[c] * dt;
+			p.w[c] += dt * a[3 + c];
+		}
 		if (sync) putState(i);
 		if (!p.x.allFinite()) nextBad++;
 		else nextDisp2 = std::max(nextDisp2, (p.x - refPos[i]).squaredNorm());
-	} else {
-		if (f != Vector3r::Zero()) scene->forces.addForce(ids[i], f);
-		if (tq != Vector3r::Zero()) scene->forces.addTorque(ids[i], tq);
 	}
 }
 

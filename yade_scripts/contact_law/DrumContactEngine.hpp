@@ -70,6 +70,7 @@
 // empty); contactCounts / spheresOnWalls give the contact statistics instead.
 #pragma once
 #include "SchaeferLaw.hpp"
+#include <array>
 #include <cstdint>
 #include <core/GlobalEngine.hpp>
 #include <vector>
@@ -219,7 +220,10 @@ private:
 	ShellAtStep shellAtStep() const;
 	void shellContacts(const ShellAtStep& shell, std::vector<ForceTorque>& FT, Accumulator& E); // 4.
 	void endWallContacts(std::vector<ForceTorque>& FT, Accumulator& E);                          // 5.
-	void addForcesOrIntegrate(int i, int nt, Real dt, bool sync, Real& nextDisp2, int& nextBad);         // 6.
+	static constexpr int kIntegrateBlock = 64; // spheres whose quotients F/m and T/I are taken in one loop (6.)
+	void addForces(int i, int nt);                                                                       // 6.
+	void integrateBlock(int i0, int i1, int nt, Real dt, bool sync, Real& nextDisp2, int& nextBad);      // 6.
+	std::vector<std::array<Real, 6>> divisor; // per sphere: what its force and torque are divided by (m, m, m, I)
 	void bookStep();                                                                                     // 7.
 	// a sphere (body 2) against a wall (body 1) whose velocity at the contact point is (0, omega, 0) x wallArm
 	void wallContact(std::vector<ForceTorque>& FT, Accumulator& E, int i, Real overlap, const Vector3r& normal,
