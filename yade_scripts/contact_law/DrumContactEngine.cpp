@@ -315,9 +315,10 @@ void DrumContactEngine::rebuild()
 		std::sort(nbr.begin() + nbrStart[i], nbr.end());
 	}
 	nbrStart[n] = (int)nbr.size();
-	nbrOwner.resize(nbr.size());
+	entry.resize(nbr.size());
 	for (int i = 0; i < n; i++)
-		std::fill(nbrOwner.begin() + nbrStart[i], nbrOwner.begin() + nbrStart[i + 1], i);
+		for (int e = nbrStart[i]; e < nbrStart[i + 1]; e++)
+			entry[e] = packPair(i, nbr[e], large[i] + large[nbr[e]]);
 	listEntries = (int)nbr.size();
 	// spheres that may reach the shell or an end wall before the next rebuild
 	nearShell.clear();
@@ -370,12 +371,12 @@ namespace {
 // Ig2_Sphere_Sphere_ScGeom's written with scalar lever arms: c = x_1 + a_1 n, a_1 = r_1 - overlap/2,
 // a_2 = dist - a_1, so c - x_1 = a_1 n, c - x_2 = -a_2 n and u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n;
 // torques (c - x_k) x (-+F) only see F_t: T_1 = -a_1 n x F_t, T_2 = -a_2 n x F_t.
-// The range's list entries (owner i, partner j: nbrOwner, nbr) are taken in batches of
+// The range's list entries (owner i, partner j and class, packed in one word: entry) are taken in batches of
 // kBatchEntries, in three passes each, none with a branch that depends on the data:
-//   1. every entry: |d|^2 against (r_1 + r_2)^2, and the pair as one word (packPair) written at the
-//      batch's next free slot, which advances only when the pair touches: a compaction without a
-//      jump, so that the entries that do not touch (~40 %) cost no mispredicted branch, and one
-//      store per entry (the pass is bound by its stores);
+//   1. every entry: |d|^2 against (r_1 + r_2)^2, and the entry's word copied to the batch's next
+//      free slot, which advances only when the pair touches: a compaction without a jump, so that
+//      the entries that do not touch (~40 %) cost no mispredicted branch; one load and one store of
+//      the pair per entry (its class was packed at the list build);
 //   2. every touching pair: the branch vector again (branchOf, as in pass 1: the same
 //      bits), eqs. (1)-(3) (schaefer::contactForce's arithmetic in plain scalars, both tangential
 //      branches computed and one selected), in a loop without branches or dependencies between
@@ -408,10 +409,8 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 	const Real kn = this->kn, etaT = this->etaT, mu = this->mu, restitution = this->restitution;
 	const Real etaNss = this->etaNPair[0], etaNsl = this->etaNPair[1], etaNll = this->etaNPair[2];
 	const Real* const  mass  = this->mass.data();
-	const char* const  large = this->large.data();
-	const int* const   nbr   = this->nbr.data();
-	const int* const   owner = this->nbrOwner.data();
-	ForceTorque* const FT    = FTv.data();
+	const std::uint64_t* const entry = this->entry.data();
+	ForceTorque* const         FT    = FTv.data();
 	// the spheres' state as plain doubles: x (0-2), r (3), v (4-6), w (7-9) of sphere k at 10 k
 	static_assert(sizeof(SphereState) == 10 * sizeof(Real) && sizeof(Vector3r) == 3 * sizeof(Real), "SphereState layout");
 	const Real* const S = sph[0].x.data();
@@ -440,7 +439,8 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 		// pass 1: the touching pairs of the batch, in list order
 		int k = 0;
 		for (int e = e0; e < e1; e++) {
-			const int    i = owner[e], j = nbr[e];
+			const std::uint64_t pe = entry[e];
+			const int    i = pairOwner(pe), j = pairPartner(pe);
 			const Branch b  = branchOf(S, i, j);
 			const Real   ex = b.x, ez = b.z;
 			Real         ey = b.y;
@@ -450,7 +450,7 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 			}
 			const Real s  = S[10 * i + 3] + S[10 * j + 3];
 			const Real dd = sum3(ex * ex, ey * ey, ez * ez);
-			pair[k]       = packPair(i, j, large[i] + large[j]);
+			pair[k]       = pe;
 			if (!UniformMass) eta[k] = schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
 			k += (dd < s * s) ? 1 : 0; // (a NaN distance does not touch)
 		}

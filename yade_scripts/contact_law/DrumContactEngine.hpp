@@ -186,7 +186,7 @@ private:
 	// The pair kernel's scratch, one per thread (pairForces): a batch of list entries' touching
 	// pairs, found by a branch-free compaction (pass 1), their forces computed element by element in
 	// a loop the compiler vectorises (pass 2), and added to the spheres in the list's order (pass 3).
-	// Pass 1 writes one word per entry (a store per entry: the pass is bound by its stores); pass 2
+	// Pass 1 copies one word per entry (the list entry, packed at the build: a store per entry); pass 2
 	// computes the branch vector again from the spheres' records it reads anyway.
 	struct PairBatch {
 		std::vector<std::uint64_t> pair;      // pass 1: the pair in one word (packPair)
@@ -229,7 +229,8 @@ private:
 	void wallContact(std::vector<ForceTorque>& FT, Accumulator& E, int i, Real overlap, const Vector3r& normal,
 	                 const Vector3r& cp, const Vector3r& wallArm, int wallKind) const;
 	std::vector<Vector3r>    refPos;
-	std::vector<int>      nbrStart, nbr, nbrOwner, nearShell, nearEnd; // nbrOwner: the owner i of each list entry
+	std::vector<int>      nbrStart, nbr, nearShell, nearEnd; // sphere i's list entries: nbrStart[i] .. nbrStart[i + 1] - 1 of nbr (partners)
+	std::vector<std::uint64_t> entry; // each list entry as one word: packPair(owner, partner, class)
 	std::vector<int>      shellSector; // per nearShell entry: its sphere's sector at the last step (-1: none yet)
 	// per thread
 	int                                nThreads = 0;
