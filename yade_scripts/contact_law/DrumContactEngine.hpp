@@ -42,7 +42,8 @@
 //      Ig2_Wall_Sphere_ScGeom geometry (contact point: the sphere's centre projected on the plane);
 //   6. forces and torques go to YADE's ForceContainer, one addForce/addTorque per sphere, or
 //      (integrate) straight into the spheres' leapfrog update, which then replaces
-//      NewtonIntegrator for them; energies go to O.energy under the names of SchaeferLaw.hpp
+//      NewtonIntegrator for them (blocks of kIntegrateBlock spheres: the quotients F/m and T/I
+//      of a block in one loop over contiguous numbers, vectorised, the same bits); energies go to O.energy under the names of SchaeferLaw.hpp
 //      (schaefer::energyNames).
 //
 // State (integrate): the engine keeps the spheres' positions and velocities in its own array
