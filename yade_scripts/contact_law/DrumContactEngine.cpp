@@ -868,18 +868,28 @@ void DrumContactEngine::integrateBlock(int i0, int i1, int nt, Real dt, bool syn
 		q[c]  = f0[c] / d[c];
 		f0[c] = 0;
 	}
+	// the displacement's maximum and the count in locals, and the arrays' and gravity's in
+	// locals: through the references and members they would be loaded and stored again at every
+	// sphere (the stores to the spheres could alias them)
+	Real              disp2 = nextDisp2;
+	int               bad   = nextBad;
+	SphereState* const S    = sph.data();
+	const Vector3r* const ref = refPos.data();
+	const Real        g[3]  = { gravity[0], gravity[1], gravity[2] };
 	for (int i = i0; i < i1; i++) {
 		const Real* const a = q + 6 * (i - i0);
-		SphereState&      p = sph[i];
+		SphereState&      p = S[i];
 		for (int c = 0; c < 3; c++) {
-			p.v[c] += dt * (a[c] + gravity[c]);
+			p.v[c] += dt * (a[c] + g[c]);
 			p.x[c] += p.v[c] * dt;
 			p.w[c] += dt * a[3 + c];
 		}
 		if (sync) putState(i);
-		if (!p.x.allFinite()) nextBad++;
-		else nextDisp2 = std::max(nextDisp2, (p.x - refPos[i]).squaredNorm());
+		if (!p.x.allFinite()) bad++;
+		else disp2 = std::max(disp2, (p.x - ref[i]).squaredNorm());
 	}
+	nextDisp2 = disp2;
+	nextBad   = bad;
 }
 
 // 7. the threads' accumulators summed in thread order: contact counts, spheres on walls, and the
