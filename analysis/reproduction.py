@@ -743,9 +743,10 @@ def paper_first_minimum(run_dir, summary, needs):
     if not found or any(f is None for f in found.values()):
         return "order parameters too short: not yet"
     o, a = found["phi_o"], found["phi_a"]
-    last = f"rev {needs - T('last_rev'):g}-{needs:g}"
     # (the lowest point is searched before the last revolutions, whose mean is the rise's end)
-    shows = "; ".join(f"{c} lowest before rev {needs - T('last_rev'):g} at rev {f['min_rev']:.1f} ({f['min_value']:.3f}), "
+    rise_from = needs - T("last_rev")
+    last = f"rev {rise_from:g}-{needs:g}"
+    shows = "; ".join(f"{c} lowest before rev {rise_from:g} at rev {f['min_rev']:.1f} ({f['min_value']:.3f}), "
                       f"then {f['rise']:+.3f} +- {f['rise_uncertainty']:.3f} to {last}" for c, f in found.items())
     rises, together = first_minimum_parts(o, a)
     at_paper = all(abs(f["min_rev"] - T("paper_first_rev")) <= T("minima_within_rev") for f in (o, a))

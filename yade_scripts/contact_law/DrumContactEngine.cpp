@@ -69,7 +69,7 @@ void DrumContactEngine::scanBodies()
 	states.clear();
 	rad.clear();
 	mass.clear();
-	inertia.clear();
+	divisor.clear();
 	large.clear();
 	for (const auto& b : *scene->bodies) {
 		if (!b) continue;
@@ -79,7 +79,8 @@ void DrumContactEngine::scanBodies()
 		states.push_back(b->state);
 		rad.push_back(s->radius);
 		mass.push_back(b->state->mass);
-		inertia.push_back(b->state->inertia);
+		const Vector3r& I = b->state->inertia;
+		divisor.push_back({ b->state->mass, b->state->mass, b->state->mass, I[0], I[1], I[2] });
 		large.push_back((b->groupMask & largeMask) != 0 ? 1 : 0);
 	}
 	bodiesSeen = scene->bodies->size();
@@ -127,9 +128,6 @@ void DrumContactEngine::scanBodies()
 		etaNWall[a] = massBySpecies[a] > 0 ? schaefer::normalDamping(kn, restitution, massBySpecies[a]) : 0;
 	}
 	const size_t n = ids.size();
-	divisor.resize(n);
-	for (size_t i = 0; i < n; i++)
-		divisor[i] = { mass[i], mass[i], mass[i], inertia[i][0], inertia[i][1], inertia[i][2] };
 	sph.assign(n, SphereState());
 	for (size_t i = 0; i < n; i++)
 		sph[i].r = rad[i];
@@ -150,9 +148,8 @@ void DrumContactEngine::permute(const std::vector<int>& perm)
 	apply(states);
 	apply(rad);
 	apply(mass);
-	apply(inertia);
 	apply(large);
-	if (divisor.size() == perm.size()) apply(divisor); // (scanBodies sets divisor up after permuting)
+	apply(divisor);
 	if (sph.size() == perm.size()) apply(sph); // (scanBodies sets sph up after permuting)
 }
 
@@ -822,9 +819,6 @@ void DrumContactEngine::endWallContacts(std::vector<ForceTorque>& FT, Accumulato
 	}
 }
 
-// 6. sphere i's force and torque, summed over the thread buffers in thread order (and the buffers
-// zeroed): one addForce/addTorque, or its leapfrog update (integrate), with its displacement since
-// the last build
 // 6. the force and torque of sphere i (its thread buffers summed in thread order, and zeroed) to
 // O.forces, for a NewtonIntegrator after the engine
 void DrumContactEngine::addForces(int i, int nt)

@@ -43,8 +43,8 @@
 //   6. forces and torques go to YADE's ForceContainer, one addForce/addTorque per sphere, or
 //      (integrate) straight into the spheres' leapfrog update, which then replaces
 //      NewtonIntegrator for them (blocks of kIntegrateBlock spheres: the quotients F/m and T/I
-//      of a block in one loop over contiguous numbers, vectorised, the same bits); energies go to O.energy under the names of SchaeferLaw.hpp
-//      (schaefer::energyNames).
+//      of a block in one loop over contiguous numbers, vectorised, the same bits); energies go
+//      to O.energy under the names of SchaeferLaw.hpp (schaefer::energyNames).
 //
 // State (integrate): the engine keeps the spheres' positions and velocities in its own array
 // between steps instead of reading them from the bodies at every step (the bodies' State
@@ -170,7 +170,6 @@ private:
 	// step than Body::byId; a scene that replaces a sphere's State must call requestRebuild)
 	std::vector<shared_ptr<State>> states;
 	std::vector<Real>     rad, mass;
-	std::vector<Vector3r> inertia;
 	std::vector<char>     large;
 	Real                  rMax = 0;
 	bool                  uniformMass = true;
@@ -224,7 +223,7 @@ private:
 	static constexpr int kIntegrateBlock = 64; // spheres whose quotients F/m and T/I are taken in one loop (6.)
 	void addForces(int i, int nt);                                                                       // 6.
 	void integrateBlock(int i0, int i1, int nt, Real dt, bool sync, Real& nextDisp2, int& nextBad);      // 6.
-	std::vector<std::array<Real, 6>> divisor; // per sphere: what its force and torque are divided by (m, m, m, I)
+	std::vector<std::array<Real, 6>> divisor; // per sphere: what its force and torque are divided by (m, m, m, its inertia)
 	void bookStep();                                                                                     // 7.
 	// a sphere (body 2) against a wall (body 1) whose velocity at the contact point is (0, omega, 0) x wallArm
 	void wallContact(std::vector<ForceTorque>& FT, Accumulator& E, int i, Real overlap, const Vector3r& normal,
