@@ -411,9 +411,11 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 	// the spheres' state as plain doubles: x (0-2), r (3), v (4-6), w (7-9) of sphere k at 10 k
 	static_assert(sizeof(SphereState) == 10 * sizeof(Real) && sizeof(Vector3r) == 3 * sizeof(Real), "SphereState layout");
 	const Real* const S = sph[0].x.data();
-	// energies and counts per class, as scalars (no stores and loads through an indexed array)
-	Real eN0 = 0, eN1 = 0, eN2 = 0, eT0 = 0, eT1 = 0, eT2 = 0, eEl = 0;
-	int  cnt0 = 0, cnt1 = 0, cnt2 = 0;
+	// energies and counts per class, indexed by the class: the classes are mixed at random, and
+	// a selection per class ("c == 0 ? en : 0", or a 0/1 weight) becomes jumps that gcc takes
+	// at random; the sums of each class are still in the list's order
+	Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
+	int  cnt[3] = { 0, 0, 0 };
 	P.reserve(kBatchEntries);
 	std::uint64_t* const pair = P.pair.data();
 	Real* const shY = P.shiftY.data();
@@ -500,8 +502,7 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 			pEN[q] = schaefer::normalDissipation(etaN, un);
 			pOV[q] = overlap * overlap;
 		}
-		// pass 3: into both spheres and the classes, in the list's order (adding a zero to the
-		// classes a pair is not of changes nothing)
+		// pass 3: into both spheres and the pair's class, in the list's order
 		for (int q = 0; q < k; q++) {
 			const std::uint64_t pq = pair[q];
 			ForceTorque&        A  = FT[pairOwner(pq)];
@@ -519,22 +520,13 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 			B.t[0] -= a2 * c0;
 			B.t[1] -= a2 * c1;
 			B.t[2] -= a2 * c2;
-			const int  c   = pairClass(pq);
-			const Real en  = pEN[q], pt = pPT[q];
-			eN0 += c == 0 ? en : 0;
-			eN1 += c == 1 ? en : 0;
-			eN2 += c == 2 ? en : 0;
-			eT0 += c == 0 ? pt : 0;
-			eT1 += c == 1 ? pt : 0;
-			eT2 += c == 2 ? pt : 0;
-			cnt0 += c == 0;
-			cnt1 += c == 1;
-			cnt2 += c == 2;
+			const int c = pairClass(pq);
+			eN[c] += pEN[q];
+			eT[c] += pPT[q];
+			cnt[c]++;
 			eEl += pOV[q];
 		}
 	}
-	const Real eN[3] = { eN0, eN1, eN2 }, eT[3] = { eT0, eT1, eT2 };
-	const int  cnt[3] = { cnt0, cnt1, cnt2 };
 	for (int c = 0; c < 3; c++) {
 		E[schaefer::dissIndex(c)] += eN[c];
 		E[schaefer::dissIndex(c) + 1] += eT[c];
