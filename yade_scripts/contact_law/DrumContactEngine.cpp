@@ -590,7 +590,8 @@ void DrumContactEngine::action()
 #pragma omp master
 		lap(kPairs);
 		// 4. the shell
-		shellContacts(shell, FT, E);
+		const int nShell = (int)nearShell.size();
+		shellContacts(shell, (int)((long)nShell * t / nt), (int)((long)nShell * (t + 1) / nt), FT, E, shellBatch[t]);
 #pragma omp barrier
 #pragma omp master
 		lap(kShell);
@@ -632,6 +633,7 @@ void DrumContactEngine::resizeThreadBuffers(int nt)
 	ftBuf.assign(nt, {});
 	eBuf.assign(nt, {});
 	pairBatch.assign(nt, {});
+	shellBatch.assign(nt, {});
 }
 
 // 1. gather the spheres' state (unless the engine owns it: integrate, after the first step), the
@@ -713,15 +715,39 @@ void DrumContactEngine::wallContact(std::vector<ForceTorque>& FT, Accumulator& E
 	}
 }
 
-// 4. the shell: closest point of each rectangular strip (this thread's share of nearShell)
-void DrumContactEngine::shellContacts(const ShellAtStep& shell, std::vector<ForceTorque>& FT, Accumulator& E)
+void DrumContactEngine::ShellBatch::reserve(size_t contacts)
+{
+	if (who.size() >= contacts) return;
+	who.resize(contacts);
+	for (auto* v : { &d0, &d1, &d2, &dd, &f0, &f2, &etaN, &F0, &F1, &F2, &T0, &T1, &T2, &eN, &pT, &el, &work })
+		v->resize(contacts);
+}
+
+namespace {
+	// spheres of nearShell whose strips are searched (pass 1) before the law takes their contacts
+	// (passes 2 and 3): the batch's scratch (~20 numbers a contact) stays in the first-level cache
+	constexpr int kShellChunk = 128;
+}
+
+// 4. the shell: closest point of each rectangular strip, for the spheres qLo..qHi-1 of nearShell
+// (this thread's contiguous share). Pass 1 here, sphere by sphere: its sector, its strips' closest
+// points; each goes to the batch's next free slot, which advances only when the point is nearer
+// than the radius. Passes 2 and 3: shellLaw, every kShellChunk spheres.
+void DrumContactEngine::shellContacts(const ShellAtStep& shell, int qLo, int qHi, std::vector<ForceTorque>& FT, Accumulator& E,
+                                      ShellBatch& B)
 {
 	const int                    m = shell.m;
 	const std::vector<Vector2r>& vert = shell.vert;
 	const std::vector<Vector2r>& tang = shell.tang;
 	const Real                   side = shell.side;
-#pragma omp for schedule(static)
-	for (int q = 0; q < (int)nearShell.size(); q++) {
+	const int perSphere = (2 * shell.reach + 1) * (facetTriangles ? 2 * axialRings : 1);
+	B.reserve((size_t)kShellChunk * perSphere + 1);
+	int k = 0; // contacts in the batch
+	for (int q = qLo; q < qHi; q++) {
+		if ((q - qLo) % kShellChunk == 0 && k > 0) {
+			shellLaw(B, k, FT, E);
+			k = 0;
+		}
 		const int       i   = nearShell[q];
 		const Vector3r& x   = sph[i].x;
 		const Real      r   = rad[i];
@@ -745,25 +771,28 @@ void DrumContactEngine::shellContacts(const ShellAtStep& shell, std::vector<Forc
 		for (int walk = 0; walk < m && left(k0 + 1 == m ? 0 : k0 + 1); walk++)
 			k0 = k0 + 1 == m ? 0 : k0 + 1;
 		shellSector[q] = k0;
-		bool touched = false;
+		const Real etaN = uniformMass ? etaNWall[(int)large[i]] : schaefer::normalDamping(kn, restitution, mass[i]);
 		for (int dk = -shell.reach; dk <= shell.reach; dk++) {
-			int k = k0 + dk;
-			if (k < 0) k += m;
-			else if (k >= m) k -= m;
-			// a contact with the point of strip k at (along the strip sAlong, axial yAt) when nearer than r
+			int ks = k0 + dk;
+			if (ks < 0) ks += m;
+			else if (ks >= m) ks -= m;
+			// the point of strip ks at (along the strip sAlong, axial yAt) into the batch; kept
+			// when nearer than r
 			auto touch = [&](Real sAlong, Real yAt) {
-				const Vector2r q2 = vert[k] + sAlong * tang[k];
+				const Vector2r q2 = vert[ks] + sAlong * tang[ks];
 				const Vector3r d  = x - Vector3r(q2[0], yAt, q2[1]);
 				const Real     d2 = d.squaredNorm();
-				if (!(d2 < r * r)) return;
-				const Real     dist    = std::sqrt(d2);
-				const Vector3r normal  = dist > 0 ? Vector3r(d / dist) : Vector3r(-tang[k][1], 0, tang[k][0]);
-				const Real     overlap = r - dist;
-				const Vector3r cp      = x - (r - 0.5 * overlap) * normal;
-				wallContact(FT, E, i, overlap, normal, cp, cp, 1);
-				touched = true;
+				B.who[k]          = i;
+				B.d0[k]           = d[0];
+				B.d1[k]           = d[1];
+				B.d2[k]           = d[2];
+				B.dd[k]           = d2;
+				B.f0[k]           = -tang[ks][1];
+				B.f2[k]           = tang[ks][0];
+				B.etaN[k]         = etaN;
+				k += d2 < r * r ? 1 : 0;
 			};
-			const Real s = (p2 - vert[k]).dot(tang[k]);
+			const Real s = (p2 - vert[ks]).dot(tang[ks]);
 			if (facetTriangles) { // YADE's facets: each triangle of the strip its own contact
 				const Real dy  = 2 * halfLength / axialRings;
 				const int  jLo = std::max(0, (int)std::floor((x[1] - r + halfLength) / dy));
@@ -779,12 +808,92 @@ void DrumContactEngine::shellContacts(const ShellAtStep& shell, std::vector<Forc
 				continue;
 			}
 			if (s <= 0) { // closest point is this strip's first edge: owned by the previous strip if it ends there too
-				const int kp = k == 0 ? m - 1 : k - 1;
+				const int kp = ks == 0 ? m - 1 : ks - 1;
 				if ((p2 - vert[kp]).dot(tang[kp]) >= side) continue;
 			}
 			touch(std::min(side, std::max(Real(0), s)), endWalls ? std::min(halfLength, std::max(-halfLength, x[1])) : x[1]);
 		}
-		if (touched) E[Slots::onWall(1, large[i])] += 1;
+	}
+	if (k > 0) shellLaw(B, k, FT, E);
+}
+
+// 4., passes 2 and 3: the law of wallContact over the batch's k shell contacts, element by element
+// in a loop the compiler vectorises (the arithmetic of wallContact and schaefer::contactForce in
+// plain scalars, in Eigen's order: sum3, its cross products; both tangential branches computed
+// and one selected), then into the spheres and classes in the order found: the same bits as
+// wallContact, contact by contact. Normal from the wall to the sphere, d / |d| (the strip's
+// normal when the centre lies on the strip); contact point in the middle of the overlap; the
+// wall's velocity there (0, omega, 0) x c.
+void DrumContactEngine::shellLaw(ShellBatch& B, int k, std::vector<ForceTorque>& FTv, Accumulator& E) const
+{
+	const Real kn = this->kn, etaT = this->etaT, mu = this->mu, omega = this->omega;
+	const Real etaT2 = etaT * etaT, minusEtaT = -etaT, halfKn = 0.5 * kn;
+	const Real* const S   = sph[0].x.data(); // x (0-2), r (3), v (4-6), w (7-9) of sphere i at 10 i
+	const char* const lg  = large.data();
+	const int* const  who = B.who.data();
+	const Real *const D0 = B.d0.data(), *const D1 = B.d1.data(), *const D2 = B.d2.data(), *const DD = B.dd.data();
+	const Real *const N0 = B.f0.data(), *const N2 = B.f2.data(), *const ETA = B.etaN.data();
+	Real *const F0 = B.F0.data(), *const F1 = B.F1.data(), *const F2 = B.F2.data();
+	Real *const T0 = B.T0.data(), *const T1 = B.T1.data(), *const T2 = B.T2.data();
+	Real *const pEN = B.eN.data(), *const pPT = B.pT.data(), *const pEL = B.el.data(), *const pW = B.work.data();
+#pragma omp simd
+	for (int q = 0; q < k; q++) {
+		const int  i    = who[q];
+		const Real r    = S[10 * i + 3];
+		const Real dist = std::sqrt(DD[q]);
+		const bool on   = dist > 0;
+		const Real e0 = D0[q] / dist, e1 = D1[q] / dist, e2 = D2[q] / dist, strip0 = N0[q], strip2 = N2[q];
+		const Real n0 = on ? e0 : strip0, n1 = on ? e1 : 0, n2 = on ? e2 : strip2;
+		const Real overlap = r - dist;
+		const Real lever   = r - 0.5 * overlap;
+		const Real cp0 = S[10 * i] - lever * n0, cp1 = S[10 * i + 1] - lever * n1, cp2 = S[10 * i + 2] - lever * n2;
+		const Real a0 = cp0 - S[10 * i], a1 = cp1 - S[10 * i + 1], a2 = cp2 - S[10 * i + 2]; // arm2 = c - x
+		// the wall's velocity (0, omega, 0) x c, and the sphere's at c, v + w x arm2
+		const Real w0 = omega * cp2 - 0.0 * cp1, w1 = 0.0 * cp0 - 0.0 * cp2, w2 = 0.0 * cp1 - omega * cp0;
+		const Real v0 = S[10 * i + 4], v1 = S[10 * i + 5], v2 = S[10 * i + 6];
+		const Real r0 = S[10 * i + 7], r1 = S[10 * i + 8], r2 = S[10 * i + 9];
+		const Real s0 = v0 + (r1 * a2 - r2 * a1), s1 = v1 + (r2 * a0 - r0 * a2), s2 = v2 + (r0 * a1 - r1 * a0);
+		const Real u0 = s0 - w0, u1 = s1 - w1, u2 = s2 - w2;
+		const Real etaN = ETA[q];
+		// eqs. (1)-(3) (schaefer::contactForce)
+		const Real un  = sum3(n0 * u0, n1 * u1, n2 * u2);
+		const Real ut0 = u0 - un * n0, ut1 = u1 - un * n1, ut2 = u2 - un * n2;
+		const Real slip2 = sum3(ut0 * ut0, ut1 * ut1, ut2 * ut2);
+		const Real fn    = kn * overlap - etaN * un;
+		const Real cap   = mu * std::abs(fn);
+		const bool viscous = etaT2 * slip2 <= cap * cap;
+		const Real slip    = std::sqrt(slip2);
+		const Real gCoul   = -cap / slip;
+		const Real g       = viscous ? minusEtaT : gCoul;
+		const Real f0 = fn * n0 + g * ut0, f1 = fn * n1 + g * ut1, f2 = fn * n2 + g * ut2;
+		F0[q]  = f0;
+		F1[q]  = f1;
+		F2[q]  = f2;
+		T0[q]  = a1 * f2 - a2 * f1; // arm2 x F
+		T1[q]  = a2 * f0 - a0 * f2;
+		T2[q]  = a0 * f1 - a1 * f0;
+		pEN[q] = schaefer::normalDissipation(etaN, un);
+		pPT[q] = viscous ? etaT * slip2 : cap * slip;
+		pEL[q] = halfKn * overlap * overlap;
+		pW[q]  = sum3(f0 * w0, f1 * w1, f2 * w2);
+	}
+	ForceTorque* const FT = FTv.data();
+	for (int q = 0; q < k; q++) {
+		const int    i  = who[q];
+		const int    sp = lg[i];
+		ForceTorque& A  = FT[i];
+		A.f[0] += F0[q];
+		A.f[1] += F1[q];
+		A.f[2] += F2[q];
+		A.t[0] += T0[q];
+		A.t[1] += T1[q];
+		A.t[2] += T2[q];
+		E[schaefer::dissIndex(3 + sp)] += pEN[q]; // sw, lw
+		E[schaefer::dissIndex(3 + sp) + 1] += pPT[q];
+		E[schaefer::idElastic] += pEL[q];
+		E[schaefer::workIndex(1, sp)] += pW[q];
+		E[Slots::wallCount(1, sp)] += 1;
+		if (q == 0 || who[q - 1] != i) E[Slots::onWall(1, sp)] += 1; // (a sphere's contacts follow one another)
 	}
 }
 

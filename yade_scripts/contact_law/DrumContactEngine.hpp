@@ -37,7 +37,12 @@
 //      position and the polygon only, and is followed from step to step from the last one
 //      (atan2 only after a list build);
 //      facetTriangles gives instead YADE's facet shell (two triangles per strip, each its own
-//      contact at its closest point), the interaction_loop chain's geometry, for comparisons;
+//      contact at its closest point), the interaction_loop chain's geometry, for comparisons.
+//      In the pair kernel's three passes (shellContacts, shellLaw): for kShellChunk spheres at a
+//      time (each thread a contiguous share of the spheres near the shell), the strips' closest
+//      points nearer than the radius, kept by a compaction without a jump; wallContact's
+//      arithmetic over them in a loop the compiler vectorises; their sums in the order found
+//      (the same bits as one wallContact per contact);
 //   5. end walls (endWalls): planes y = -halfLength, +halfLength turning at omega, with YADE's
 //      Ig2_Wall_Sphere_ScGeom geometry (contact point: the sphere's centre projected on the plane);
 //   6. forces and torques go to YADE's ForceContainer, one addForce/addTorque per sphere, or
@@ -218,7 +223,21 @@ private:
 		std::vector<Vector2r> vert, tang;
 	};
 	ShellAtStep shellAtStep() const;
-	void shellContacts(const ShellAtStep& shell, std::vector<ForceTorque>& FT, Accumulator& E); // 4.
+	// The shell's scratch, one per thread (shellContacts), in the pair kernel's three passes: the
+	// closest points of a chunk of spheres' strips, kept when nearer than the radius (pass 1, a
+	// compaction without a jump), the law over them in a loop the compiler vectorises (pass 2),
+	// added to the spheres and classes in the order found (pass 3)
+	struct ShellBatch {
+		std::vector<int>  who;                    // pass 1: the sphere
+		std::vector<Real> d0, d1, d2, dd, f0, f2; // pass 1: x - closest point, its square, the strip's normal (x, z)
+		std::vector<Real> etaN;                   // pass 1: eta_n of the sphere against a wall
+		std::vector<Real> F0, F1, F2, T0, T1, T2, eN, pT, el, work; // pass 2: force, torque, energies, the wall's work
+		void reserve(size_t contacts);
+	};
+	std::vector<ShellBatch> shellBatch;
+	void shellContacts(const ShellAtStep& shell, int qLo, int qHi, std::vector<ForceTorque>& FT, Accumulator& E,
+	                   ShellBatch& B); // 4.
+	void shellLaw(ShellBatch& B, int k, std::vector<ForceTorque>& FT, Accumulator& E) const; // 4., passes 2 and 3
 	void endWallContacts(std::vector<ForceTorque>& FT, Accumulator& E);                          // 5.
 	static constexpr int kIntegrateBlock = 64; // spheres whose quotients F/m and T/I are taken in one loop (6.)
 	void addForces(int i, int nt);                                                                       // 6.
