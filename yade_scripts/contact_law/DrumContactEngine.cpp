@@ -502,21 +502,31 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 			pEN[q] = schaefer::normalDissipation(etaN, un);
 			pOV[q] = overlap * overlap;
 		}
-		// pass 3: into both spheres and the pair's class, in the list's order
+		// pass 3: into both spheres and the pair's class, in the list's order. The owner's force and
+		// torque are held in registers while its pairs follow one another (the list is sorted by
+		// owner, and no pair has its owner as partner): the same operations in the same order as
+		// on its buffer, without a store and a load of it per pair
+		int  owner = -1;
+		Real o0 = 0, o1 = 0, o2 = 0, o3 = 0, o4 = 0, o5 = 0;
 		for (int q = 0; q < k; q++) {
 			const std::uint64_t pq = pair[q];
-			ForceTorque&        A  = FT[pairOwner(pq)];
-			ForceTorque&        B  = FT[pairPartner(pq)];
-			const Real          a1 = A1[q], a2 = A2[q], c0 = C0[q], c1 = C1[q], c2 = C2[q];
-			A.f[0] -= F0[q];
-			A.f[1] -= F1[q];
-			A.f[2] -= F2[q];
+			const int           i  = pairOwner(pq);
+			if (i != owner) {
+				if (owner >= 0) FT[owner] = { Vector3r(o0, o1, o2), Vector3r(o3, o4, o5) };
+				owner = i;
+				o0 = FT[i].f[0], o1 = FT[i].f[1], o2 = FT[i].f[2], o3 = FT[i].t[0], o4 = FT[i].t[1], o5 = FT[i].t[2];
+			}
+			ForceTorque& B  = FT[pairPartner(pq)];
+			const Real   a1 = A1[q], a2 = A2[q], c0 = C0[q], c1 = C1[q], c2 = C2[q];
+			o0 -= F0[q];
+			o1 -= F1[q];
+			o2 -= F2[q];
 			B.f[0] += F0[q];
 			B.f[1] += F1[q];
 			B.f[2] += F2[q];
-			A.t[0] -= a1 * c0;
-			A.t[1] -= a1 * c1;
-			A.t[2] -= a1 * c2;
+			o3 -= a1 * c0;
+			o4 -= a1 * c1;
+			o5 -= a1 * c2;
 			B.t[0] -= a2 * c0;
 			B.t[1] -= a2 * c1;
 			B.t[2] -= a2 * c2;
@@ -526,6 +536,7 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 			cnt[c]++;
 			eEl += pOV[q];
 		}
+		if (owner >= 0) FT[owner] = { Vector3r(o0, o1, o2), Vector3r(o3, o4, o5) };
 	}
 	for (int c = 0; c < 3; c++) {
 		E[schaefer::dissIndex(c)] += eN[c];
