@@ -20,9 +20,9 @@ def run_yade(script, *args, check=True, timeout=900, threads=1):
     return proc
 
 
-def case_result(*args):
-    """Run a case of tests/yade_cases.py and return its RESULT dict."""
-    proc = run_yade("tests/yade_cases.py", *args)
+def case_result(*args, threads=1):
+    """Run a case of tests/yade_cases.py (on `threads` OpenMP threads) and return its RESULT dict."""
+    proc = run_yade("tests/yade_cases.py", *args, threads=threads)
     for line in proc.stdout.splitlines():
         if line.startswith("RESULT "):
             return json.loads(line[7:])

@@ -224,6 +224,24 @@ def test_own_leapfrog_is_newtons():
     assert res["pos_max_diff_m"] == 0.0 and res["vel_max_diff"] == 0.0 and res["ang_vel_max_diff"] == 0.0
 
 
+def test_two_threads_find_the_same_contacts_as_one():
+    """The committed dense bed of scaled_d100 in the whole turning drum, one step on one and on two
+    threads: the list build (each thread a range of spheres, the lists laid end to end) gives the
+    same list, the shell (each thread a range of the spheres near it) and the pairs the same
+    contacts and spheres on walls, every sphere the same force and torque but for the order its
+    thread buffers are summed in (a few ulps), the energies likewise."""
+    one, two = (case_result("thread_split", "scaled_d100", threads=k) for k in (1, 2))
+    assert (one["threads"], two["threads"]) == (1, 2)
+    assert two["list_entries"] == one["list_entries"] > 1000 and two["rebuilds"] == one["rebuilds"] == 1
+    assert two["contact_counts"] == one["contact_counts"] and min(one["contact_counts"]) > 0
+    assert two["spheres_on_walls"] == one["spheres_on_walls"]
+    for key in ("f", "t"):
+        a, b = np.array(one[key]), np.array(two[key])
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max(), key
+    for key, value in one["energy"].items():
+        assert two["energy"][key] == pytest.approx(value, rel=1e-12, abs=1e-30), key
+
+
 def test_pair_kernel_books_exactly_the_pairs_that_touch():
     """Pairs in the Verlet list at gaps of -10 um, -1 nm, +1 nm, +10 um and +0.5 mm (ss, sl, ll),
     approaching: the branch-free compaction of the pair kernel must count, force and book the

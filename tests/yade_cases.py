@@ -251,6 +251,22 @@ def facet_equivalence(name):
     result(cases=cases, wall_velocity_bound=p["eta_t"] * p["omega"] ** 2 * p["D"] / 2 * p["dt"], n=len(bed["radius"]))
 
 
+def thread_split(name):
+    """The fused engine on the committed dense bed of a study with the whole drum, turning, one
+    step at the thread count the case runs with (OMP_NUM_THREADS): forces, torques, the list's
+    entries and builds, the contact counts and the spheres on walls, for the test to compare
+    across thread counts."""
+    p = study.load(name)[1]
+    bed = np.load(os.path.join(layout.run_dir(layout.RESULTS, name, 0), layout.CHECKPOINT))
+    spheres = (bed["pos"], bed["radius"], bed["species"].astype(np.int8), bed["vel"], bed["ang_vel"])
+    ids = drum_scene(p, spheres, steps_turned=int(bed["steps"]))
+    f, t = one_step_forces(ids)
+    e = O.engines[1]
+    result(f=f.tolist(), t=t.tolist(), list_entries=e.listEntries, rebuilds=e.rebuilds,
+           contact_counts=list(e.contactCounts), spheres_on_walls=list(e.spheresOnWalls),
+           energy={k: O.energy[k] for k in O.energy.keys()}, threads=int(os.environ.get("OMP_NUM_THREADS", "1")))
+
+
 def shell_contacts(engine):
     """Contacts of the spheres with the cylinder shell in the scene's last step: the fused
     engine's count (small + large), or the real interactions with a cylinder body."""
@@ -505,6 +521,7 @@ if __name__ == "__main__":
     {"restitution": lambda: restitution(sys.argv[2]), "sliding": lambda: sliding(*sys.argv[2:3]),
      "gas": lambda: gas(*sys.argv[2:3]), "equivalence": lambda: equivalence(*sys.argv[2:4]),
      "facet_equivalence": lambda: facet_equivalence(sys.argv[2]), "orbit": orbit,
+     "thread_split": lambda: thread_split(sys.argv[2]),
      "shell": shell, "seam": seam, "kink": kink, "integrator": integrator,
      "collision": lambda: collision(sys.argv[2], sys.argv[3]), "list_margin": list_margin,
      "names": names}[case]()

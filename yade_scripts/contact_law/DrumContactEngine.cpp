@@ -276,47 +276,71 @@ void DrumContactEngine::rebuild()
 		for (int i = 0; i < n; i++)
 			if (cellOf[i] >= 0) cellNext[fill[cellOf[i]]++] = i;
 	}
+	// the lists, each thread those of a contiguous range of spheres into its own partners'
+	// array, then laid end to end in thread order: the serial build's list, at any thread count
 	nbrStart.assign(n + 1, 0);
-	nbr.clear();
+	const int nt = threadCount();
+	if ((int)partners.size() < nt) partners.resize(nt);
+	std::vector<long> base(nt + 1, 0); // entries of the threads before
 	const int dyLo = nc[1] == 1 ? 0 : -1, dyHi = nc[1] == 1 ? 0 : 1;
-	for (int i = 0; i < n; i++) {
-		nbrStart[i] = (int)nbr.size();
-		if (cellOf[i] < 0) continue;
-		const int c  = cellOf[i];
-		const int ix = c / (nc[1] * nc[2]), iy = (c / nc[2]) % nc[1], iz = c % nc[2];
-		for (int dx = -1; dx <= 1; dx++) {
-			const int jx = ix + dx;
-			if (jx < 0 || jx >= nc[0]) continue;
-			for (int dy = dyLo; dy <= dyHi; dy++) {
-				int jy = iy + dy;
-				if (periodic) jy = (jy + nc[1]) % nc[1];
-				else if (jy < 0 || jy >= nc[1]) continue;
-				for (int dz = -1; dz <= 1; dz++) {
-					const int jz = iz + dz;
-					if (jz < 0 || jz >= nc[2]) continue;
-					const int cell = (jx * nc[1] + jy) * nc[2] + jz;
-					for (int e = cellStart[cell]; e < cellStart[cell + 1]; e++) {
-						const int j = cellNext[e];
-						// each pair is listed once, under its owner: the lower index when i + j is
-						// even, the higher when odd, so every sphere owns about half its
-						// neighbours and a static split of the spheres balances the threads
-						if (j == i || ((i + j) % 2 == 0) != (i < j)) continue;
-						Vector3r d = sph[j].x - sph[i].x;
-						if (periodic) d[1] -= period * std::round(d[1] / period);
-						const Real cut = rad[i] + rad[j] + skin;
-						if (d.squaredNorm() < cut * cut) nbr.push_back(j);
+#pragma omp parallel num_threads(nt)
+	{
+		const int         t  = threadId();
+		const int         i0 = (int)((long)n * t / nt), i1 = (int)((long)n * (t + 1) / nt);
+		std::vector<int>& L  = partners[t];
+		L.clear();
+		for (int i = i0; i < i1; i++) {
+			nbrStart[i] = (int)L.size(); // (within L until the offsets are known)
+			if (cellOf[i] < 0) continue;
+			const int c  = cellOf[i];
+			const int ix = c / (nc[1] * nc[2]), iy = (c / nc[2]) % nc[1], iz = c % nc[2];
+			for (int dx = -1; dx <= 1; dx++) {
+				const int jx = ix + dx;
+				if (jx < 0 || jx >= nc[0]) continue;
+				for (int dy = dyLo; dy <= dyHi; dy++) {
+					int jy = iy + dy;
+					if (periodic) jy = (jy + nc[1]) % nc[1];
+					else if (jy < 0 || jy >= nc[1]) continue;
+					for (int dz = -1; dz <= 1; dz++) {
+						const int jz = iz + dz;
+						if (jz < 0 || jz >= nc[2]) continue;
+						const int cell = (jx * nc[1] + jy) * nc[2] + jz;
+						for (int e = cellStart[cell]; e < cellStart[cell + 1]; e++) {
+							const int j = cellNext[e];
+							// each pair is listed once, under its owner: the lower index when i + j is
+							// even, the higher when odd, so every sphere owns about half its
+							// neighbours and a static split of the spheres balances the threads
+							if (j == i || ((i + j) % 2 == 0) != (i < j)) continue;
+							Vector3r d = sph[j].x - sph[i].x;
+							if (periodic) d[1] -= period * std::round(d[1] / period);
+							const Real cut = rad[i] + rad[j] + skin;
+							if (d.squaredNorm() < cut * cut) L.push_back(j);
+						}
 					}
 				}
 			}
+			std::sort(L.begin() + nbrStart[i], L.end());
 		}
-		std::sort(nbr.begin() + nbrStart[i], nbr.end());
+		base[t + 1] = (long)L.size();
+#pragma omp barrier
+#pragma omp single
+		{
+			for (int u = 0; u < nt; u++)
+				base[u + 1] += base[u];
+			entry.resize(base[nt]);
+		} // (a barrier)
+		for (int i = i0; i < i1; i++)
+			nbrStart[i] += (int)base[t];
+		for (int i = i0; i < i1; i++) {
+			const int e1 = i + 1 < i1 ? nbrStart[i + 1] : (int)(base[t] + (long)L.size());
+			for (int e = nbrStart[i]; e < e1; e++) {
+				const int j = L[e - base[t]];
+				entry[e]    = packPair(i, j, large[i] + large[j]);
+			}
+		}
 	}
-	nbrStart[n] = (int)nbr.size();
-	entry.resize(nbr.size());
-	for (int i = 0; i < n; i++)
-		for (int e = nbrStart[i]; e < nbrStart[i + 1]; e++)
-			entry[e] = packPair(i, nbr[e], large[i] + large[nbr[e]]);
-	listEntries = (int)nbr.size();
+	nbrStart[n] = (int)base[nt];
+	listEntries = (int)base[nt];
 	// spheres that may reach the shell or an end wall before the next rebuild
 	nearShell.clear();
 	nearEnd.clear();

@@ -11,8 +11,10 @@
 //      build: a cell list (cells >= 2 r_max + skin) gives, for every sphere i, the spheres
 //      j closer than r_i + r_j + skin whose pair i owns (the lower index of the two when
 //      i + j is even, the higher when odd: each pair once, each sphere about half its
-//      neighbours), SORTED by j; plus the spheres that may reach the shell (distance from
-//      the axis > inradius - r - skin) or an end wall;
+//      neighbours), SORTED by j (the threads search contiguous ranges of spheres and their
+//      lists are laid end to end in thread order: the same list at any thread count); plus the
+//      spheres that may reach the shell (distance from the axis > inradius - r - skin) or an
+//      end wall;
 //   3. sphere pairs: YADE's Ig2_Sphere_Sphere_ScGeom geometry (normal from the owner to
 //      the other sphere, overlap r_1 + r_2 - d, contact point in the middle of the overlap),
 //      in a function of its own (pairForces): batches of list entries in three passes, a
@@ -248,7 +250,7 @@ private:
 	void wallContact(std::vector<ForceTorque>& FT, Accumulator& E, int i, Real overlap, const Vector3r& normal,
 	                 const Vector3r& cp, const Vector3r& wallArm, int wallKind) const;
 	std::vector<Vector3r>    refPos;
-	std::vector<int>      nbrStart, nbr, nearShell, nearEnd; // sphere i's list entries: nbrStart[i] .. nbrStart[i + 1] - 1 of nbr (partners)
+	std::vector<int>      nbrStart, nearShell, nearEnd; // sphere i's list entries: nbrStart[i] .. nbrStart[i + 1] - 1 of entry
 	std::vector<std::uint64_t> entry; // each list entry as one word: packPair(owner, partner, class)
 	std::vector<int>      shellSector; // per nearShell entry: its sphere's sector at the last step (-1: none yet)
 	// per thread
@@ -256,8 +258,9 @@ private:
 	std::vector<std::vector<ForceTorque>> ftBuf;
 	std::vector<Accumulator>           eBuf; // (Slots)
 	schaefer::EnergyIds                energy;
-	// cell list scratch
-	std::vector<int> cellStart, cellNext, cellOf;
+	// cell list scratch; the partners of each thread's spheres during a list build
+	std::vector<int>              cellStart, cellNext, cellOf;
+	std::vector<std::vector<int>> partners;
 };
 REGISTER_SERIALIZABLE(DrumContactEngine);
 
