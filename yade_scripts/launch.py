@@ -39,10 +39,10 @@ def main(argv):
     os.environ["YADE_PREFIX"] = PREFIX
     os.environ["OMP_NUM_THREADS"] = str(threads or os.environ.get("OMP_NUM_THREADS") or 1)
     if int(os.environ["OMP_NUM_THREADS"]) > 1:
-        # threads spin at the engine's barriers for a while (~10k spins), then sleep: alone as fast as
-        # spinning for ever (OMP_WAIT_POLICY=active), beside a busy core 1.3x the one-thread time
-        # instead of 1.7x (active) or 4x (the default's 300k spins); BENCHMARKS.md
-        os.environ.setdefault("GOMP_SPINCOUNT", "10000")
+        # threads spin at the engine's barriers for a while (~1k spins), then sleep: alone as fast as
+        # spinning longer, beside a busy core 1.0-1.2x the one-thread time instead of 1.5x (10k
+        # spins), 1.7x (active) or 4x (the default's 300k spins); BENCHMARKS.md
+        os.environ.setdefault("GOMP_SPINCOUNT", "1000")
     libdir = json.load(open(STAMP))["yade"]["libdir_rel"]
     sys.path.insert(0, os.path.join(PREFIX, libdir, "py"))
     import yade  # noqa: F401  (loads the plugins, ours included; starts no server)
