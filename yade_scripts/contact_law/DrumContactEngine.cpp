@@ -883,11 +883,12 @@ void DrumContactEngine::shellLaw(ShellBatch& B, int k, std::vector<ForceTorque>&
 		const Real lever   = r - 0.5 * overlap;
 		const Real cp0 = S[10 * i] - lever * n0, cp1 = S[10 * i + 1] - lever * n1, cp2 = S[10 * i + 2] - lever * n2;
 		const Real a0 = cp0 - S[10 * i], a1 = cp1 - S[10 * i + 1], a2 = cp2 - S[10 * i + 2]; // arm2 = c - x
-		// the wall's velocity (0, omega, 0) x c, and the sphere's at c, v + w x arm2
+		// the wall's velocity (0, omega, 0) x c (Eigen's cross product term by term, zeros included:
+		// the same bits), and the sphere's at c, v + w x arm2
 		const Real w0 = omega * cp2 - 0.0 * cp1, w1 = 0.0 * cp0 - 0.0 * cp2, w2 = 0.0 * cp1 - omega * cp0;
 		const Real v0 = S[10 * i + 4], v1 = S[10 * i + 5], v2 = S[10 * i + 6];
-		const Real r0 = S[10 * i + 7], r1 = S[10 * i + 8], r2 = S[10 * i + 9];
-		const Real s0 = v0 + (r1 * a2 - r2 * a1), s1 = v1 + (r2 * a0 - r0 * a2), s2 = v2 + (r0 * a1 - r1 * a0);
+		const Real spin0 = S[10 * i + 7], spin1 = S[10 * i + 8], spin2 = S[10 * i + 9];
+		const Real s0 = v0 + (spin1 * a2 - spin2 * a1), s1 = v1 + (spin2 * a0 - spin0 * a2), s2 = v2 + (spin0 * a1 - spin1 * a0);
 		const Real u0 = s0 - w0, u1 = s1 - w1, u2 = s2 - w2;
 		const Real etaN = ETA[q];
 		// eqs. (1)-(3) (schaefer::contactForce)
