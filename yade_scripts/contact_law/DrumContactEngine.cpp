@@ -374,6 +374,27 @@ namespace {
 	// kernel keeps that order and Eigen's cross product's, so that its forces are those of
 	// schaefer::contactForce to the bit (with -ffp-contract=off: no fused multiply-adds)
 	inline Real sum3(Real a0, Real a1, Real a2) { return a0 + (a1 + a2); }
+	// eqs. (1)-(3) (schaefer::contactForce's arithmetic in plain scalars, for the vectorised loops of
+	// the pair kernel and the shell): from the unit normal n, the relative velocity u and the
+	// overlap, the normal speed u_n, the slip u_t, the normal force f_n, F_t = g u_t and the
+	// tangential power; both tangential branches computed (a division by a zero slip gives an inf
+	// that is not selected), one selected: no jump in the loop
+	struct ScalarLaw {
+		Real un, ut0, ut1, ut2, fn, g, pT;
+	};
+	[[gnu::always_inline]] inline ScalarLaw scalarLaw(Real kn, Real etaN, Real etaT, Real mu, Real overlap, Real n0, Real n1,
+	                                                  Real n2, Real u0, Real u1, Real u2)
+	{
+		const Real un  = sum3(n0 * u0, n1 * u1, n2 * u2);
+		const Real ut0 = u0 - un * n0, ut1 = u1 - un * n1, ut2 = u2 - un * n2;
+		const Real slip2   = sum3(ut0 * ut0, ut1 * ut1, ut2 * ut2);
+		const Real fn      = kn * overlap - etaN * un;
+		const Real cap     = mu * std::abs(fn);
+		const bool viscous = etaT * etaT * slip2 <= cap * cap;
+		const Real slip    = std::sqrt(slip2);
+		const Real gCoul   = -cap / slip;
+		return { un, ut0, ut1, ut2, fn, viscous ? -etaT : gCoul, viscous ? etaT * slip2 : cap * slip };
+	}
 	// the branch vector x_j - x_i of spheres i and j from the kernel's state (S: 10 numbers a
 	// sphere, x at 0-2), before any periodic shift. Passes 1 and 2 both take it from here: pass 2
 	// must find the bits pass 1 judged "touching" by
@@ -455,7 +476,6 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 	Real* const pEN = P.eN.data();
 	Real* const pPT = P.pT.data();
 	Real* const pOV = P.ov2.data();
-	const Real  etaT2 = etaT * etaT, minusEtaT = -etaT;
 	const int   eEnd  = nbrStart[iHi];
 	for (int e0 = nbrStart[iLo]; e0 < eEnd; e0 += kBatchEntries) {
 		const int e1 = std::min(eEnd, e0 + kBatchEntries);
@@ -499,21 +519,10 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 			const Real u0 = (S[10 * j + 4] - S[10 * i + 4]) - (s1 * n2 - s2 * n1);
 			const Real u1 = (S[10 * j + 5] - S[10 * i + 5]) - (s2 * n0 - s0 * n2);
 			const Real u2 = (S[10 * j + 6] - S[10 * i + 6]) - (s0 * n1 - s1 * n0);
-			// eqs. (1)-(3) (schaefer::contactForce)
-			const Real un  = sum3(n0 * u0, n1 * u1, n2 * u2);
-			const Real ut0 = u0 - un * n0, ut1 = u1 - un * n1, ut2 = u2 - un * n2;
-			const Real slip2 = sum3(ut0 * ut0, ut1 * ut1, ut2 * ut2);
-			const Real fn    = kn * overlap - etaN * un;
-			const Real cap   = mu * std::abs(fn);
-			// both branches computed (a division by a zero slip gives an inf that is not selected),
-			// one selected: no jump in the loop
-			const bool viscous = etaT2 * slip2 <= cap * cap;
-			const Real slip    = std::sqrt(slip2);
-			const Real gCoul   = -cap / slip;
-			const Real g       = viscous ? minusEtaT : gCoul; // F_t = g u_t
-			const Real Ft0 = g * ut0, Ft1 = g * ut1, Ft2 = g * ut2;
-			const Real pVisc = etaT * slip2, pCoul = cap * slip;
-			pPT[q] = viscous ? pVisc : pCoul;
+			const ScalarLaw L  = scalarLaw(kn, etaN, etaT, mu, overlap, n0, n1, n2, u0, u1, u2);
+			const Real      fn = L.fn, un = L.un;
+			const Real Ft0 = L.g * L.ut0, Ft1 = L.g * L.ut1, Ft2 = L.g * L.ut2;
+			pPT[q] = L.pT;
 			F0[q]  = fn * n0 + Ft0;
 			F1[q]  = fn * n1 + Ft1;
 			F2[q]  = fn * n2 + Ft2;
@@ -862,7 +871,7 @@ void DrumContactEngine::shellContacts(const ShellAtStep& shell, int qLo, int qHi
 void DrumContactEngine::shellLaw(ShellBatch& B, int k, std::vector<ForceTorque>& FTv, Accumulator& E) const
 {
 	const Real kn = this->kn, etaT = this->etaT, mu = this->mu, omega = this->omega;
-	const Real etaT2 = etaT * etaT, minusEtaT = -etaT, halfKn = 0.5 * kn;
+	const Real halfKn = 0.5 * kn;
 	const Real* const S   = sph[0].x.data(); // x (0-2), r (3), v (4-6), w (7-9) of sphere i at 10 i
 	const char* const lg  = large.data();
 	const int* const  who = B.who.data();
@@ -891,25 +900,16 @@ void DrumContactEngine::shellLaw(ShellBatch& B, int k, std::vector<ForceTorque>&
 		const Real s0 = v0 + (spin1 * a2 - spin2 * a1), s1 = v1 + (spin2 * a0 - spin0 * a2), s2 = v2 + (spin0 * a1 - spin1 * a0);
 		const Real u0 = s0 - w0, u1 = s1 - w1, u2 = s2 - w2;
 		const Real etaN = ETA[q];
-		// eqs. (1)-(3) (schaefer::contactForce)
-		const Real un  = sum3(n0 * u0, n1 * u1, n2 * u2);
-		const Real ut0 = u0 - un * n0, ut1 = u1 - un * n1, ut2 = u2 - un * n2;
-		const Real slip2 = sum3(ut0 * ut0, ut1 * ut1, ut2 * ut2);
-		const Real fn    = kn * overlap - etaN * un;
-		const Real cap   = mu * std::abs(fn);
-		const bool viscous = etaT2 * slip2 <= cap * cap;
-		const Real slip    = std::sqrt(slip2);
-		const Real gCoul   = -cap / slip;
-		const Real g       = viscous ? minusEtaT : gCoul;
-		const Real f0 = fn * n0 + g * ut0, f1 = fn * n1 + g * ut1, f2 = fn * n2 + g * ut2;
+		const ScalarLaw L = scalarLaw(kn, etaN, etaT, mu, overlap, n0, n1, n2, u0, u1, u2);
+		const Real f0 = L.fn * n0 + L.g * L.ut0, f1 = L.fn * n1 + L.g * L.ut1, f2 = L.fn * n2 + L.g * L.ut2;
 		F0[q]  = f0;
 		F1[q]  = f1;
 		F2[q]  = f2;
 		T0[q]  = a1 * f2 - a2 * f1; // arm2 x F
 		T1[q]  = a2 * f0 - a0 * f2;
 		T2[q]  = a0 * f1 - a1 * f0;
-		pEN[q] = schaefer::normalDissipation(etaN, un);
-		pPT[q] = viscous ? etaT * slip2 : cap * slip;
+		pEN[q] = schaefer::normalDissipation(etaN, L.un);
+		pPT[q] = L.pT;
 		pEL[q] = halfKn * overlap * overlap;
 		pW[q]  = sum3(f0 * w0, f1 * w1, f2 * w2);
 	}
