@@ -1,11 +1,12 @@
 """Side-by-side speed: this package (YADE + its contact engine) against LIGGGHTS 3.8.
 
     /usr/bin/python3 -m benchmarks.against_liggghts STUDY [--steps 20000] [--repeats 2]
-                     [--threads 1 2] [--engine fused|interaction_loop]
+                     [--threads 1 2] [--engine fused|interaction_loop] [--start BED]
     (./run_all.sh bench STUDY --against liggghts runs this)
 
-Both codes start from the same bed (the study's settled.npz from results/, or a bed that
-YADE places and drops for --drop-seconds, saved once under .build/bench/), the same
+Both codes start from the same bed (--start, an npz such as benchmark.py --save-start writes;
+else the study's settled.npz from results/, or a bed that YADE places and drops for
+--drop-seconds, saved once under .build/bench/), the same
 drum (the study's polygon as STL strips, end walls as triangle fans), the same law and
 dt (benchmarks/liggghts/drum.in). Runs alternate A B A B; each prints µs per
 particle-step of the timed loop only (YADE: benchmark.py's timer after 100 warm-up
@@ -32,8 +33,13 @@ from yade_scripts.layout import ROOT
 INPUT = os.path.join(ROOT, "benchmarks", "liggghts", "drum.in")
 
 
-def start_bed(name, seed, drop_seconds):
-    """Path of the bed both codes start from (made once with YADE when the study has no settled run)."""
+def start_bed(name, seed, drop_seconds, start=None):
+    """Path of the bed both codes start from: `start` when given, else the study's settled bed, else
+    one made once with YADE (placed, dropped for drop_seconds)."""
+    if start is not None:
+        if not os.path.isfile(start):
+            sys.exit(f"against_liggghts.py: --start {start}: no such file")
+        return os.path.abspath(start)
     settled = os.path.join(layout.run_dir(layout.RESULTS, name, seed), layout.SETTLED)
     if os.path.exists(settled):
         return settled
@@ -131,7 +137,9 @@ def main(argv):
     ap.add_argument("--threads", type=int, nargs="+", default=[1])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--engine", choices=("fused", "interaction_loop"), default=None)
-    ap.add_argument("--drop-seconds", type=float, default=0.5)
+    ap.add_argument("--drop-seconds", type=float, default=0.5,
+                    help="without --start or a settled run: the bed YADE places and drops this long")
+    ap.add_argument("--start", default=None, help="start both codes from this bed (npz: pos, vel, ang_vel, radius, species)")
     args = ap.parse_args(argv)
     try:
         name, p, _ = study.load(args.study)
@@ -142,7 +150,7 @@ def main(argv):
                  f"{args.repeats}, {args.threads})")
     if not shutil.which("liggghts"):
         sys.exit("against_liggghts.py: LIGGGHTS not found (apt-get install liggghts)")
-    bed = start_bed(name, args.seed, args.drop_seconds)
+    bed = start_bed(name, args.seed, args.drop_seconds, args.start)
     folder = tempfile.mkdtemp(prefix="liggghts_")
     write_liggghts_case(p, bed, folder)
     skin = study.verlet_skin(p)  # the fused engine's

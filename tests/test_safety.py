@@ -406,3 +406,25 @@ def test_the_analysis_before_setup_says_to_run_setup(tmp_path, command):
                           cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(tmp_path)))
     assert proc.returncode == 2
     assert "run ./run_all.sh setup first" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def benchmark(*args):
+    proc = run_yade("yade_scripts/benchmark.py", "demo", "--steps", 3, *args, check=False)
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("BENCHMARK ")]
+    return proc, json.loads(line[0][10:]) if line else None
+
+
+@pytest.mark.parametrize("args, needle", [(("--start", "no_such_bed.npz"), "--start no_such_bed.npz: no such file"),
+                                          (("--drop-seconds", -1), "--drop-seconds = -1.0: must be >= 0")])
+def test_a_benchmark_with_a_bed_that_cannot_be_had_is_refused(args, needle):
+    proc, out = benchmark(*args)
+    assert proc.returncode == 2 and needle in proc.stderr and out is None
+
+
+def test_a_benchmark_starts_from_the_bed_asked_for():
+    """--drop-seconds places a bed although the study has a settled run (the speed issue's bed);
+    without it the settled run's bed is taken."""
+    _, settled = benchmark()
+    _, placed = benchmark("--drop-seconds", 0.001)
+    assert settled["start"] == "results/demo/seed0/settled.npz"
+    assert placed["start"] == "placed and dropped for 0.001 s"

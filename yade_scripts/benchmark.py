@@ -2,9 +2,10 @@
 
     yade_scripts/yade -n -x yade_scripts/benchmark.py STUDY [--steps N] [--seed K]
 
-Starts from the settled bed of results/<study>/seed<K>/settled.npz when there is one,
-otherwise places a bed and lets it fall for --drop-seconds first (not timed; a bed that
-has not settled has fewer contacts, so that number is optimistic). Then times N steps of the rotating
+Starts from --start when given; else, with --drop-seconds, from a bed placed and let fall that long
+(not timed; a bed that has not settled has fewer contacts, so its number is optimistic); else from
+the settled bed of results/<study>/seed<K>/settled.npz when there is one, or a bed placed and
+dropped for 0.3 s. Then times N steps of the rotating
 drum (single thread unless OMP_NUM_THREADS says otherwise) and prints one JSON line.
 """
 import argparse
@@ -20,6 +21,8 @@ from yade_scripts import drum, layout, packing, recorders, scene, study
 
 
 # DrumContactEngine.sectionTimes, in order
+DROP_SECONDS = 0.3  # the fall of a placed bed when the study has no settled one
+
 SECTIONS = ("gather", "list_builds", "pairs", "shell", "end_walls", "forces_and_integration", "energies")
 
 
@@ -44,13 +47,17 @@ def main(argv):
     ap.add_argument("--profile", action="store_true", help="also print YADE's per-engine timing (yade.timing.stats)")
     ap.add_argument("--start", default=None, help="start from this bed (npz with pos, vel, ang_vel, radius, species)")
     ap.add_argument("--save-start", default=None, help="save the bed the timing starts from (npz) and exit without timing")
-    ap.add_argument("--drop-seconds", type=float, default=0.3,
-                    help="without a settled bed: let the placed bed fall this long first (not timed)")
+    ap.add_argument("--drop-seconds", type=float, default=None,
+                    help="start from a placed bed let fall this long (not timed), even when the study has a settled "
+                         f"bed (without one: {DROP_SECONDS} s)")
     args = ap.parse_args(argv)
     try:
         name, p, _ = study.load(args.study)
     except study.StudyError as e:
         print(f"benchmark.py: {e}", file=sys.stderr)
+        return 2
+    if args.drop_seconds is not None and not args.drop_seconds >= 0:
+        print(f"benchmark.py: --drop-seconds = {args.drop_seconds}: must be >= 0", file=sys.stderr)
         return 2
     if args.steps <= 0:
         print(f"benchmark.py: --steps = {args.steps}: must be > 0", file=sys.stderr)
@@ -60,19 +67,26 @@ def main(argv):
     from yade import O
     import yade.config
 
-    settled = os.path.join(layout.run_dir(layout.RESULTS, name, args.seed), layout.SETTLED)
-    rotation = scene.build(p)
+    if args.start and not os.path.isfile(args.start):
+        print(f"benchmark.py: --start {args.start}: no such file", file=sys.stderr)
+        return 2
+    # the bed: --start, else a placed one (--drop-seconds), else the settled run's when there is one
+    bed = os.path.join(layout.run_dir(layout.RESULTS, name, args.seed), layout.SETTLED)
     if args.start:
-        settled = os.path.abspath(args.start)
-    if os.path.exists(settled):
-        s = np.load(settled)
+        bed = os.path.abspath(args.start)
+    elif args.drop_seconds is not None or not os.path.exists(bed):
+        bed = None
+    rotation = scene.build(p)
+    if bed:
+        s = np.load(bed)
         ids = scene.add_spheres(s["pos"], s["radius"], s["species"], s["vel"], s["ang_vel"])
-        origin = os.path.relpath(settled, layout.ROOT)
+        origin = os.path.relpath(bed, layout.ROOT)
     else:
         pos, radius, species = packing.place(p, args.seed)
         ids = scene.add_spheres(pos, radius, species)
-        O.run(max(1, int(round(args.drop_seconds / p["dt"]))), True)
-        origin = f"placed and dropped for {args.drop_seconds:g} s"
+        drop = DROP_SECONDS if args.drop_seconds is None else args.drop_seconds
+        O.run(max(1, int(round(drop / p["dt"]))), True)
+        origin = f"placed and dropped for {drop:g} s"
     if args.save_start:
         pos, vel, ang_vel, _ = recorders.sphere_arrays(ids)
         species = np.array([1 if O.bodies[i].mask & drum.LARGE_MASK else 0 for i in ids], dtype=np.int8)
