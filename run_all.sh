@@ -19,8 +19,10 @@
 #   ./run_all.sh vtk RUN_DIR [--every K] snapshots and the turning drum as VTK + run.pvd (ParaView)
 #   ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--dry-run]   an sbatch array (one task per seed,
 #                                        checkpoint before the limit, requeue until finished)
-#   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile]   speed, µs per particle-step
-#   ./run_all.sh bench STUDY --against liggghts [--threads 1 2] [--repeats K]
+#   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile] [--start BED | --drop-seconds S]
+#                                        speed, µs per particle-step, from the study's settled bed, a bed
+#                                        file (npz), or a bed placed and let fall S seconds
+#   ./run_all.sh bench STUDY --against liggghts [--threads 1 2] [--repeats K] [--start BED]
 #                                        the same drum in LIGGGHTS, alternating, with the ratio
 #
 # Runs go to results/<study>/seed<k>/ and resume from their checkpoint when re-run.

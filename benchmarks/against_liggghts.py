@@ -37,8 +37,6 @@ def start_bed(name, seed, drop_seconds, start=None):
     """Path of the bed both codes start from: `start` when given, else the study's settled bed, else
     one made once with YADE (placed, dropped for drop_seconds)."""
     if start is not None:
-        if not os.path.isfile(start):
-            sys.exit(f"against_liggghts.py: --start {start}: no such file")
         return os.path.abspath(start)
     settled = os.path.join(layout.run_dir(layout.RESULTS, name, seed), layout.SETTLED)
     if os.path.exists(settled):
@@ -148,6 +146,8 @@ def main(argv):
     if args.steps <= 0 or args.repeats <= 0 or any(t < 1 for t in args.threads):
         sys.exit(f"against_liggghts.py: --steps, --repeats and --threads must be >= 1 (got {args.steps}, "
                  f"{args.repeats}, {args.threads})")
+    if args.start is not None and not os.path.isfile(args.start):
+        sys.exit(f"against_liggghts.py: --start {args.start}: no such file")
     if not shutil.which("liggghts"):
         sys.exit("against_liggghts.py: LIGGGHTS not found (apt-get install liggghts)")
     bed = start_bed(name, args.seed, args.drop_seconds, args.start)

@@ -428,3 +428,9 @@ def test_a_benchmark_starts_from_the_bed_asked_for():
     _, placed = benchmark("--drop-seconds", 0.001)
     assert settled["start"] == "results/demo/seed0/settled.npz"
     assert placed["start"] == "placed and dropped for 0.001 s"
+
+
+def test_a_side_by_side_benchmark_from_a_bed_that_is_not_there_is_refused():
+    proc = subprocess.run([PY, "-m", "benchmarks.against_liggghts", "demo", "--start", "no_such_bed.npz"],
+                          cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode != 0 and "--start no_such_bed.npz: no such file" in proc.stderr
