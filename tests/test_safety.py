@@ -415,7 +415,9 @@ def benchmark(*args):
 
 
 @pytest.mark.parametrize("args, needle", [(("--start", "no_such_bed.npz"), "--start no_such_bed.npz: no such file"),
-                                          (("--drop-seconds", -1), "--drop-seconds = -1.0: must be >= 0")])
+                                          (("--drop-seconds", -1), "--drop-seconds = -1.0: must be >= 0"),
+                                          (("--start", "results/demo/seed0/settled.npz", "--drop-seconds", 0.1),
+                                           "argument --drop-seconds: not allowed with argument --start")])
 def test_a_benchmark_with_a_bed_that_cannot_be_had_is_refused(args, needle):
     proc, out = benchmark(*args)
     assert proc.returncode == 2 and needle in proc.stderr and out is None

@@ -20,9 +20,9 @@ import numpy as np
 from yade_scripts import drum, layout, packing, recorders, scene, study
 
 
-# DrumContactEngine.sectionTimes, in order
 DROP_SECONDS = 0.3  # the fall of a placed bed when the study has no settled one
 
+# DrumContactEngine.sectionTimes, in order
 SECTIONS = ("gather", "list_builds", "pairs", "shell", "end_walls", "forces_and_integration", "energies")
 
 
@@ -45,11 +45,12 @@ def main(argv):
     ap.add_argument("--engine", choices=("fused", "interaction_loop"), default=None,
                     help="contact engine (default: the study's contact_engine)")
     ap.add_argument("--profile", action="store_true", help="also print YADE's per-engine timing (yade.timing.stats)")
-    ap.add_argument("--start", default=None, help="start from this bed (npz with pos, vel, ang_vel, radius, species)")
     ap.add_argument("--save-start", default=None, help="save the bed the timing starts from (npz) and exit without timing")
-    ap.add_argument("--drop-seconds", type=float, default=None,
-                    help="start from a placed bed let fall this long (not timed), even when the study has a settled "
-                         f"bed (without one: {DROP_SECONDS} s)")
+    bed_from = ap.add_mutually_exclusive_group()
+    bed_from.add_argument("--start", default=None, help="start from this bed (npz with pos, vel, ang_vel, radius, species)")
+    bed_from.add_argument("--drop-seconds", type=float, default=None,
+                          help="start from a placed bed let fall this long (not timed), even when the study has a "
+                               f"settled bed (without one: {DROP_SECONDS} s)")
     args = ap.parse_args(argv)
     try:
         name, p, _ = study.load(args.study)
@@ -59,6 +60,9 @@ def main(argv):
     if args.drop_seconds is not None and not args.drop_seconds >= 0:
         print(f"benchmark.py: --drop-seconds = {args.drop_seconds}: must be >= 0", file=sys.stderr)
         return 2
+    if args.start and not os.path.isfile(args.start):
+        print(f"benchmark.py: --start {args.start}: no such file", file=sys.stderr)
+        return 2
     if args.steps <= 0:
         print(f"benchmark.py: --steps = {args.steps}: must be > 0", file=sys.stderr)
         return 2
@@ -67,9 +71,6 @@ def main(argv):
     from yade import O
     import yade.config
 
-    if args.start and not os.path.isfile(args.start):
-        print(f"benchmark.py: --start {args.start}: no such file", file=sys.stderr)
-        return 2
     # the bed: --start, else a placed one (--drop-seconds), else the settled run's when there is one
     bed = os.path.join(layout.run_dir(layout.RESULTS, name, args.seed), layout.SETTLED)
     if args.start:
