@@ -29,9 +29,12 @@ def run_row(run_dir, summary, window_rev=2.0):
            "revolutions_done": meta.get("revolutions_done"), "state": meta.get("state")}
     if len(op) and op["phi_o"].notna().any():
         last = op[op["rev"] > op["rev"].iloc[-1] - window_rev]
+        lowest = (summary.get("timeline") or {}).get("lowest") or {}
         for c in ("phi_o", "phi_r", "phi_a"):
             row[f"{c}_last"] = float(last[c].mean())
-            row[f"{c}_min"] = float(op[c].min())
+        for c in ("phi_o", "phi_a"):  # the timeline's minimum (analysis/timeline.py: one definition)
+            row[f"{c}_min"] = (lowest.get(c) or {}).get("value")
+            row[f"{c}_min_rev"] = (lowest.get(c) or {}).get("rev")
     if len(ts):
         d = energy.dissipation_table(ts)
         row["diss_total_first_W"] = float(d.loc[d["rev"] <= window_rev, "diss_total"].mean())

@@ -8,6 +8,7 @@ fig5_wall_dissipation   particle-wall dissipation split into cylinder and end wa
 fig6_power              power delivered by the cylinder and the end walls, by species, and total
 fig6_wall_contacts      fraction of each species touching the cylinder, and the cylinder's power per species
 fig_repose_profile      angle of repose along the axis
+mark_timeline           the run's timeline (analysis/timeline.py) marked on any of the axes above
 
 save(fig, path) writes any of them (and the comparison and reproduction figures) as an 8-bit
 palette PNG.
@@ -45,10 +46,36 @@ def save(fig, path, dpi=DPI):
     layout.atomic_write(path, lambda tmp: img.save(tmp, format="PNG", optimize=True))
 
 
-def fig1_order_parameters(op, smooth_rev=0.25, title=None):
+def mark_timeline(axes, tl):
+    """On each of axes (against revolutions): the end of the spin-up (grey), phi_r's first minimum
+    (orange), each common minimum of phi_o and phi_a (solid black, +- its uncertainty shaded) and
+    the rise after it (hatched to its end), the start of the dissipation's relaxation (dashed
+    purple), the final state (grey band). tl: a timeline dict, or None (nothing marked)."""
+    if not tl:
+        return
+    for ax in np.atleast_1d(axes):
+        if tl.get("spin_up"):
+            ax.axvline(tl["spin_up"]["rev"], color="0.5", lw=0.8, ls=":")
+        if tl.get("radial"):
+            ax.axvline(tl["radial"]["rev"], color="C1", lw=0.8, ls=":")
+        for k, c in enumerate(tl.get("cycles") or []):
+            ax.axvline(c["rev"], color="k", lw=1.0)
+            ax.axvspan(c["rev"] - c["uncertainty"], c["rev"] + c["uncertainty"], color="k", alpha=0.08, lw=0)
+            ax.axvspan(c["rise"]["from_rev"], c["rise"]["to_rev"], fill=False, hatch="//", ec="0.7", lw=0)
+        rel = tl.get("relaxation") or {}
+        if rel.get("rev") is not None:
+            ax.axvline(rel["rev"], color="C4", lw=0.8, ls="--")
+        fin = tl.get("final") or {}
+        if fin.get("reached"):
+            ax.axvspan(fin["from_rev"], fin["to_rev"], color="0.5", alpha=0.15, lw=0)
+
+
+def fig1_order_parameters(op, smooth_rev=0.25, title=None, tl=None):
     """phi_o, phi_r, phi_a with wall layers merged (solid), the literal grid's phi_a (dotted,
-    where it differs) and the random-mixing baseline of each (thin dashed, where recorded)."""
+    where it differs) and the random-mixing baseline of each (thin dashed, where recorded); the
+    run's timeline marked when given (mark_timeline)."""
     fig, ax = plt.subplots(figsize=(8, 4))
+    mark_timeline(ax, tl)
     smooth = energy.running_mean(op, ["phi_o", "phi_r", "phi_a"], smooth_rev)
     for col, color, label in (("phi_o", "C0", r"$\phi_o$ overall"), ("phi_r", "C1", r"$\phi_r$ radial"),
                               ("phi_a", "C2", r"$\phi_a$ axial")):
@@ -122,9 +149,10 @@ def fig4_front_views(snapshots):
     return fig
 
 
-def fig5_dissipation(ts, smooth_rev=0.25):
+def fig5_dissipation(ts, smooth_rev=0.25, tl=None):
     table = energy.smoothed(energy.dissipation_table(ts), smooth_rev)
     fig, ax = plt.subplots(figsize=(8, 4))
+    mark_timeline(ax, tl)
     for col, label in energy.DISSIPATION.items():
         ax.plot(table["rev"], table[col], label=label)
     ax.plot(table["rev"], table["diss_total"], "k", label="total")
@@ -155,9 +183,10 @@ def fig5_wall_dissipation(ts, smooth_rev=0.25):
     return fig
 
 
-def fig6_power(ts, smooth_rev=0.25):
+def fig6_power(ts, smooth_rev=0.25, tl=None):
     table = energy.smoothed(energy.power_table(ts), smooth_rev)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    mark_timeline((top, bottom), tl)
     for col, label in energy.POWER_CYLINDER.items():
         top.plot(table["rev"], table[col], label=label)
     top.plot(table["rev"], table["power_total"], "k", label="total (all walls)")

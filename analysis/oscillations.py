@@ -149,3 +149,75 @@ def fast_oscillations(op, window_rev=4.0, min_period_rev=0.5, max_period_rev=4.0
         "amplitude_at_period": {k: amplitude_at(d[k], rev, period_a) / gain if np.isfinite(period_a) else float("nan")
                                 for k in "ora"},
     }
+
+
+TREND_DEGREE = 3  # the trend of a rise in one window: a cubic (a rise bends twice, into it and out of it)
+
+
+def sinusoid_fit(rev, values, min_period_rev, max_period_rev, surrogates=200, seed=0, periods=240):
+    """The period of the sinusoid that, fitted together with a cubic trend (TREND_DEGREE), explains most of a
+    short series (a least-squares scan over `periods` periods from min to max, evenly in frequency):
+    more accurate than a periodogram's peak over a window of two or three periods. Its significance:
+    the fraction of AR(1) surrogates of the trend's residual (ar1_surrogates) whose best fit
+    explains as large a share of their variance. Returns period_estimate's dict; no period when the
+    best one is at the edge of the range (with the reason)."""
+    rev = np.asarray(rev, dtype=float)
+    y = np.asarray(values, dtype=float)
+    n = len(y)
+    if n < 8:
+        return {"period_rev": None, "p_value": None, "significant": False, "reason": f"only {n} samples"}
+    x = rev - rev.mean()
+    trend = np.stack([x ** j for j in range(TREND_DEGREE + 1)], axis=1)
+    freq = np.linspace(1 / max_period_rev, 1 / min_period_rev, periods)
+    bases = np.stack([np.concatenate([trend, np.cos(2 * math.pi * f * x)[:, None], np.sin(2 * math.pi * f * x)[:, None]],
+                                     axis=1) for f in freq])  # (periods, n, 5)
+    hat = bases @ np.linalg.pinv(bases)  # projections onto each basis, (periods, n, n)
+    trend_hat = trend @ np.linalg.pinv(trend)
+
+    def explained(Y):  # (n, k) -> (periods, k): the share of the trend's residual the sinusoid explains
+        resid_trend = Y - trend_hat @ Y
+        rss_trend = np.maximum((resid_trend ** 2).sum(axis=0), 1e-300)
+        return 1 - ((Y[None] - hat @ Y[None]) ** 2).sum(axis=1) / rss_trend
+
+    share = explained(y[:, None])[:, 0]
+    k = int(np.argmax(share))
+    if k in (0, periods - 1):
+        edge = max_period_rev if k == 0 else min_period_rev
+        return {"period_rev": None, "p_value": None, "significant": False,
+                "reason": f"the best fit is at the edge of the searched range ({edge:g} rev): the strongest "
+                          f"variation is {'slower' if k == 0 else 'faster'} than the range"}
+    resid = y - trend_hat @ y
+    sur = np.stack(list(ar1_surrogates(resid, surrogates, seed)), axis=1) if surrogates else np.zeros((n, 0))
+    exceed = int((explained(sur).max(axis=0) >= share[k]).sum()) if surrogates else 0
+    p_value = (exceed + 1) / (surrogates + 1)
+    return {"period_rev": float(1 / freq[k]), "p_value": float(p_value), "significant": bool(p_value < 0.05),
+            "reason": None, "explained": float(share[k])}
+
+
+def in_window(op, from_rev, to_rev, min_period_rev=0.5, max_period_rev=None, surrogates=200):
+    """The fast oscillations within one window of a run (the paper sees them in the fast rise after
+    each minimum): phi_a's period from sinusoid_fit (a sinusoid and a cubic trend fitted
+    together: a rise bends, and a running mean as long as the window would not fit in it), searched
+    from min_period_rev to max_period_rev (default: half the window, two periods at least); each
+    series detrended by its own cubic; at that period the phase of phi_r against phi_a and the
+    amplitude of each series. Returns {"from_rev", "to_rev", "period_a" (period_estimate's dict),
+    "correlation_a_r", "phase_a_r_deg", "amplitude_at_period": {o, r, a}}."""
+    w = op[(op["rev"] >= from_rev) & (op["rev"] <= to_rev)]
+    rev = w["rev"].to_numpy(dtype=float)
+    out = {"from_rev": float(from_rev), "to_rev": float(to_rev), "period_a": None, "correlation_a_r": float("nan"),
+           "phase_a_r_deg": float("nan"), "amplitude_at_period": {k: float("nan") for k in "ora"}}
+    if len(rev) < 16:
+        out["period_a"] = {"period_rev": None, "p_value": None, "significant": False,
+                           "reason": f"only {len(rev)} samples in rev {from_rev:.1f}-{to_rev:.1f}"}
+        return out
+    x = rev - rev.mean()
+    d = {k: w[f"phi_{k}"].to_numpy(dtype=float)
+         - np.polyval(np.polyfit(x, w[f"phi_{k}"].to_numpy(dtype=float), TREND_DEGREE), x) for k in "ora"}
+    est = sinusoid_fit(rev, w["phi_a"].to_numpy(dtype=float), min_period_rev, max_period_rev or (rev[-1] - rev[0]) / 2,
+                       surrogates=surrogates)
+    out["period_a"] = est
+    out["correlation_a_r"] = float(np.corrcoef(d["a"], d["r"])[0, 1])
+    if est["period_rev"] is not None:
+        out["phase_a_r_deg"] = phase_difference(d["a"], d["r"], rev, est["period_rev"])
+        out["amplitude_at_period"] = {k: amplitude_at(d[k], rev, est["period_rev"]) for k in "ora"}
+    return out

@@ -5,7 +5,8 @@
 For each run folder it writes, beside the simulation's outputs:
 - order_parameters.csv   phi_o, phi_r, phi_a per snapshot (appended as snapshots arrive)
                          and their quarter-revolution running means
-- analysis.json          energy balance, dissipation drop, angle of repose, fast oscillations
+- analysis.json          energy balance, dissipation drop, angle of repose, fast oscillations, the
+                         run's timeline (analysis/timeline.py: the paper's stages where this run shows them)
 - dissipation_smoothed.csv, power_smoothed.csv   quarter-revolution running means [W]
 - repose_profile.csv     angle of repose per slice along the axis (mean over the last two revolutions)
 - bed_profiles.csv       per snapshot: the angle of repose per slice, the fraction of large particles
@@ -27,7 +28,7 @@ import sys
 import numpy as np
 import pandas as pd
 
-from analysis import contacts, energy, figures, oscillations, repose, runs
+from analysis import contacts, energy, figures, oscillations, repose, runs, timeline, verdicts
 from analysis.order_parameters import geometry_of, large_fraction_by_eighth, last_revolution_summary, order_parameters
 from yade_scripts import layout
 
@@ -144,14 +145,7 @@ def repose_summary(bed, L, window_rev=2.0):
                      "snapshots": len(chosen)}
 
 
-def clean(obj):
-    if isinstance(obj, dict):
-        return {k: clean(v) for k, v in obj.items()}
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return clean(obj.item())
-    return obj
+clean = verdicts.clean  # JSON-safe: NaN as None, numpy scalars as Python's
 
 
 def code_of_analysis():
@@ -254,10 +248,14 @@ def analyse_run(run_dir, force=False):
         "produced_by": "analysis/report.py", "analysis_version": version, "inputs_sha256": inputs,
         "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
+    tl = timeline.run_timeline(op if bidisperse else pd.DataFrame(), energy.dissipation_table(ts) if len(ts)
+                               else pd.DataFrame(), energy.power_table(ts) if len(ts) else None,
+                               finished=meta.get("state") == "finished") if len(ts) else None
+    summary["timeline"] = tl
     os.makedirs(fig_dir, exist_ok=True)
     made = {}
     if bidisperse and len(op):
-        made["fig1_order_parameters.png"] = figures.fig1_order_parameters(op)
+        made["fig1_order_parameters.png"] = figures.fig1_order_parameters(op, tl=tl)
     shown = {}  # figure -> the snapshot numbers it shows (a thinned folder keeps them)
     if snaps:
         made["fig2_bed_views.png"] = figures.fig_bed_views(last[-1])
@@ -282,11 +280,11 @@ def analyse_run(run_dir, force=False):
         for name, table in ((layout.DISSIPATION_SMOOTHED, energy.dissipation_table(ts)),
                             (layout.POWER_SMOOTHED, energy.power_table(ts))):
             energy.smoothed(table).to_csv(os.path.join(run_dir, name), index=False)
-        made["fig5_dissipation.png"] = figures.fig5_dissipation(ts)
+        made["fig5_dissipation.png"] = figures.fig5_dissipation(ts, tl=tl)
         by_wall = figures.fig5_wall_dissipation(ts)
         if by_wall is not None:
             made["fig5_wall_dissipation.png"] = by_wall
-        made["fig6_power.png"] = figures.fig6_power(ts)
+        made["fig6_power.png"] = figures.fig6_power(ts, tl=tl)
     walls = update_snapshot_table(run_dir, layout.WALL_CONTACTS, snaps, written, contacts.snapshot_row)
     if len(walls) and walls["contacts_ss"].notna().any():
         walls.to_csv(os.path.join(run_dir, layout.WALL_CONTACTS), index=False)

@@ -1,6 +1,7 @@
 """Reading a run folder for the analysis: meta, rows, snapshots, each checked, with errors that
 name the file. The folder's layout and file names are the contract's (yade_scripts/layout.py).
 """
+import functools
 import glob
 import json
 import os
@@ -172,3 +173,94 @@ class Run:
 def load_run(run_dir):
     """A run's meta, timeseries and order parameters in one call (see Run)."""
     return Run(run_dir)
+
+
+class RunTables:
+    """A run's tables, each read or built once on first use and then handed on: .meta, .params,
+    .timeseries, .order_parameters, .dissipation and .power (energy.py), .bed_profiles,
+    .wall_contacts, .repose_profile, .summary (its analysis.json: the analysis brings it up to
+    date before; passed in), .timeline (timeline.run_timeline, or the one analysis.json holds)
+    and .name ('study/seed<k>'). The report, the claims, the scale table and the figures read a
+    run through one of these."""
+
+    def __init__(self, run_dir, summary=None):
+        if not layout.is_run_dir(run_dir):
+            raise FileNotFoundError(f"{run_dir}: not a run folder (no {layout.META})")
+        self.path = run_dir
+        self.summary = summary or {}
+
+    @classmethod
+    def of_tables(cls, name, meta, **tables):
+        """A run made of tables already in memory (tests, synthetic runs): meta (with "params",
+        "study", "state") and any of timeseries, order_parameters, dissipation, power,
+        bed_profiles, wall_contacts, repose_profile, timeline; name 'study/seed<k>'."""
+        run = cls.__new__(cls)
+        run.path, run.summary = name, tables.pop("summary", {})
+        run.__dict__.update(meta=meta, **tables)
+        return run
+
+    @functools.cached_property
+    def meta(self):
+        return load_meta(self.path)
+
+    @property
+    def params(self):
+        return self.meta.get("params") or {}
+
+    @property
+    def name(self):
+        return f"{self.meta.get('study')}/{self.seed_name}"
+
+    @property
+    def seed_name(self):
+        return os.path.basename(os.path.normpath(self.path))
+
+    @property
+    def revolutions_done(self):
+        return float(self.meta.get("revolutions_done") or 0.0)
+
+    @property
+    def finished(self):
+        return self.meta.get("state") == "finished"
+
+    @property
+    def bidisperse(self):
+        return self.meta.get("n_small", 1) > 0 and self.meta.get("n_large", 1) > 0
+
+    @functools.cached_property
+    def timeseries(self):
+        return load_timeseries(self.path)
+
+    @functools.cached_property
+    def order_parameters(self):
+        return load_order_parameters(self.path)
+
+    @functools.cached_property
+    def dissipation(self):
+        from analysis import energy
+        return energy.dissipation_table(self.timeseries) if len(self.timeseries) else pd.DataFrame()
+
+    @functools.cached_property
+    def power(self):
+        from analysis import energy
+        return energy.power_table(self.timeseries) if len(self.timeseries) else pd.DataFrame()
+
+    @functools.cached_property
+    def bed_profiles(self):
+        return load_table(self.path, layout.BED_PROFILES)
+
+    @functools.cached_property
+    def wall_contacts(self):
+        return load_table(self.path, layout.WALL_CONTACTS)
+
+    @functools.cached_property
+    def repose_profile(self):
+        return load_table(self.path, layout.REPOSE_PROFILE)
+
+    @functools.cached_property
+    def timeline(self):
+        from analysis import timeline
+        if self.summary.get("timeline"):
+            return self.summary["timeline"]
+        op = self.order_parameters if self.bidisperse else pd.DataFrame()
+        return timeline.run_timeline(op, self.dissipation, self.power, self.finished)

@@ -52,3 +52,73 @@ def write_run(run_dir, n_snapshots=40, n=2000, snapshots_per_rev=8, rows_per_rev
             "energy_closure": {"relative_error": 0.0}, "state": "finished" if finished else "rotating"}
     json.dump(meta, open(os.path.join(run_dir, "meta.json"), "w"))
     return params
+
+
+def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.5, spin_up_rev=0.3,
+                    relax_lead_rev=3.0, rise_rev=4.0, period_rev=1.5, osc_amplitude=0.02, osc_phase_r_deg=180.0,
+                    noise=0.002, seed=0, snapshots_per_rev=8, rows_per_rev=40):
+    """Order parameters and a timeseries with the paper's sequence placed where asked (known
+    answers for analysis/timeline.py): phi_r's minimum at radial_rev; common minima of phi_o and
+    phi_a at first_rev and second_rev (None: the series only falls after the first), each followed by
+    a rise of rise_rev revolutions to a quasi-plateau, with oscillations of period_rev in phi_a and
+    phi_r (phase of phi_r against phi_a: osc_phase_r_deg) during each rise and none in phi_o; the
+    dissipation ramping up over spin_up_rev, flat, relaxing from relax_lead_rev before the first
+    minimum by 15 % to a flat minimum 3 rev after it, and the power equal to it. first_rev None:
+    phi_o and phi_a only fall. Returns (op, ts)."""
+    rng = np.random.default_rng(seed)
+    rev = np.arange(0, int(end_rev * snapshots_per_rev) + 1) / snapshots_per_rev
+
+    def cycle_shape(r, at, depth, lead):
+        """0 far before, falling to -depth at `at` over `lead` rev, rising by 0.8 depth over rise_rev."""
+        fall = np.clip((r - (at - lead)) / lead, 0, 1)
+        rise = np.clip((r - at) / rise_rev, 0, 1)
+        return -depth * fall + 0.8 * depth * (3 * rise ** 2 - 2 * rise ** 3)
+
+    if first_rev is None:
+        phi_o = 0.97 - 0.5 * (1 - np.exp(-rev / 15))
+        phi_a = 0.98 - 0.5 * (1 - np.exp(-rev / 15))
+        rises = []
+    else:
+        phi_o = 0.97 + cycle_shape(rev, first_rev, 0.5, first_rev - 1.0)
+        phi_a = 0.98 + cycle_shape(rev, first_rev, 0.5, first_rev - 2.0)
+        rises = [(first_rev, first_rev + rise_rev)]
+        if second_rev is not None:
+            lead = 6.0
+            phi_o = phi_o + cycle_shape(rev, second_rev, 0.35, lead)
+            phi_a = phi_a + cycle_shape(rev, second_rev, 0.35, lead)
+            rises.append((second_rev, second_rev + rise_rev))
+    phi_r = 0.95 - 0.12 * np.exp(-((rev - radial_rev) / 1.0) ** 2)
+    for lo, hi in rises:
+        inside = (rev >= lo) & (rev <= hi)
+        w = 2 * np.pi * (rev - lo) / period_rev
+        phi_a = phi_a + np.where(inside, osc_amplitude * np.sin(w), 0.0)
+        phi_r = phi_r + np.where(inside, 0.5 * osc_amplitude * np.sin(w + np.radians(osc_phase_r_deg)), 0.0)
+    op = pd.DataFrame({"snapshot": np.arange(len(rev)), "t": rev * 4.0, "rev": rev,
+                       **{c: v + rng.normal(0, noise, len(rev)) for c, v in
+                          (("phi_o", phi_o), ("phi_r", phi_r), ("phi_a", phi_a))}})
+    r = np.arange(1, int(end_rev * rows_per_rev) + 1) / rows_per_rev
+    level = 4.5 * (1 - 0.9 * np.exp(-r / (spin_up_rev / 4)))
+    if first_rev is not None:
+        start = first_rev - relax_lead_rev
+        level = level * (1 - 0.15 * np.clip((r - start) / (relax_lead_rev + 3.0), 0, 1))
+    level = level * (1 + rng.normal(0, 0.003, len(r)))
+    ts = pd.DataFrame({"t": r * 4.0, "rev": r})
+    for c, share in (("diss_ss", 0.4), ("diss_sl", 0.3), ("diss_ll", 0.1), ("diss_sw", 0.15), ("diss_lw", 0.05)):
+        ts[c] = share * level
+    for c, share in (("power_cyl_small", 0.6), ("power_cyl_large", 0.3), ("power_end_small", 0.07),
+                     ("power_end_large", 0.03)):
+        ts[c] = share * level
+    ts["e_kin"], ts["e_pot"], ts["e_elastic"] = 0.01, -1.0, 0.001
+    return op, ts
+
+
+def tables_run(op, ts, finished=True, study="synthetic", seed=0, **extra):
+    """A runs.RunTables of tables in memory (sequence_tables), its timeline found."""
+    from analysis import energy, runs
+
+    meta = {"study": study, "seed": seed, "state": "finished" if finished else "rotating",
+            "revolutions_done": float(ts["rev"].max()), "n_small": 800, "n_large": 100,
+            "params": {"D": 0.3, "L": 0.22, "radius_small": 0.002, "boundary": "walls", "species": "bidisperse"}}
+    return runs.RunTables.of_tables(f"{study}/seed{seed}", meta, timeseries=ts, order_parameters=op,
+                                    dissipation=energy.dissipation_table(ts), power=energy.power_table(ts),
+                                    bed_profiles=pd.DataFrame(), wall_contacts=pd.DataFrame(), **extra)

@@ -1,0 +1,272 @@
+"""A run's own timeline: the paper's sequence of states found in the run, each with its
+revolution and an uncertainty, or not reached (with what it waits for).
+
+The stages, in the paper's order (fig. 1, 5, 6):
+- spin_up: the end of the spin-up, where the quarter-revolution means of the total dissipation
+  and of the total power come within spinup_tolerance of their early plateau (their median
+  quarter-revolution mean over spinup_plateau_rev); +- half a quarter revolution.
+- radial: phi_r's first minimum after the spin-up, within radial_search_rev.
+- cycles: each common minimum of phi_o and phi_a (a minimum of each that stands out of the
+  series' dips, the two within minima_within_rev), with the fast rise after it (to where the
+  slope of both over the next plateau_span_rev falls below plateau_slope: the quasi-plateau
+  begins) and the quasi-plateau (to the start of the next cycle's fall, or the run's end).
+  cycles[0] is the first cycle, cycles[1] the second.
+- relaxation: where the total dissipation leaves its early level (the mean over the first
+  last_rev revolutions after the spin-up) for good: midway between the last revolution at which
+  its one-revolution mean was at that level and the first from which it stays below it, by more
+  than relaxation_drop and 'sigmas' noise, for a revolution (+- half the span between the two);
+  and the quasi-stationary minimum it relaxes to (the first minimum of the one-revolution mean
+  after it, confirmed by a rise; else the lowest point so far, not confirmed).
+- final: the last last_rev revolutions, once the run is finished or has a quasi-plateau after its
+  second cycle; else not reached.
+
+One definition of a minimum, used everywhere (the stage rows, the scale table, compare): the
+lowest point of the one-revolution running mean (minimum_window_rev) in a trough it rises from
+on both sides by more than 'sigmas' noises of a difference of two such means (the zigzag walk of
+stages.prominent_minima); its uncertainty is the half-width of the contiguous span around it
+within 'sigmas' noises of its value (the width of the trough, not the sampling step). The noise
+of a one-revolution mean is the spread of the quarter-revolution block means of the series less
+its running mean, over the four blocks in a window.
+
+Every threshold is in analysis/verdicts.THRESHOLDS. Plain numpy/pandas.
+"""
+import math
+
+import numpy as np
+import pandas as pd
+
+from analysis import energy, stages
+from analysis.verdicts import T
+
+BLOCK_REV = 0.25  # the quarter revolution of the paper's running means
+
+
+def one_rev_mean(rev, values, window_rev=None):
+    """Centred running mean over window_rev (minimum_window_rev) revolutions."""
+    df = pd.DataFrame({"rev": rev, "v": values})
+    return energy.running_mean(df, ["v"], window_rev or T("minimum_window_rev"))["v"].to_numpy()
+
+
+def noise(rev, values, window_rev=None):
+    """The uncertainty of a window_rev running mean of the series: the standard deviation of the
+    BLOCK_REV block means of (series - its running mean), over the blocks in one window."""
+    window_rev = window_rev or T("minimum_window_rev")
+    resid = values - one_rev_mean(rev, values, window_rev)
+    blocks = pd.Series(resid).groupby(np.floor(rev / BLOCK_REV)).mean()
+    if len(blocks) < 3:
+        return float("nan")
+    return float(blocks.std(ddof=1) / math.sqrt(max(1.0, window_rev / BLOCK_REV)))
+
+
+def trough_width(rev, smooth, k, u):
+    """Half the width of the contiguous span around index k where smooth lies within 'sigmas' u
+    of smooth[k]; at least half a row step."""
+    level = smooth[k] + T("sigmas") * u
+    lo = hi = k
+    while lo > 0 and smooth[lo - 1] <= level:
+        lo -= 1
+    while hi < len(smooth) - 1 and smooth[hi + 1] <= level:
+        hi += 1
+    step = float(np.median(np.diff(rev))) if len(rev) > 1 else 0.0
+    return max(0.5 * (rev[hi] - rev[lo]), 0.5 * step)
+
+
+def minima(rev, values, after_rev=0.0):
+    """The minima of a series (module docstring): [{"rev", "value", "uncertainty", "prominence",
+    "standing_out"}] in order, only those at or after after_rev; and the noise u."""
+    rev, values = np.asarray(rev, dtype=float), np.asarray(values, dtype=float)
+    if len(rev) < 8:
+        return [], float("nan")
+    smooth = one_rev_mean(rev, values)
+    u = noise(rev, values)
+    threshold = T("sigmas") * math.sqrt(2) * (u if np.isfinite(u) else 0.0)
+    found = stages.prominent_minima(smooth, threshold)
+    prom = stages.prominences(smooth, found)
+    out = [{"rev": float(rev[i]), "value": float(smooth[i]), "uncertainty": trough_width(rev, smooth, i, u),
+            "prominence": p, "index": int(i)} for i, p in zip(found, prom) if rev[i] >= after_rev]
+    deep = set(stages.standing_out([m["prominence"] for m in out], T("standing_out_ratio")))
+    for k, m in enumerate(out):
+        m["standing_out"] = k in deep
+    return out, u
+
+
+def lowest(rev, values, lo=-np.inf, hi=np.inf):
+    """The lowest one-revolution mean in [lo, hi]: {"rev", "value", "uncertainty"} (uncertainty
+    the trough's half-width), or None."""
+    rev, values = np.asarray(rev, dtype=float), np.asarray(values, dtype=float)
+    sel = np.flatnonzero((rev >= lo) & (rev <= hi))
+    if len(sel) == 0:
+        return None
+    smooth = one_rev_mean(rev, values)
+    u = noise(rev, values)
+    k = sel[np.argmin(smooth[sel])]
+    return {"rev": float(rev[k]), "value": float(smooth[k]),
+            "uncertainty": trough_width(rev, smooth, k, u if np.isfinite(u) else 0.0)}
+
+
+def spin_up(table, columns=("diss_total",)):
+    """End of the spin-up (module docstring) from the columns of one table: {"rev",
+    "uncertainty", "plateau": {column: level}}, or None when the run is shorter than the plateau
+    window's start."""
+    lo, hi = T("spinup_plateau_rev")
+    rev = table["rev"].to_numpy(dtype=float)
+    if len(rev) < 4 or rev[-1] < lo + BLOCK_REV:
+        return None
+    ends, plateau = [], {}
+    for c in columns:
+        q = energy.running_mean(table, [c], BLOCK_REV)[c].to_numpy()
+        level = float(np.median(q[(rev >= lo) & (rev <= hi)]))
+        near = np.flatnonzero(np.abs(q - level) <= T("spinup_tolerance") * abs(level))
+        ends.append(float(rev[near[0]]) if len(near) else float(rev[-1]))
+        plateau[c] = level
+    return {"rev": max(ends), "uncertainty": BLOCK_REV / 2, "plateau": plateau}
+
+
+def slope(rev, values, lo, hi):
+    """Least-squares slope [per revolution] of the values in [lo, hi], or NaN."""
+    sel = (rev >= lo) & (rev <= hi)
+    if sel.sum() < 3:
+        return float("nan")
+    return float(np.polyfit(rev[sel], values[sel], 1)[0])
+
+
+def common_minima(mo, ma):
+    """Pairs of standing-out minima of phi_o (mo) and phi_a (ma) within minima_within_rev plus
+    their uncertainties: [{"rev" (their mean), "uncertainty", "phi_o": m, "phi_a": m}]."""
+    pairs, used = [], set()
+    for o in (m for m in mo if m["standing_out"]):
+        near = [(abs(a["rev"] - o["rev"]), k) for k, a in enumerate(ma) if a["standing_out"] and k not in used
+                and abs(a["rev"] - o["rev"]) <= T("minima_within_rev") + o["uncertainty"] + a["uncertainty"]]
+        if near:
+            k = min(near)[1]
+            used.add(k)
+            a = ma[k]
+            pairs.append({"rev": 0.5 * (o["rev"] + a["rev"]),
+                          "uncertainty": max(o["uncertainty"], a["uncertainty"], 0.5 * abs(o["rev"] - a["rev"])),
+                          "phi_o": o, "phi_a": a})
+    return pairs
+
+
+def rise_after(rev, op, at_rev, until_rev):
+    """The fast rise after a common minimum at at_rev: {"from_rev", "to_rev", "ended" (a
+    quasi-plateau began before until_rev), "rise_o", "rise_a" (one-revolution means, to_rev less
+    at_rev), "plateau": {"from_rev", "to_rev"} or None}."""
+    span = T("plateau_span_rev")
+    smooth = {c: one_rev_mean(rev, op[c].to_numpy(dtype=float)) for c in ("phi_o", "phi_a")}
+    raw = {c: op[c].to_numpy(dtype=float) for c in ("phi_o", "phi_a")}
+    end, ended = min(until_rev, float(rev[-1])), False
+    for r in rev[(rev > at_rev + 0.5) & (rev <= until_rev - span)]:
+        if all(slope(rev, raw[c], r, r + span) < T("plateau_slope") for c in raw):
+            end, ended = float(r), True
+            break
+    at = {c: float(np.interp(at_rev, rev, smooth[c])) for c in smooth}
+    to = {c: float(np.interp(end, rev, smooth[c])) for c in smooth}
+    return {"from_rev": at_rev, "to_rev": end, "ended": ended, "rise_o": to["phi_o"] - at["phi_o"],
+            "rise_a": to["phi_a"] - at["phi_a"],
+            "plateau": {"from_rev": end, "to_rev": min(until_rev, float(rev[-1]))} if ended else None}
+
+
+def relaxation(diss, after_rev):
+    """Where the total dissipation leaves its early level for good and the minimum it relaxes to
+    (module docstring): {"early_level", "early_uncertainty", "rev", "uncertainty", "minimum":
+    {"rev", "value", "uncertainty", "confirmed"}} or {"early_level", ..., "rev": None}."""
+    rev, total = diss["rev"].to_numpy(dtype=float), diss["diss_total"].to_numpy(dtype=float)
+    w = T("last_rev")
+    first = (rev >= after_rev) & (rev <= after_rev + w)
+    if rev[-1] < after_rev + w or first.sum() < 4:
+        return None
+    level, u_level = stages.window_mean(total, rev, first, BLOCK_REV)
+    smooth, u = one_rev_mean(rev, total), noise(rev, total)
+    u = math.hypot(u if np.isfinite(u) else 0.0, u_level if np.isfinite(u_level) else 0.0)
+    below = smooth < level - max(T("relaxation_drop") * level, T("sigmas") * u)
+    out = {"early_level": level, "early_uncertainty": u_level, "rev": None}
+    step = float(np.median(np.diff(rev)))
+    need = int(round(1.0 / step))  # a revolution or more below
+    for i in np.flatnonzero(below & (rev > after_rev + w)):
+        if below[i:i + need].all() and i + need <= len(rev):
+            left = np.flatnonzero((smooth[:i] >= level) & (rev[:i] >= after_rev))  # last at the early level
+            j = left[-1] if len(left) else i
+            out.update(rev=float(0.5 * (rev[j] + rev[i])), uncertainty=float(0.5 * (rev[i] - rev[j])) + step / 2)
+            out["minimum"] = relaxed_minimum(rev, total, smooth, u, rev[i])
+            break
+    return out
+
+
+def relaxed_minimum(rev, total, smooth, u, after_rev):
+    """The quasi-stationary minimum the dissipation relaxes to after after_rev: its first minimum
+    there (confirmed by a rise, minima()), else its lowest point so far, confirmed when the
+    one-revolution mean changes by less than 'sigmas' noises of a difference over the
+    plateau_span_rev after it (flat). {"rev": where the mean first comes within 'sigmas' noise of
+    that value (+- half a minimum_window_rev), "lowest_rev", "value", "uncertainty", "confirmed"}."""
+    m, _ = minima(rev, total, after_rev=after_rev)
+    low = m[0] if m else lowest(rev, total, after_rev)
+    confirmed = bool(m)
+    k = int(np.argmin(np.abs(rev - low["rev"])))
+    span = T("plateau_span_rev")
+    if not confirmed and rev[-1] - rev[k] >= span:
+        later = smooth[(rev >= rev[k]) & (rev <= rev[k] + span)]
+        confirmed = bool(np.ptp(later) <= T("sigmas") * math.sqrt(2) * u)
+    near = np.flatnonzero((rev >= after_rev) & (rev <= rev[k]) & (smooth <= low["value"] + T("sigmas") * u))
+    reached = float(rev[near[0]]) if len(near) else float(rev[k])
+    return {"rev": reached, "lowest_rev": float(rev[k]), "value": low["value"],
+            "uncertainty": 0.5 * T("minimum_window_rev"), "confirmed": confirmed}
+
+
+def run_timeline(op, diss, power=None, finished=False):
+    """The timeline of one run (module docstring) from its order parameters (rev, phi_o, phi_r,
+    phi_a; may be empty for one species), dissipation table and power table (energy.py).
+    JSON-able dict; a stage not reached is None or has "reached": False."""
+    out = {"end_rev": float(max(op["rev"].max() if len(op) else 0.0, diss["rev"].max() if len(diss) else 0.0))}
+    su = None
+    if len(diss):
+        table = diss[["rev", "diss_total"]].copy()
+        cols = ["diss_total"]
+        if power is not None and len(power):
+            table["power_total"] = power["power_total"].to_numpy()
+            cols.append("power_total")
+        su = spin_up(table, cols)
+    out["spin_up"] = su
+    start = su["rev"] if su else 0.0
+    out["relaxation"] = relaxation(diss, start) if su else None
+    out["radial"] = out["cycles"] = None
+    if len(op) >= 16 and op["phi_o"].notna().all():
+        rev = op["rev"].to_numpy(dtype=float)
+        early = op[op["rev"] <= T("radial_search_rev")]
+        mr, _ = minima(early["rev"], early["phi_r"], after_rev=start)
+        out["radial"] = ({k: mr[0][k] for k in ("rev", "value", "uncertainty")} if mr
+                         else lowest(early["rev"], early["phi_r"], start))
+        if out["radial"] is not None:
+            out["radial"]["confirmed"] = bool(mr)
+        mo, _ = minima(rev, op["phi_o"], after_rev=start)
+        ma, _ = minima(rev, op["phi_a"], after_rev=start)
+        cycles = common_minima(mo, ma)
+        for k, c in enumerate(cycles):
+            until = cycles[k + 1]["rev"] if k + 1 < len(cycles) else float(rev[-1])
+            c["rise"] = rise_after(rev, op, c["rev"], until)
+            for m in (c["phi_o"], c["phi_a"]):
+                m.pop("index", None)
+        out["cycles"] = cycles
+        out["lowest"] = {c: lowest(rev, op[c], start) for c in ("phi_o", "phi_a")}
+    cycles = out["cycles"] or []
+    second_plateau = len(cycles) >= 2 and cycles[1]["rise"]["ended"]
+    reached = bool(finished or second_plateau)
+    w = T("last_rev")
+    out["final"] = ({"reached": True, "from_rev": out["end_rev"] - w, "to_rev": out["end_rev"],
+                     "by": "the run's end" if finished else "a quasi-plateau after the second cycle"}
+                    if reached and out["end_rev"] - w >= start else
+                    {"reached": False, "waits_for": "the second cycle's quasi-plateau or the run's end"})
+    return out
+
+
+def early_stage_end(tl, finished=False):
+    """(revolution, what ends it) of the paper's early stage on a run's timeline: the start of the
+    dissipation's relaxation, else the first common minimum, else the end of a finished run that
+    has neither, else (None, what it waits for)."""
+    rel = tl.get("relaxation") or {}
+    if rel.get("rev") is not None:
+        return rel["rev"], "the start of the relaxation"
+    if tl.get("cycles"):
+        return tl["cycles"][0]["rev"], "the first common minimum"
+    if finished:
+        return tl["end_rev"], "the run's end (neither a relaxation nor a common minimum)"
+    return None, "the start of the relaxation or the first common minimum"
