@@ -77,12 +77,13 @@ def energy_balance(ts):
             "relative_error": (work - dissipated - delta) / scale}
 
 
-def relative_drop(ts, window_rev=2.0, column="diss_total"):
-    """(first - last) / first of the mean of `column` over the first and the last window_rev revolutions."""
+def relative_drop(ts, window_rev=2.0, column="diss_total", start_rev=0.0):
+    """(first - last) / first of the mean of `column` over the window_rev revolutions from start_rev
+    (the end of the spin-up: analysis/timeline.py) and the last window_rev revolutions."""
     table = dissipation_table(ts) if column not in ts else ts
     rev = table["rev"].to_numpy()
-    if len(rev) == 0 or rev[-1] < 2 * window_rev:
+    if len(rev) == 0 or rev[-1] < start_rev + 2 * window_rev:
         return float("nan")
-    first = table.loc[rev <= window_rev, column].mean()
+    first = table.loc[(rev >= start_rev) & (rev <= start_rev + window_rev), column].mean()
     last = table.loc[rev > rev[-1] - window_rev, column].mean()
     return float((first - last) / first)

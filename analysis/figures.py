@@ -8,6 +8,7 @@ fig5_wall_dissipation   particle-wall dissipation split into cylinder and end wa
 fig6_power              power delivered by the cylinder and the end walls, by species, and total
 fig6_wall_contacts      fraction of each species touching the cylinder, and the cylinder's power per species
 fig_repose_profile      angle of repose along the axis
+fig_space_time          the large-particle fraction along the axis against revolution (whole bed, surface)
 mark_timeline           the run's timeline (analysis/timeline.py) marked on any of the axes above
 
 save(fig, path) writes any of them (and the comparison and reproduction figures) as an 8-bit
@@ -149,8 +150,9 @@ def fig4_front_views(snapshots):
     return fig
 
 
-def fig5_dissipation(ts, smooth_rev=0.25, tl=None):
-    table = energy.smoothed(energy.dissipation_table(ts), smooth_rev)
+def fig5_dissipation(diss, smooth_rev=0.25, tl=None):
+    """diss: energy.dissipation_table of the run."""
+    table = energy.smoothed(diss, smooth_rev)
     fig, ax = plt.subplots(figsize=(8, 4))
     mark_timeline(ax, tl)
     for col, label in energy.DISSIPATION.items():
@@ -164,10 +166,10 @@ def fig5_dissipation(ts, smooth_rev=0.25, tl=None):
     return fig
 
 
-def fig5_wall_dissipation(ts, smooth_rev=0.25):
+def fig5_wall_dissipation(diss, smooth_rev=0.25):
     """The particle-wall dissipation split into cylinder and end walls per species (runs that
     recorded it); None when the run has no split."""
-    table = energy.smoothed(energy.dissipation_table(ts), smooth_rev)
+    table = energy.smoothed(diss, smooth_rev)
     cols = [c for c in energy.WALL_DISSIPATION if c in table]
     if not cols:
         return None
@@ -183,8 +185,9 @@ def fig5_wall_dissipation(ts, smooth_rev=0.25):
     return fig
 
 
-def fig6_power(ts, smooth_rev=0.25, tl=None):
-    table = energy.smoothed(energy.power_table(ts), smooth_rev)
+def fig6_power(power, smooth_rev=0.25, tl=None):
+    """power: energy.power_table of the run."""
+    table = energy.smoothed(power, smooth_rev)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     mark_timeline((top, bottom), tl)
     for col, label in energy.POWER_CYLINDER.items():
@@ -203,11 +206,11 @@ def fig6_power(ts, smooth_rev=0.25, tl=None):
     return fig
 
 
-def fig6_wall_contacts(walls, ts, smooth_rev=0.25):
+def fig6_wall_contacts(walls, power, smooth_rev=0.25):
     """Top: the fraction of each species touching the cylinder (per snapshot); bottom: the
     cylinder's power per species, for the paper's mechanism (fewer large particles at the
     cylinder, less power into them)."""
-    power = energy.smoothed(energy.power_table(ts), smooth_rev)
+    power = energy.smoothed(power, smooth_rev)
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for k, sp in enumerate(layout.SPECIES):
         top.plot(walls["rev"], walls[f"fraction_on_cylinder_{sp}"], color=f"C{k}", label=sp)
@@ -233,3 +236,42 @@ def fig_repose_profile(profile, L=None):
     ax.set_title("Angle of repose along the axis")
     fig.tight_layout()
     return fig
+
+
+def space_time(bed, layer):
+    """(rev, slice centres as y / L, fractions (snapshots x slices)) of the rows of bed_profiles.csv
+    that have the layer's slices (layer 'bed' or 'surface'; rows of an older analysis have none)."""
+    cols = sorted((c for c in bed.columns if c.startswith(f"{layer}_large_")), key=lambda c: int(c.rsplit("_", 1)[1]))
+    rows = bed.dropna(subset=cols[:1]) if cols else bed.iloc[:0]
+    n = len(cols)
+    return rows["rev"].to_numpy(), (np.arange(n) + 0.5) / max(n, 1) - 0.5, rows[cols].to_numpy(dtype=float)
+
+
+def draw_space_time(ax, bed, layer, title):
+    rev, y, frac = space_time(bed, layer)
+    if not len(rev):
+        ax.text(0.5, 0.5, "no slices in this analysis", ha="center", transform=ax.transAxes)
+        return None
+    edges = np.concatenate([[rev[0]], 0.5 * (rev[1:] + rev[:-1]), [rev[-1]]]) if len(rev) > 1 else np.array([rev[0] - 0.5, rev[0] + 0.5])
+    image = ax.pcolormesh(edges, np.linspace(-0.5, 0.5, len(y) + 1), frac.T, cmap="Reds", vmin=0, vmax=1, shading="flat")
+    ax.set_ylabel("y / L")
+    ax.set_title(title, fontsize=9)
+    return image
+
+
+def fig_space_time(bed, L, tl=None):
+    """The space-time figure of the axial-segregation literature: the fraction of large particles in
+    slices along the axis (vertical) against revolution (horizontal), in the whole bed (top) and in
+    its free-surface layer (bottom): bands forming, moving and merging; the timeline's common minima
+    marked (mark_timeline)."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    image = None
+    for ax, layer, title in zip(axes, ("bed", "surface"), ("whole bed", "free-surface layer")):
+        image = draw_space_time(ax, bed, layer, f"large-particle fraction along the axis, {title}") or image
+        for c in (tl or {}).get("cycles") or []:
+            ax.axvline(c["rev"], color="k", lw=0.8, ls="--")
+    axes[-1].set_xlabel("revolutions after onset of rotation")
+    if image is not None:
+        fig.colorbar(image, ax=list(axes), label="large fraction")
+    return fig
+

@@ -381,3 +381,28 @@ def large_fraction_by_eighth(snapshot, L):
     edges = np.linspace(-L / 2, L / 2, 9)
     idx = np.clip(np.digitize(y, edges) - 1, 0, 7)
     return np.array([large[idx == k].mean() if (idx == k).any() else np.nan for k in range(8)])
+
+
+AXIAL_SLICES = 24  # slices along the axis of the space-time figure (the axial-segregation literature's)
+
+
+def large_fraction_along_axis(snapshot, L, slices=AXIAL_SLICES, layer=None):
+    """Fraction of large particles in each of `slices` slices of the drum's length (y from -L/2 to
+    L/2), NaN where a slice is empty. layer="surface": only the particles of the free-surface layer,
+    those within two large diameters below the highest particle of their column (columns of one
+    large diameter in x and y, seen along gravity)."""
+    pos, large = snapshot["pos"], snapshot["species"] == 1
+    if layer == "surface":
+        cell = 4.0 * float(np.max(snapshot["radius"]))  # two large radii per column side: one large diameter
+        keys = np.floor(pos[:, [0, 1]] / (cell / 2)).astype(np.int64)
+        _, col = np.unique(keys, axis=0, return_inverse=True)
+        top = np.full(col.max() + 1, -np.inf)
+        np.maximum.at(top, col, pos[:, 2])
+        keep = pos[:, 2] >= top[col] - cell
+        pos, large = pos[keep], large[keep]
+    edges = np.linspace(-L / 2, L / 2, slices + 1)
+    idx = np.clip(np.digitize(pos[:, 1], edges) - 1, 0, slices - 1)
+    counts = np.bincount(idx, minlength=slices)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, np.bincount(idx, weights=large, minlength=slices) / np.maximum(counts, 1), np.nan)
+

@@ -216,7 +216,8 @@ def in_window(op, from_rev, to_rev, min_period_rev=0.5, max_period_rev=None, sur
     est = sinusoid_fit(rev, w["phi_a"].to_numpy(dtype=float), min_period_rev, max_period_rev or (rev[-1] - rev[0]) / 2,
                        surrogates=surrogates)
     out["period_a"] = est
-    out["correlation_a_r"] = float(np.corrcoef(d["a"], d["r"])[0, 1])
+    if np.std(d["a"]) > 0 and np.std(d["r"]) > 0:
+        out["correlation_a_r"] = float(np.corrcoef(d["a"], d["r"])[0, 1])
     if est["period_rev"] is not None:
         out["phase_a_r_deg"] = phase_difference(d["a"], d["r"], rev, est["period_rev"])
         out["amplitude_at_period"] = {k: amplitude_at(d[k], rev, est["period_rev"]) for k in "ora"}

@@ -10,7 +10,9 @@ For each run folder it writes, beside the simulation's outputs:
 - dissipation_smoothed.csv, power_smoothed.csv   quarter-revolution running means [W]
 - repose_profile.csv     angle of repose per slice along the axis (mean over the last two revolutions)
 - bed_profiles.csv       per snapshot: the angle of repose per slice, the fraction of large particles
-                         per eighth of the length (rows keyed by snapshot, as order_parameters.csv)
+                         per eighth of the length, and in 24 slices along the axis in the whole bed
+                         (bed_large_k) and in its free-surface layer (surface_large_k) (rows keyed by
+                         snapshot, as order_parameters.csv)
 - wall_contacts.csv      per snapshot: contacts per class, spheres touching the cylinder and the end
                          walls per species, coordination (runs with the fused engine)
 - figures/*.png          fig1 order parameters, fig2 bed views, fig5 dissipation, fig6 power,
@@ -29,7 +31,8 @@ import numpy as np
 import pandas as pd
 
 from analysis import contacts, energy, figures, oscillations, repose, runs, timeline, verdicts
-from analysis.order_parameters import geometry_of, large_fraction_by_eighth, last_revolution_summary, order_parameters
+from analysis.order_parameters import (geometry_of, large_fraction_along_axis, large_fraction_by_eighth,
+                                       last_revolution_summary, order_parameters)
 from yade_scripts import layout
 
 FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
@@ -117,6 +120,9 @@ def bed_row(params):
                         f"points_{k}": r["points"]})
         for k, f in enumerate(large_fraction_by_eighth(s, params["L"])):
             out[f"large_fraction_{k}"] = f
+        for layer in ("bed", "surface"):  # the space-time figure's slices
+            fractions = large_fraction_along_axis(s, params["L"], layer=None if layer == "bed" else layer)
+            out.update({f"{layer}_large_{k}": f for k, f in enumerate(fractions)})
         return out
     return row
 
@@ -232,6 +238,8 @@ def analyse_run(run_dir, force=False):
     if len(bed):
         bed.to_csv(os.path.join(run_dir, layout.BED_PROFILES), index=False)
     profile, repose_info = repose_summary(bed, params["L"])
+    diss = energy.dissipation_table(ts) if len(ts) else pd.DataFrame()  # built once, handed on
+    power = energy.power_table(ts) if len(ts) else pd.DataFrame()
     bidisperse = meta.get("n_small", 1) > 0 and meta.get("n_large", 1) > 0
     summary = {
         "run": os.path.relpath(run_dir, layout.ROOT) if run_dir.startswith(layout.ROOT) else run_dir,
@@ -239,8 +247,8 @@ def analyse_run(run_dir, force=False):
         "revolutions_done": meta.get("revolutions_done"),
         "energy_balance_timeseries": energy.energy_balance(ts) if len(ts) else None,
         "energy_closure_run": meta.get("energy_closure"),
-        "dissipation_drop_first_to_last": energy.relative_drop(ts) if len(ts) else None,
-        "dissipation_mean_W": energy.dissipation_table(ts).drop(columns="rev").mean().to_dict() if len(ts) else None,
+        "dissipation_drop_mixed_start_to_last": None,  # (after the timeline, below)
+        "dissipation_mean_W": diss.drop(columns="rev").mean().to_dict() if len(ts) else None,
         "repose": repose_info,
         "order_parameters": ("undefined: one species" if not bidisperse else
                              last_revolution_summary(op)),
@@ -248,10 +256,12 @@ def analyse_run(run_dir, force=False):
         "produced_by": "analysis/report.py", "analysis_version": version, "inputs_sha256": inputs,
         "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
-    tl = timeline.run_timeline(op if bidisperse else pd.DataFrame(), energy.dissipation_table(ts) if len(ts)
-                               else pd.DataFrame(), energy.power_table(ts) if len(ts) else None,
+    tl = timeline.run_timeline(op if bidisperse else pd.DataFrame(), diss, power,
                                finished=meta.get("state") == "finished") if len(ts) else None
     summary["timeline"] = tl
+    start = (tl or {}).get("spin_up", {}) or {}
+    start = start.get("rev", 0.0)  # every "first" window begins at the end of the spin-up
+    summary["dissipation_drop_mixed_start_to_last"] = energy.relative_drop(diss, start_rev=start) if len(ts) else None
     os.makedirs(fig_dir, exist_ok=True)
     made = {}
     if bidisperse and len(op):
@@ -277,22 +287,23 @@ def analyse_run(run_dir, force=False):
         made["fig4_front_views.png"] = figures.fig4_front_views([snaps[j] for j in front])
         shown["fig4_front_views.png"] = front
     if len(ts):
-        for name, table in ((layout.DISSIPATION_SMOOTHED, energy.dissipation_table(ts)),
-                            (layout.POWER_SMOOTHED, energy.power_table(ts))):
+        for name, table in ((layout.DISSIPATION_SMOOTHED, diss), (layout.POWER_SMOOTHED, power)):
             energy.smoothed(table).to_csv(os.path.join(run_dir, name), index=False)
-        made["fig5_dissipation.png"] = figures.fig5_dissipation(ts, tl=tl)
-        by_wall = figures.fig5_wall_dissipation(ts)
+        made["fig5_dissipation.png"] = figures.fig5_dissipation(diss, tl=tl)
+        by_wall = figures.fig5_wall_dissipation(diss)
         if by_wall is not None:
             made["fig5_wall_dissipation.png"] = by_wall
-        made["fig6_power.png"] = figures.fig6_power(ts, tl=tl)
+        made["fig6_power.png"] = figures.fig6_power(power, tl=tl)
     walls = update_snapshot_table(run_dir, layout.WALL_CONTACTS, snaps, written, contacts.snapshot_row)
     if len(walls) and walls["contacts_ss"].notna().any():
         walls.to_csv(os.path.join(run_dir, layout.WALL_CONTACTS), index=False)
         if len(ts):
-            made["fig6_wall_contacts.png"] = figures.fig6_wall_contacts(walls, ts)
-        summary["wall_contacts"] = {c: dict(zip(("first_2_rev", "last_2_rev"), contacts.window_means(walls, c)))
+            made["fig6_wall_contacts.png"] = figures.fig6_wall_contacts(walls, power)
+        summary["wall_contacts"] = {c: dict(zip(("mixed_start", "last_2_rev"), contacts.window_means(walls, c, start_rev=start)))
                                     for c in ("fraction_on_cylinder_small", "fraction_on_cylinder_large",
                                               "coordination_small", "coordination_large")}
+    if bidisperse and len(bed) and "bed_large_0" in bed:
+        made["fig_space_time.png"] = figures.fig_space_time(bed, params["L"], tl=tl)
     if profile is not None:
         profile.to_csv(os.path.join(run_dir, layout.REPOSE_PROFILE), index=False)
         made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"])

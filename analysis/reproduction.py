@@ -216,6 +216,25 @@ def fig_timeline(run):
     return fig
 
 
+def fig_space_time_side_by_side(shown):
+    """The space-time figure of each drum side by side (shown: [(label, runs.RunTables)]): the
+    large-particle fraction along the axis against revolution, whole bed above, free-surface layer
+    below; the common minima of the run's timeline dashed."""
+    fig, axes = plt.subplots(2, len(shown), figsize=(4.5 * len(shown), 5), squeeze=False)
+    image = None
+    for j, (label, run) in enumerate(shown):
+        for i, layer in enumerate(("bed", "surface")):
+            ax = axes[i, j]
+            image = figures.draw_space_time(ax, run.bed_profiles, layer, f"{label}: {'whole bed' if layer == 'bed' else 'surface layer'}") or image
+            for c in run.timeline.get("cycles") or []:
+                ax.axvline(c["rev"], color="k", lw=0.8, ls="--")
+            if i == 1:
+                ax.set_xlabel("revolutions")
+    if image is not None:
+        fig.colorbar(image, ax=list(axes.ravel()), label="large fraction", shrink=0.8)
+    return fig
+
+
 def literal_vs_merged(data):
     """Rows per run: each phi at t = 0 on the literal grid, with wall layers merged, and its random
     baseline; and the mean over the run of (merged - literal)."""
@@ -259,6 +278,11 @@ def write_figures(data, fig_dir):
             path = os.path.join(fig_dir, f"timeline_{name}.png")
             figures.save(fig_timeline(data[name][0]), path)
             written.append(path)
+    shown = [(name, data[name][0]) for name in SEQUENCE_STUDIES if data.get(name) and data[name][0].bidisperse]
+    if shown:
+        path = os.path.join(fig_dir, "space_time.png")
+        figures.save(fig_space_time_side_by_side(shown), path)
+        written.append(path)
     profiles = {name: (data[name][0].repose_profile, data[name][0].params["L"])
                 for name in REPOSE_STUDIES + ("paper",) if data.get(name) and len(data[name][0].repose_profile)}
     if profiles:
@@ -300,6 +324,10 @@ def write(results, out):
              "Each stage found in seed0 of each drum (revolution +- its uncertainty: the width of the trough for a "
              "minimum), or not reached; figures `results/reproduction/timeline_<study>.png`.", ""]
     lines += scale_table.timeline_lines(data)
+    lines += ["", "The large-particle fraction along the axis against revolution (24 slices; the whole bed above, "
+              "the free-surface layer below; dashed: the common minima; a thinned folder keeps one snapshot per "
+              "revolution): the bands forming, moving and merging.", "",
+              f"![space-time]({os.path.relpath(os.path.join(fig_dir, 'space_time.png'), here)})"]
     lines += ["", "## Claims", ""] + claim_lines(judged, here)
     lines += ["", "### What the verdicts mean", "",
               "Each claim is a judge of analysis/claims.py (ROWS of analysis/reproduction.py, in this order); a study "

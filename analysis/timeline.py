@@ -2,9 +2,11 @@
 revolution and an uncertainty, or not reached (with what it waits for).
 
 The stages, in the paper's order (fig. 1, 5, 6):
-- spin_up: the end of the spin-up, where the quarter-revolution means of the total dissipation
-  and of the total power come within spinup_tolerance of their early plateau (their median
-  quarter-revolution mean over spinup_plateau_rev); +- half a quarter revolution.
+- spin_up: the end of the spin-up: the first row after the last one before the plateau window
+  (spinup_plateau_rev) at which the quarter-revolution mean of the total dissipation or of the
+  total power lies outside spinup_tolerance of its early plateau (its median quarter-revolution
+  mean over that window), or outside 'sigmas' spreads of those means where they are noisier: the
+  ramp and its overshoot are the spin-up; +- half a quarter revolution.
 - radial: phi_r's first minimum after the spin-up, within radial_search_rev.
 - cycles: each common minimum of phi_o and phi_a (a minimum of each that stands out of the
   series' dips, the two within minima_within_rev), with the fast rise after it (to where the
@@ -115,9 +117,14 @@ def spin_up(table, columns=("diss_total",)):
     ends, plateau = [], {}
     for c in columns:
         q = energy.running_mean(table, [c], BLOCK_REV)[c].to_numpy()
-        level = float(np.median(q[(rev >= lo) & (rev <= hi)]))
-        near = np.flatnonzero(np.abs(q - level) <= T("spinup_tolerance") * abs(level))
-        ends.append(float(rev[near[0]]) if len(near) else float(rev[-1]))
+        window = (rev >= lo) & (rev <= hi)
+        level = float(np.median(q[window]))
+        blocks = pd.Series(table[c].to_numpy()[window]).groupby(np.floor(rev[window] / BLOCK_REV)).mean()
+        spread = float(blocks.std(ddof=1)) if len(blocks) > 2 else 0.0
+        near = np.abs(q - level) <= max(T("spinup_tolerance") * abs(level), T("sigmas") * spread)
+        outside = np.flatnonzero(~near & (rev < lo))  # before the plateau window: the ramp and its overshoot
+        i = outside[-1] + 1 if len(outside) else 0
+        ends.append(float(rev[min(i, len(rev) - 1)]))
         plateau[c] = level
     return {"rev": max(ends), "uncertainty": BLOCK_REV / 2, "plateau": plateau}
 

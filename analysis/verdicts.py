@@ -28,9 +28,10 @@ THRESHOLDS = {
     "last_rev": (2.0, "all", "the length of a window of state: the mixed start (from the end of the spin-up), the "
                              "final state, the bed at the end"),
     # the timeline (analysis/timeline.py)
-    "spinup_tolerance": (0.03, "timeline", "the spin-up ends when the quarter-revolution mean of the total "
-                                           "dissipation and of the total power come within this fraction of "
-                                           "their early plateau"),
+    "spinup_tolerance": (0.03, "timeline", "the spin-up ends after the last quarter-revolution mean of the total "
+                                           "dissipation or power, before the plateau window, that lies outside "
+                                           "this fraction of its early plateau (or 'sigmas' spreads of those "
+                                           "means, where larger)"),
     "spinup_plateau_rev": ((1.0, 3.0), "timeline", "the early plateau of dissipation and power: their median "
                                                    "quarter-revolution mean over these revolutions"),
     "minimum_window_rev": (1.0, "timeline", "a minimum is the lowest point of the one-revolution running mean in "

@@ -122,8 +122,8 @@ def test_figures_render_with_their_panels():
     assert all(len(ax.collections) == 1 for ax in fig.axes)
     ts = pd.DataFrame({"t": rev, "rev": rev, **{c: 1.0 for c in ["diss_ss", "diss_sl", "diss_ll", "diss_sw",
                        "diss_lw", "power_cyl_small", "power_cyl_large", "power_end_small", "power_end_large"]}})
-    assert len(figures.fig5_dissipation(ts).axes[0].lines) == 5
-    assert len(figures.fig6_power(ts).axes) == 2
+    assert len(figures.fig5_dissipation(energy.dissipation_table(ts)).axes[0].lines) == 5
+    assert len(figures.fig6_power(energy.power_table(ts)).axes) == 2
 
 
 def test_figures_are_saved_as_palette_pngs(tmp_path):
@@ -161,7 +161,9 @@ def test_report_on_a_synthetic_run_and_a_growing_one(tmp_path):
     summary = report.analyse_run(run)
     op = pd.read_csv(os.path.join(run, "order_parameters.csv"))
     assert len(op) == 81 and {"phi_o", "phi_r", "phi_a", "phi_a_smooth"} <= set(op.columns)
-    assert summary["dissipation_drop_first_to_last"] == pytest.approx(0.25 * (10 - 2) / 10 * 10 / 9.975, rel=0.05)
+    s = summary["timeline"]["spin_up"]["rev"]  # the linear fall: 1 - 0.025 rev, the mixed start centred at s + 1
+    assert summary["dissipation_drop_mixed_start_to_last"] == pytest.approx(0.025 * (9 - s - 1) / (1 - 0.025 * (s + 1)),
+                                                                            rel=0.03)
     assert summary["fast_oscillations"]["period_rev_a"] == pytest.approx(2.0, rel=0.05)
     for f in report.FIGURES:
         assert os.path.getsize(os.path.join(run, "figures", f)) > 1000
@@ -345,17 +347,17 @@ def test_every_class_and_wall_has_its_own_curve():
     def curves(ax):
         return {ln.get_label(): float(np.mean(ln.get_ydata())) for ln in ax.lines}
 
-    assert curves(figures.fig5_dissipation(ts).axes[0]) == {
+    assert curves(figures.fig5_dissipation(energy.dissipation_table(ts)).axes[0]) == {
         "small-small": 1.0, "small-large": 2.0, "large-large": 3.0, "particle-wall": 9.0, "total": 15.0}
-    top, bottom = figures.fig6_power(ts).axes
+    top, bottom = figures.fig6_power(energy.power_table(ts)).axes
     assert curves(top) == {"small": 10.0, "large": 20.0, "total (all walls)": 100.0}
     assert curves(bottom) == {"small": 30.0, "large": 40.0, "end walls total": 70.0}
-    assert curves(figures.fig5_wall_dissipation(ts).axes[0]) == {
+    assert curves(figures.fig5_wall_dissipation(energy.dissipation_table(ts)).axes[0]) == {
         "small-cylinder": 3.0, "large-cylinder": 4.5, "small-end wall": 1.0, "large-end wall": 0.5,
         "particle-wall total": 9.0}
     # a run from before the split has no wall figure
-    assert figures.fig5_wall_dissipation(ts.drop(columns=["diss_sw_cyl", "diss_sw_end", "diss_lw_cyl",
-                                                          "diss_lw_end"])) is None
+    before_split = ts.drop(columns=["diss_sw_cyl", "diss_sw_end", "diss_lw_cyl", "diss_lw_end"])
+    assert figures.fig5_wall_dissipation(energy.dissipation_table(before_split)) is None
 
 
 def test_wall_contact_table_by_hand():
@@ -463,7 +465,7 @@ def test_a_thinned_folder_gives_the_numbers_of_the_full_one(tmp_path):
         a, b = pd.read_csv(os.path.join(full, name)), pd.read_csv(os.path.join(thinned, name))
         assert len(a) == 41
         pd.testing.assert_frame_equal(a, b)
-    for key in ("order_parameters", "fast_oscillations", "repose", "wall_contacts", "dissipation_drop_first_to_last"):
+    for key in ("order_parameters", "fast_oscillations", "repose", "wall_contacts", "dissipation_drop_mixed_start_to_last"):
         assert json.dumps(after[key], sort_keys=True) == json.dumps(before[key], sort_keys=True), key
     assert thin.main([thinned, "--last-revs", "-1"]) == 2
 

@@ -333,3 +333,41 @@ def test_report_writes_markdown_and_claims_json_from_the_same_verdicts(tmp_path,
     assert "## The runs' timelines" in text
     assert sorted(reads) == sorted(set(reads)), reads  # each file of the run read once
     assert runs.RunTables(str(results / "scaled_d100" / "seed0")).timeline["spin_up"] is not None
+
+
+def test_the_space_time_slices_know_where_the_large_particles_are():
+    """Large particles at both ends (|y| > 0.35 L) and, in the middle, only in the top layer of the
+    bed: the whole bed's middle slices hold them in the top layer's share, the surface layer's middle
+    slices mostly; both tables make the figure."""
+    from analysis import figures
+    from analysis.order_parameters import large_fraction_along_axis
+
+    L = 0.22
+    g = np.stack(np.meshgrid(np.arange(-0.1, 0.1, 0.008), np.arange(-L / 2 + 0.002, L / 2, 0.004),
+                             np.arange(-0.14, -0.06, 0.008), indexing="ij"), -1).reshape(-1, 3)
+    top = g[:, 2] >= g[:, 2].max() - 1e-9
+    large = (np.abs(g[:, 1]) > 0.35 * L) | top
+    snap = {"pos": g, "species": large.astype(int), "radius": np.where(large, 0.004, 0.002)}
+    bed = large_fraction_along_axis(snap, L)
+    surface = large_fraction_along_axis(snap, L, layer="surface")
+    assert len(bed) == 24 and bed[0] == 1.0 and bed[-1] == 1.0
+    assert bed[12] == pytest.approx(top.sum() / len(g) * 1.0, abs=0.05)  # the top layer's share
+    assert surface[12] > 0.4 and surface[12] > 3 * bed[12]
+    rows = pd.DataFrame([{"rev": r, **{f"bed_large_{k}": f for k, f in enumerate(bed)},
+                          **{f"surface_large_{k}": f for k, f in enumerate(surface)}} for r in (0.0, 1.0, 2.0)])
+    rev, y, frac = figures.space_time(rows, "bed")
+    assert list(rev) == [0.0, 1.0, 2.0] and frac.shape == (3, 24) and y[0] == pytest.approx(-0.5 + 1 / 48)
+    figures.fig_space_time(rows, L)
+
+
+def test_the_spin_up_ends_after_its_overshoot():
+    """A ramp that overshoots the plateau by 15 % around rev 0.4 and settles by rev 0.6: the spin-up
+    ends there, not where the ramp first reaches the plateau (rev ~0.3)."""
+    op, ts = synthetic.sequence_tables(first_rev=None, second_rev=None, end_rev=10.0)
+    r = ts["rev"].to_numpy()
+    bump = 1 + 0.15 * np.exp(-((r - 0.45) / 0.08) ** 2)
+    for c in ("diss_ss", "diss_sl", "diss_ll", "diss_sw", "diss_lw", "power_cyl_small", "power_cyl_large",
+              "power_end_small", "power_end_large"):
+        ts[c] = ts[c] * bump
+    su = synthetic.tables_run(op, ts).timeline["spin_up"]
+    assert 0.55 <= su["rev"] <= 0.75
