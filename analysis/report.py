@@ -23,7 +23,6 @@ import argparse
 import datetime
 import hashlib
 import json
-import math
 import os
 import sys
 

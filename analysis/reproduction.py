@@ -12,7 +12,6 @@ from the Verdicts. Adding a claim: a judge in claims.py and a line in ROWS.
 Plain numpy/pandas/matplotlib.
 """
 import argparse
-import json
 import os
 import sys
 
@@ -25,7 +24,7 @@ import pandas as pd  # noqa: E402
 
 from analysis import claims, energy, figures, report, runs, scale_table, verdicts  # noqa: E402
 from analysis.order_parameters import large_fraction_by_eighth  # noqa: E402,F401 (the claims' name for it)
-from analysis.verdicts import T, THRESHOLDS, Verdict, threshold_lines  # noqa: E402,F401
+from analysis.verdicts import T, Verdict, threshold_lines  # noqa: E402
 from yade_scripts import layout  # noqa: E402
 
 STUDIES = ("scaled_d100", "scaled_d150", "seeds_d100", "periodic", "mono_small", "mono_large", "paper",

@@ -1,0 +1,26 @@
+"""The paper's claims about its sequence of states, each judged on one run in the window where
+the paper places it, located on that run's own timeline (analysis/timeline.py). The same judges
+serve the scaled drums and the paper's drum.
+
+A judge takes a run (runs.RunTables) and returns a verdicts.Verdict. A phenomenon and when it
+came are separate rows: `first_cycle` says whether the run has a common minimum of phi_o and phi_a
+with a fast rise and a quasi-plateau after it; `first_cycle_timing` says at which revolution,
+against the paper's 11, so that a late phenomenon reads as late, not as absent. A run that has
+not reached a stage says which stage its claim waits for.
+
+Windows: the "mixed start" is the last_rev revolutions from the measured end of the spin-up
+(never the spin-up itself); the "early stage" runs from the spin-up's end to the start of the
+relaxation (else the first common minimum); the "final state" is the last last_rev revolutions
+once the timeline has reached it. Plain numpy/pandas.
+"""
+from analysis.claims.bed import axial_at_the_ends, paper_repose, periodic_no_axial, repose_at_the_ends
+from analysis.claims.energy import (early_dissipation, final_by_class, final_drop, final_least, power, relaxation,
+                                    relaxation_timing)
+from analysis.claims.structure import (first_cycle, first_cycle_timing, oscillation_period, oscillations_in_rise,
+                                       radial_first, radial_timing, second_cycle, second_cycle_timing)
+from analysis.claims.windows import change, final_window, mixed_start, window_mean  # noqa: F401 (the judges' windows)
+
+# The sequence of states, in the paper's order: the same judges on every drum
+SEQUENCE = (radial_first, radial_timing, first_cycle, first_cycle_timing, oscillations_in_rise, oscillation_period,
+            early_dissipation, relaxation, relaxation_timing, power, second_cycle, second_cycle_timing,
+            final_least, final_drop, final_by_class, axial_at_the_ends)

@@ -1,0 +1,196 @@
+"""The claims on the energy (fig. 5, 6): the early stage's flat total despite changes by class, the
+relaxation to a quasi-stationary minimum and when it started, the power delivered at the walls,
+and the final state (the least dissipation of all, ~25 % below the mixed start, the drop by
+class). Each judge takes a runs.RunTables and returns a verdicts.Verdict."""
+import numpy as np
+
+from analysis import energy, timeline
+from analysis.claims.windows import (CLASSES, base, change, final_window, mixed_start, pct, relaxed_window, span,
+                                     spun_up, window_mean)
+from analysis.verdicts import T, Verdict, beyond, finite, of_parts, not_yet, timing
+
+
+def early_dissipation(run):
+    """'During the early stage the total dissipation hardly changes, despite considerable changes in
+    the individual contributions' (fig. 5): the first and the last last_rev of the early stage
+    (spin-up end -> timeline.early_stage_end) compared."""
+    claim = "early stage: total dissipation about constant despite considerable changes in the classes"
+    start, (end, by) = spun_up(run), timeline.early_stage_end(run.timeline, run.finished)
+    if start is None or end is None:
+        return not_yet(claim, by if start is not None else "the end of the spin-up", runs=[run.name])
+    w = T("last_rev")
+    if end - start < 2 * w:
+        return Verdict(**base(run, claim, word="not", why=f"the early stage (rev {start:.1f}-{end:.1f}, to {by}) is "
+                                                           f"shorter than {2 * w:g} rev"))
+    first, last = (start, start + w), (end - w, end)
+    table = run.dissipation
+    rel = {c: change(table, c, first, last) for c in ("diss_total",) + CLASSES + ("diss_walls",)}
+    total, u_total = rel["diss_total"][:2]
+    lim = {c: max(T("considerable_change"), T("sigmas") * rel[c][1]) for c in rel}
+    flat_lim = max(T("about_constant"), T("sigmas") * u_total)
+    considerable = [c for c in CLASSES + ("diss_walls",) if abs(rel[c][0]) > lim[c]]
+    parts = [(f"total about constant (|{pct(total)}| <= {100 * flat_lim:.1f} %)", abs(total) <= flat_lim),
+             ("a class changes considerably (" + (", ".join(c[5:] for c in considerable) or "none") + ")",
+              bool(considerable))]
+    word, why = of_parts(parts)
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"first": first, "last": last},
+                            shows=f"{span(first)} -> {span(last)} (the early stage ends at {by}, rev {end:.1f}): "
+                                  f"total {pct(*rel['diss_total'][:2])}; " + ", ".join(
+                                      f"{c[5:]} {pct(*rel[c][:2])}" for c in CLASSES + ("diss_walls",))
+                                  + f" (considerable: |change| > max({100 * T('considerable_change'):.0f} %, "
+                                    f"{T('sigmas'):g} u))",
+                            numbers={c: rel[c][:2] for c in rel}))
+
+
+def relaxation(run):
+    """'Between revolutions 8 and 30 the total dissipation gradually relaxes to a quasi-stationary
+    minimum' (fig. 5): it leaves its early level, drops beyond 'sigmas', and stops falling."""
+    claim = "the total dissipation leaves its early level and relaxes to a quasi-stationary minimum"
+    rel = run.timeline.get("relaxation")
+    if rel is None:
+        return not_yet(claim, "the end of the spin-up and the early level", runs=[run.name])
+    level = rel["early_level"]
+    if rel["rev"] is None:
+        if run.finished:
+            return Verdict(**base(run, claim, word="not", why="the dissipation never leaves its early level",
+                                  shows=f"early level {1e3 * level:.1f} mW"))
+        return not_yet(claim, "the dissipation to leave its early level", runs=[run.name],
+                       shows=f"early level {1e3 * level:.1f} mW, not left yet")
+    m = rel["minimum"]
+    d = run.dissipation
+    u = float(np.hypot(rel["early_uncertainty"], timeline.noise(d["rev"].to_numpy(dtype=float),
+                                                                 d["diss_total"].to_numpy(dtype=float))))
+    drop = (level - m["value"]) / level
+    parts = [(f"leaves the early level at rev {rel['rev']:.1f} +- {rel['uncertainty']:.1f}", True),
+             (f"drops {100 * drop:.1f} % (beyond {T('sigmas'):g} x {100 * u / level:.1f} %)",
+              level - m["value"] > T("sigmas") * u),
+             (f"a quasi-stationary minimum (reached at rev {m['rev']:.1f}, lowest at rev {m['lowest_rev']:.1f})"
+              if m["confirmed"] else
+              f"a quasi-stationary minimum (still falling at the run's end; lowest at rev {m['lowest_rev']:.1f})",
+              m["confirmed"])]
+    word, why = of_parts(parts)
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts,
+                            shows=f"early level {1e3 * level:.1f} mW -> {1e3 * m['value']:.1f} mW at rev "
+                                  f"{m['lowest_rev']:.1f}",
+                            numbers={"start_rev": (rel["rev"], rel["uncertainty"]), "drop": (drop, u / level)}))
+
+
+def relaxation_timing(run):
+    claim = f"when: the dissipation's relaxation starts (paper: rev {T('paper_relaxation_rev'):g})"
+    rel = run.timeline.get("relaxation") or {}
+    if rel.get("rev") is None:
+        v = relaxation(run)
+        return not_yet(claim, "the relaxation", runs=[run.name]) if v.word == "not yet" else \
+            Verdict(**base(run, claim, word="not", why="no relaxation", shows="the dissipation never leaves its "
+                                                                               "early level"))
+    word, why = timing(rel["rev"], rel["uncertainty"], T("paper_relaxation_rev"))
+    return Verdict(**base(run, claim, word=word, why=why, shows=f"rev {rel['rev']:.1f} +- {rel['uncertainty']:.1f}",
+                            numbers={"start_rev": (rel["rev"], rel["uncertainty"])}))
+
+
+def power(run):
+    """Fig. 6: most power delivered at the cylinder, the end walls about constant, and the drop of
+    the total carried by the large particles at the cylinder (fewer touching it), mixed start ->
+    the relaxed minimum."""
+    claim = ("power mostly delivered at the cylinder, the end walls about constant, the drop carried by the large "
+             "particles at the cylinder")
+    first = mixed_start(run)
+    if first is None or not len(run.power):
+        return not_yet(claim, "the mixed start", runs=[run.name])
+    last, where = relaxed_window(run)
+    if last[0] < first[1]:
+        return not_yet(claim, "revolutions after the mixed start", runs=[run.name])
+    p = run.power
+    ch = {c: change(p, c, first, last) for c in ("power_cyl_small", "power_cyl_large", "power_end_walls", "power_total")}
+    share = float(p["power_cylinder"].mean() / p["power_total"].mean())
+    s = T("sigmas")
+    d_large, d_small = ch["power_cyl_large"][3] - ch["power_cyl_large"][2], ch["power_cyl_small"][3] - ch["power_cyl_small"][2]
+    end_lim = max(T("about_constant"), s * ch["power_end_walls"][1])
+    parts = [(f"cylinder share {100 * share:.0f} % > {100 * T('cylinder_share'):.0f} %", share > T("cylinder_share")),
+             (f"end walls about constant (|{pct(ch['power_end_walls'][0])}| <= {100 * end_lim:.1f} %)",
+              abs(ch["power_end_walls"][0]) <= end_lim),
+             (f"the total drops ({pct(*ch['power_total'][:2])}, beyond {s:g} uncertainties)",
+              ch["power_total"][0] < -s * ch["power_total"][1]),
+             (f"mostly in the large at the cylinder ({1e3 * d_large:+.1f} mW against the small's {1e3 * d_small:+.1f})",
+              d_large < 0 and d_large < d_small)]
+    word, why = of_parts(parts)
+    shows = (f"{span(first)} -> {span(last)} ({where}): total {pct(*ch['power_total'][:2])}, end walls "
+             f"{pct(*ch['power_end_walls'][:2])}, cylinder to small {pct(*ch['power_cyl_small'][:2])}, to large "
+             f"{pct(*ch['power_cyl_large'][:2])}")
+    walls = run.wall_contacts
+    if len(walls) and "fraction_on_cylinder_large" in walls and walls["fraction_on_cylinder_large"].notna().any():
+        f = {w: walls[(walls["rev"] >= a) & (walls["rev"] <= b)]["fraction_on_cylinder_large"].mean()
+             for w, (a, b) in (("first", first), ("last", last))}
+        if all(finite(v) for v in f.values()):
+            shows += f"; large touching the cylinder {f['first']:.3f} -> {f['last']:.3f}"
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, shows=shows,
+                            windows={"first": first, "last": last}, numbers={c: ch[c][:2] for c in ch}))
+
+
+def earlier_states(run, final):
+    """(value, rev) of the lowest last_rev running mean of the total dissipation between the end of
+    the mixed start's first half window and the final window (every earlier state after the
+    spin-up)."""
+    w, d = T("last_rev"), run.dissipation
+    rev = d["rev"].to_numpy(dtype=float)
+    smooth = energy.running_mean(d, ["diss_total"], w)["diss_total"].to_numpy()
+    sel = np.flatnonzero((rev >= spun_up(run) + w / 2) & (rev <= final[0] - w / 2))
+    if not len(sel):
+        return None, None
+    k = sel[np.argmin(smooth[sel])]
+    return float(smooth[k]), float(rev[k])
+
+
+def final_least(run):
+    """'A final stationary state with an even lower energy dissipation rate than before' (fig. 5;
+    'the state requiring the least work of all traversed states'): the final window's total
+    against the lowest last_rev mean of every earlier state after the spin-up."""
+    claim = "final state: the least dissipation of every state after the spin-up"
+    final = final_window(run)
+    if final is None:
+        return not_yet(claim, (run.timeline.get("final") or {}).get("waits_for", "the final state"), runs=[run.name])
+    value, u = window_mean(run.dissipation, "diss_total", *final)
+    earlier, at = earlier_states(run, final)
+    if earlier is None:
+        return not_yet(claim, "states between the spin-up and the final state", runs=[run.name])
+    uu = float(np.hypot(u, u))
+    word, why = beyond(1e3 * (earlier - value), 1e3 * uu, 0.0, unit=" mW")
+    return Verdict(**base(run, claim, word=word, why=why, windows={"final": final},
+                            shows=f"final ({span(final)}) {1e3 * value:.1f} mW; lowest earlier {T('last_rev'):g}-rev "
+                                  f"mean {1e3 * earlier:.1f} mW at rev {at:.1f}",
+                            numbers={"final_W": (value, u), "lowest_earlier_W": (earlier, u)}))
+
+
+def final_drop(run):
+    """'The total dissipation is about 25 percent smaller in the final stationary state than in the
+    initial fully mixed state': mixed start -> final state, against dissipation_drop."""
+    claim = "final state: total dissipation ~25 % below the mixed start"
+    first, final = mixed_start(run), final_window(run)
+    if first is None or final is None:
+        return not_yet(claim, (run.timeline.get("final") or {}).get("waits_for", "the final state"), runs=[run.name])
+    rel, u, a, b = change(run.dissipation, "diss_total", first, final)
+    word, why = beyond(-rel, u, T("dissipation_drop"))
+    return Verdict(**base(run, claim, word=word, why=why, windows={"first": first, "final": final},
+                            shows=f"{span(first)} -> {span(final)}: {1e3 * a:.1f} -> {1e3 * b:.1f} mW, {pct(rel, u)}",
+                            numbers={"relative_change": (rel, u)}))
+
+
+def final_by_class(run):
+    """'Mainly the lowering of the dissipation in the small particles ... small-large decreases most,
+    small-small slightly, large-large almost the same': each part checked on its own."""
+    claim = "final state: the drop carried by small-large most, small-small slightly, large-large about constant"
+    first, final = mixed_start(run), final_window(run)
+    if first is None or final is None:
+        return not_yet(claim, (run.timeline.get("final") or {}).get("waits_for", "the final state"), runs=[run.name])
+    ch = {c: change(run.dissipation, c, first, final)[:2] for c in ("diss_total",) + CLASSES}
+    s = T("sigmas")
+    (tot, ut), (ss, uss), (sl, usl), (ll, ull) = (ch[c] for c in ("diss_total",) + CLASSES)
+    ll_lim = max(T("about_constant"), s * ull)
+    parts = [(f"the total drops ({pct(tot, ut)})", tot < -s * ut),
+             (f"small-large drops most ({pct(sl, usl)})", sl < -s * usl and sl <= min(ss, ll)),
+             (f"small-small drops slightly ({pct(ss, uss)}: a drop, less than small-large's)", ss < 0 and ss > sl),
+             (f"large-large about constant (|{pct(ll)}| <= {100 * ll_lim:.1f} %)", abs(ll) <= ll_lim)]
+    word, why = of_parts(parts)
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"first": first, "final": final},
+                            shows=f"{span(first)} -> {span(final)}: " + ", ".join(
+                                f"{c[5:]} {pct(*ch[c])}" for c in ch), numbers=ch))

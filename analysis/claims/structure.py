@@ -1,0 +1,188 @@
+"""The claims on the structure of the bed (fig. 1): radial segregation first, each cycle (a common
+minimum of phi_o and phi_a, a fast rise, a quasi-plateau) and when it came, the fast oscillations
+in the rise after a minimum and their period. Each judge takes a runs.RunTables and returns a
+verdicts.Verdict."""
+import numpy as np
+
+from analysis import oscillations, timeline
+from analysis.claims.windows import base, span
+from analysis.verdicts import T, Verdict, finite, of_parts, not_yet, timing
+
+
+def radial_first(run):
+    """phi_r has its first minimum (after the spin-up) before the first common minimum of phi_o
+    and phi_a: radial segregation comes first."""
+    claim = "radial segregation first: phi_r's first minimum before the first common minimum of phi_o and phi_a"
+    rad = run.timeline.get("radial")
+    if rad is None:
+        return not_yet(claim, f"{T('radial_search_rev'):g} revolutions of order parameters", runs=[run.name])
+    cycles = run.timeline.get("cycles") or []
+    before = cycles[0]["rev"] if cycles else run.timeline["end_rev"]
+    parts = [("phi_r has a minimum it rises from", rad["confirmed"]),
+             (f"before the first common minimum (rev {before:.1f})" if cycles else
+              f"before the run's end (no common minimum yet, rev {before:.1f})", rad["rev"] < before)]
+    word, why = of_parts(parts)
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts,
+                            shows=f"phi_r lowest at rev {rad['rev']:.2f} +- {rad['uncertainty']:.2f} "
+                                  f"({rad['value']:.3f})", numbers={"radial_rev": (rad["rev"], rad["uncertainty"])}))
+
+
+def radial_timing(run):
+    claim = f"when: phi_r's first minimum (paper: ~{T('radial_by_rev'):g} rev)"
+    rad = run.timeline.get("radial")
+    if rad is None or not rad["confirmed"]:
+        return not_yet(claim, "phi_r's first minimum", runs=[run.name])
+    word, why = timing(rad["rev"], rad["uncertainty"], T("radial_by_rev"))
+    return Verdict(**base(run, claim, word=word, why=why, shows=f"rev {rad['rev']:.2f} +- {rad['uncertainty']:.2f}",
+                            numbers={"radial_rev": (rad["rev"], rad["uncertainty"])}))
+
+
+def cycle_parts(run, cycle, u_o, u_a):
+    """The parts of a cycle: the common minimum, the rise of both beyond 'sigmas' noises, the
+    quasi-plateau reached."""
+    rise = cycle["rise"]
+    s = T("sigmas")
+    return [("a common minimum of phi_o and phi_a standing out of their dips", True),
+            (f"both rise after it (phi_o {rise['rise_o']:+.3f}, phi_a {rise['rise_a']:+.3f}, beyond {s:g} x "
+             f"{u_o:.3f} / {u_a:.3f})", rise["rise_o"] > s * u_o and rise["rise_a"] > s * u_a),
+            (f"a quasi-plateau from rev {rise['to_rev']:.1f}" if rise["ended"] else
+             f"a quasi-plateau (the rise goes on at the run's end, rev {rise['to_rev']:.1f})", rise["ended"])]
+
+
+def cycle_words(c):
+    rise = c["rise"]
+    return (f"phi_o lowest at rev {c['phi_o']['rev']:.1f} +- {c['phi_o']['uncertainty']:.1f} ({c['phi_o']['value']:.3f}), "
+            f"phi_a at rev {c['phi_a']['rev']:.1f} +- {c['phi_a']['uncertainty']:.1f} ({c['phi_a']['value']:.3f}); "
+            f"common minimum rev {c['rev']:.1f} +- {c['uncertainty']:.1f}; rise to rev {rise['to_rev']:.1f}: "
+            f"phi_o {rise['rise_o']:+.3f}, phi_a {rise['rise_a']:+.3f}")
+
+
+def noises(run):
+    """The noise of a difference of two one-revolution means of phi_o and of phi_a."""
+    op = run.order_parameters
+    return tuple(np.sqrt(2) * timeline.noise(op["rev"].to_numpy(dtype=float), op[c].to_numpy(dtype=float))
+                 for c in ("phi_o", "phi_a"))
+
+
+def no_cycle(run, claim, k, waits):
+    """The verdict when a run has fewer than k + 1 common minima: not yet while it runs, not once
+    finished (with the dips it has)."""
+    lowest = run.timeline.get("lowest") or {}
+    dips = "; ".join(f"{c} lowest at rev {m['rev']:.1f} ({m['value']:.3f})" for c, m in lowest.items() if m)
+    if not run.finished:
+        return not_yet(claim, waits, runs=[run.name], shows=f"no {'second ' if k else ''}common minimum standing "
+                                                              f"out yet; {dips}")
+    return Verdict(**base(run, claim, word="not", why="no common minimum stands out of the series' dips",
+                            shows=dips))
+
+
+def cycle_claim(run, k):
+    names = ("first", "second")
+    claim = (f"{names[k]} cycle: phi_o and phi_a reach a common minimum, then rise quickly to a quasi-plateau")
+    if not run.bidisperse or len(run.order_parameters) < 16:
+        return not_yet(claim, "order parameters", runs=[run.name])
+    cycles = run.timeline.get("cycles") or []
+    if len(cycles) <= k:
+        return no_cycle(run, claim, k, f"a {names[k]} common minimum")
+    c = cycles[k]
+    parts = cycle_parts(run, c, *noises(run))
+    word, why = of_parts(parts)
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, shows=cycle_words(c),
+                            windows={"rise": (c["rise"]["from_rev"], c["rise"]["to_rev"])},
+                            numbers={"minimum_rev": (c["rev"], c["uncertainty"]),
+                                     "rise_o": (c["rise"]["rise_o"], None), "rise_a": (c["rise"]["rise_a"], None)}))
+
+
+def first_cycle(run):
+    return cycle_claim(run, 0)
+
+
+def second_cycle(run):
+    return cycle_claim(run, 1)
+
+
+def cycle_timing(run, k):
+    paper = T("paper_first_rev") if k == 0 else T("paper_second_rev")
+    claim = f"when: the {('first', 'second')[k]} common minimum (paper: rev {paper:g})"
+    cycles = run.timeline.get("cycles") or []
+    if len(cycles) <= k:
+        return no_cycle(run, claim, k, f"the {('first', 'second')[k]} common minimum")
+    c = cycles[k]
+    word, why = timing(c["rev"], c["uncertainty"], paper)
+    return Verdict(**base(run, claim, word=word, why=why, shows=f"rev {c['rev']:.1f} +- {c['uncertainty']:.1f}",
+                            numbers={"minimum_rev": (c["rev"], c["uncertainty"])}))
+
+
+def first_cycle_timing(run):
+    return cycle_timing(run, 0)
+
+
+def second_cycle_timing(run):
+    return cycle_timing(run, 1)
+
+
+def rise_window(cycle):
+    """The window of the fast oscillations: from the earlier of the two minima to the rise's end."""
+    return min(cycle["phi_o"]["rev"], cycle["phi_a"]["rev"]), cycle["rise"]["to_rev"]
+
+
+def oscillation_parts(osc):
+    """The parts of the fast-oscillation claim, the exchange itself first: phi_r in anti-phase with
+    phi_a at phi_a's period, that period significant against red noise, phi_o hardly moving."""
+    pa = osc["period_a"] or {}
+    amp = osc["amplitude_at_period"]
+    return [(f"phi_r in anti-phase with phi_a (|{osc['phase_a_r_deg']:.0f}| >= {T('antiphase_deg')} deg)",
+             finite(osc["phase_a_r_deg"]) and abs(osc["phase_a_r_deg"]) >= T("antiphase_deg")),
+            (f"a significant phi_a period ({pa['period_rev']:.2f} rev, p = {pa['p_value']:.3f}, below 0.05)"
+             if pa.get("period_rev") else f"a phi_a period ({pa.get('reason')})", bool(pa.get("significant"))),
+            (f"hardly visible in phi_o ({amp['o']:.4f} < {T('phi_o_amplitude_ratio')} x {amp['a']:.4f})",
+             finite(amp["o"]) and amp["o"] < T("phi_o_amplitude_ratio") * amp["a"])]
+
+
+def oscillations_in_rise(run):
+    """The fast oscillations in the rise after the first common minimum (the paper: 'during the
+    fast increases of phi_o and phi_a'), oscillations.in_window."""
+    claim = "fast oscillations of phi_a and phi_r in anti-phase, hardly visible in phi_o, in the rise after a minimum"
+    cycles = run.timeline.get("cycles") or []
+    if not cycles:
+        return no_cycle(run, claim, 0, "a common minimum and the rise after it")
+    lo, hi = rise_window(cycles[0])
+    if hi - lo < T("oscillation_min_rev"):
+        if not cycles[0]["rise"]["ended"] and not run.finished:
+            return not_yet(claim, f"{T('oscillation_min_rev'):g} rev of the rise (rev {lo:.1f}-{hi:.1f} so far)",
+                           runs=[run.name])
+        return Verdict(**base(run, claim, word="not", why=f"the rise lasts {hi - lo:.1f} rev, fewer than "
+                                                           f"{T('oscillation_min_rev'):g}", windows={"rise": (lo, hi)}))
+    # periods up to half the rise, or up to the longest one that counts as the paper's if that is longer
+    longest = max((hi - lo) / 2, T("paper_period_rev") * T("period_factor"))
+    osc = oscillations.in_window(run.order_parameters, lo, hi, max_period_rev=longest)
+    parts = oscillation_parts(osc)
+    word, why = of_parts(parts)
+    pa = osc["period_a"] or {}
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"rise": (lo, hi)},
+                            shows=f"{span((lo, hi))}, detrended: correlation of phi_a and phi_r "
+                                  f"{osc['correlation_a_r']:+.2f}, phase {osc['phase_a_r_deg']:.0f} deg; amplitudes "
+                                  f"phi_a {osc['amplitude_at_period']['a']:.4f}, phi_r "
+                                  f"{osc['amplitude_at_period']['r']:.4f}, phi_o {osc['amplitude_at_period']['o']:.4f}",
+                            numbers={"period_rev": (pa.get("period_rev"), None), "p_value": (pa.get("p_value"), None),
+                                     "correlation_a_r": (osc["correlation_a_r"], None)}))
+
+
+def oscillation_period(run):
+    claim = f"the fast oscillations' period (paper: ~{T('paper_period_rev'):g} rev)"
+    cycles = run.timeline.get("cycles") or []
+    v = oscillations_in_rise(run)
+    if v.word == "not yet" or not cycles or "period_rev" not in v.numbers:
+        return not_yet(claim, v.waits_for or "a period in the rise", runs=[run.name]) if v.word == "not yet" else \
+            Verdict(**base(run, claim, word="not", why=v.why or "no period measured", shows="no rise to measure it in"))
+    period, p = v.numbers["period_rev"][0], v.numbers["p_value"][0]
+    if period is None:
+        return Verdict(**base(run, claim, word="not", why="no period in the rise", windows=v.windows))
+    ratio = period / T("paper_period_rev")
+    ok = 1 / T("period_factor") <= ratio <= T("period_factor")
+    word = ("reproduced" if ok else "not") if p is not None and p < 0.05 else ("partly" if ok else "not")
+    return Verdict(**base(run, claim, word=word, windows=v.windows,
+                            why=f"{period:.2f} rev is {ratio:.2f} x the paper's (within {T('period_factor'):g}x: "
+                                f"{'yes' if ok else 'no'}); p = {p:.3f}" + ("" if p < 0.05 else ", not significant"),
+                            shows=f"{period:.2f} rev in {span(v.windows['rise'])}",
+                            numbers={"period_rev": (period, None)}))

@@ -1,0 +1,66 @@
+"""The windows of the claims on a run's own timeline (analysis/timeline.py): the mixed start (the
+last_rev revolutions from the measured end of the spin-up, never the spin-up itself), the final
+state (once the timeline has reached it), the relaxed state; means over them with block-mean
+uncertainties, and the words that print them. Plain numpy."""
+import numpy as np
+
+from analysis import stages, timeline
+from analysis.verdicts import T
+
+CLASSES = ("diss_ss", "diss_sl", "diss_ll")
+
+
+def window_mean(table, column, lo, hi):
+    """(mean, standard error from quarter-revolution block means) of a column over [lo, hi]."""
+    rev = table["rev"].to_numpy(dtype=float)
+    sel = (rev >= lo) & (rev <= hi)
+    if sel.sum() < 2:
+        return float("nan"), float("nan")
+    return stages.window_mean(table[column].to_numpy(dtype=float), rev, sel, timeline.BLOCK_REV)
+
+
+def change(table, column, first, last):
+    """(relative change, its uncertainty, first mean, last mean) of a column from window `first`
+    to window `last` ((lo, hi) each)."""
+    (a, ua), (b, ub) = window_mean(table, column, *first), window_mean(table, column, *last)
+    return (b - a) / a, float(np.hypot(ua, ub)) / abs(a), a, b
+
+
+def pct(rel, unc=None):
+    return f"{100 * rel:+.1f}" + (f" +- {100 * unc:.1f} %" if unc is not None else " %")
+
+
+def span(w):
+    return f"rev {w[0]:.1f}-{w[1]:.1f}"
+
+
+def spun_up(run):
+    """The end of the spin-up (rev), or None."""
+    su = run.timeline.get("spin_up")
+    return su["rev"] if su else None
+
+
+def mixed_start(run):
+    """The mixed-start window (from the end of the spin-up), or None when the run is shorter."""
+    s = spun_up(run)
+    return (s, s + T("last_rev")) if s is not None and run.timeline["end_rev"] >= s + T("last_rev") else None
+
+
+def final_window(run):
+    f = run.timeline.get("final") or {}
+    return (f["from_rev"], f["to_rev"]) if f.get("reached") else None
+
+
+def relaxed_window(run):
+    """The window of the relaxed state: last_rev around the relaxation's minimum, else the final
+    state, else the run's last last_rev revolutions."""
+    rel, w = run.timeline.get("relaxation") or {}, T("last_rev")
+    if rel.get("rev") is not None and rel["minimum"]["confirmed"]:
+        r = rel["minimum"]["lowest_rev"]
+        return (r - w / 2, r + w / 2), "the relaxed minimum"
+    end = run.timeline["end_rev"]
+    return (end - w, end), "the last revolutions"
+
+
+def base(run, claim, **kw):
+    return dict(claim=claim, runs=[run.name], **kw)
