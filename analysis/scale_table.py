@@ -89,15 +89,15 @@ def timeline_lines(runs_by_study, studies=SCALE_STUDIES):
                   if (tl.get("relaxation") or {}).get("rev") is not None else "not reached"),
                f"{T('paper_relaxation_rev'):g}"),
               ("first common minimum of phi_o and phi_a", lambda tl: cycle_at(tl, 0), f"{T('paper_first_rev'):g}"),
-              ("quasi-plateau after it", lambda tl: plateau_at(tl, 0), "~15"),
+              ("quasi-plateau after it", lambda tl: plateau_at(tl, 0), f"~{T('paper_plateau_rev'):g}"),
               ("relaxed dissipation minimum", lambda tl: (
                   at((tl.get("relaxation") or {}).get("minimum"))
                   + ("" if ((tl.get("relaxation") or {}).get("minimum") or {}).get("confirmed") else " (not confirmed)")
-                  if (tl.get("relaxation") or {}).get("minimum") else "not reached"), "~30"),
+                  if (tl.get("relaxation") or {}).get("minimum") else "not reached"), f"~{T('paper_relaxed_rev'):g}"),
               ("second common minimum", lambda tl: cycle_at(tl, 1), f"{T('paper_second_rev'):g}"),
               ("final state", lambda tl: (f"rev {tl['final']['from_rev']:.1f}-{tl['final']['to_rev']:.1f} "
                                           f"({tl['final']['by']})" if tl["final"].get("reached") else "not reached"),
-               "80-100"))
+               "{:g}-{:g}".format(*T("paper_final_rev"))))
     lines = ["| stage | paper (rev) | " + " | ".join(f"{n} {r.seed_name}" for n, r in shown) + " |",
              "|---|---|" + "---|" * len(shown)]
     for title, cell, paper in stages:

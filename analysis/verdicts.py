@@ -55,6 +55,11 @@ THRESHOLDS = {
     "paper_first_rev": (11.0, "first cycle", "the paper's first common minimum of phi_o and phi_a"),
     "paper_second_rev": (38.0, "second cycle", "the paper's second minimum of phi_o"),
     "paper_relaxation_rev": (8.0, "relaxation", "where the paper's total dissipation starts to relax (rev 8-30)"),
+    "paper_plateau_rev": (15.0, "timeline table", "where the paper's fast rise after its first minimum ends in the "
+                                                  "quasi-plateau (about)"),
+    "paper_relaxed_rev": (30.0, "timeline table", "where the paper's dissipation reaches its quasi-stationary "
+                                                  "minimum and rises again (about)"),
+    "paper_final_rev": ((80.0, 100.0), "timeline table", "the paper's final state (its runs' last revolutions)"),
     "on_time_rev": (1.5, "timing rows", "a stage within this (and 'sigmas' uncertainties) of the paper's "
                                         "revolution comes on time; later: late, earlier: early"),
     "axial_excess": (0.0, "axial", "large fraction at the ends minus the middle, last 2 rev: above this"),

@@ -371,3 +371,10 @@ def test_the_spin_up_ends_after_its_overshoot():
         ts[c] = ts[c] * bump
     su = synthetic.tables_run(op, ts).timeline["spin_up"]
     assert 0.55 <= su["rev"] <= 0.75
+
+
+def test_the_oscillations_are_judged_in_the_rise_after_each_minimum():
+    run = sequence_run(first_rev=11.0, second_rev=38.0, end_rev=45.0, rise_rev=5.0)
+    v = claims.oscillations_in_rise(run)
+    assert v.word == "reproduced"
+    assert "; rise 2 (rev 3" in v.shows and v.shows.endswith(")") and "reproduced" in v.shows.split("; rise 2")[1]

@@ -139,16 +139,11 @@ def oscillation_parts(osc):
              finite(amp["o"]) and amp["o"] < T("phi_o_amplitude_ratio") * amp["a"])]
 
 
-def oscillations_in_rise(run):
-    """The fast oscillations in the rise after the first common minimum (the paper: 'during the
-    fast increases of phi_o and phi_a'), oscillations.in_window."""
-    claim = "fast oscillations of phi_a and phi_r in anti-phase, hardly visible in phi_o, in the rise after a minimum"
-    cycles = run.timeline.get("cycles") or []
-    if not cycles:
-        return no_cycle(run, claim, 0, "a common minimum and the rise after it")
-    lo, hi = rise_window(cycles[0])
+def rise_oscillations(run, cycle, claim):
+    """The oscillation verdict in the rise after one common minimum (oscillations.in_window)."""
+    lo, hi = rise_window(cycle)
     if hi - lo < T("oscillation_min_rev"):
-        if not cycles[0]["rise"]["ended"] and not run.finished:
+        if not cycle["rise"]["ended"] and not run.finished:
             return not_yet(claim, f"{T('oscillation_min_rev'):g} rev of the rise (rev {lo:.1f}-{hi:.1f} so far)",
                            runs=[run.name])
         return Verdict(**base(run, claim, word="not", why=f"the rise lasts {hi - lo:.1f} rev, fewer than "
@@ -159,13 +154,27 @@ def oscillations_in_rise(run):
     parts = oscillation_parts(osc)
     word, why = of_parts(parts)
     pa = osc["period_a"] or {}
+    amp = osc["amplitude_at_period"]
     return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"rise": (lo, hi)},
                             shows=f"{span((lo, hi))}, detrended: correlation of phi_a and phi_r "
                                   f"{osc['correlation_a_r']:+.2f}, phase {osc['phase_a_r_deg']:.0f} deg; amplitudes "
-                                  f"phi_a {osc['amplitude_at_period']['a']:.4f}, phi_r "
-                                  f"{osc['amplitude_at_period']['r']:.4f}, phi_o {osc['amplitude_at_period']['o']:.4f}",
+                                  f"phi_a {amp['a']:.4f}, phi_r {amp['r']:.4f}, phi_o {amp['o']:.4f}",
                             numbers={"period_rev": (pa.get("period_rev"), None), "p_value": (pa.get("p_value"), None),
                                      "correlation_a_r": (osc["correlation_a_r"], None)}))
+
+
+def oscillations_in_rise(run):
+    """The fast oscillations in the rise after each common minimum (the paper: 'during the fast
+    increases of phi_o and phi_a'): judged in the first rise; a later rise's verdict is added to
+    what the run shows."""
+    claim = "fast oscillations of phi_a and phi_r in anti-phase, hardly visible in phi_o, in the rise after a minimum"
+    cycles = run.timeline.get("cycles") or []
+    if not cycles:
+        return no_cycle(run, claim, 0, "a common minimum and the rise after it")
+    first, *later = [rise_oscillations(run, c, claim) for c in cycles]
+    for k, v in enumerate(later, start=2):
+        first.shows += f"; rise {k} ({span(v.windows['rise']) if 'rise' in v.windows else 'too short'}): {v.text}"
+    return first
 
 
 def oscillation_period(run):
