@@ -207,7 +207,12 @@ def inputs_digest(run_dir):
     return h.hexdigest()[:32]
 
 
-def analyse_run(run_dir, force=False):
+def analyse_run(run_dir, force=False, keep=None):
+    """Bring a run's analysis up to date (only what is stale) and return its summary (analysis.json).
+    keep: a dict that receives the tables this analysis built, by the names of runs.RunTables
+    (meta, timeseries, order_parameters, dissipation, power, bed_profiles, wall_contacts,
+    repose_profile), so that a caller hands them on instead of reading the files again; left empty
+    when the analysis was up to date."""
     meta = runs.load_meta(run_dir)
     if "params" not in meta:
         raise runs.RunDataError(f"{os.path.join(run_dir, layout.META)}: no 'params' table (the resolved study)")
@@ -314,6 +319,10 @@ def analyse_run(run_dir, force=False):
     summary["figures"] = sorted(made)
     summary["figure_snapshots"] = shown
     layout.write_json(out_json, clean(summary))
+    if keep is not None:
+        keep.update(meta=meta, timeseries=ts, order_parameters=op, dissipation=diss, power=power, bed_profiles=bed,
+                    wall_contacts=walls if len(walls) and walls["contacts_ss"].notna().any() else pd.DataFrame(),
+                    repose_profile=profile if profile is not None else pd.DataFrame())
     print(f"{summary['run']}: analysed to rev {meta.get('revolutions_done', 0):.2f} ({', '.join(made)})")
     return summary
 

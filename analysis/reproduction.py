@@ -129,7 +129,10 @@ def collect(results):
     out = {}
     for name in STUDIES:
         for run_dir in runs.run_dirs(name, results):
-            out.setdefault(name, []).append(runs.RunTables(run_dir, report.analyse_run(run_dir)))
+            built = {}
+            run = runs.RunTables(run_dir, report.analyse_run(run_dir, keep=built))
+            run.__dict__.update(built)  # the tables the analysis built, handed on (not read again)
+            out.setdefault(name, []).append(run)
     return out
 
 

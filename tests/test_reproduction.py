@@ -310,14 +310,14 @@ def test_every_row_is_a_verdict_with_no_runs(tmp_path):
 def test_report_writes_markdown_and_claims_json_from_the_same_verdicts(tmp_path, monkeypatch):
     """A results folder with one synthetic scaled_d100 run: REPRODUCTION.md and claims.json are
     written, every claims.json entry has a word, the markdown row of each claim carries that word,
-    and each of the run's files is read once."""
+    and each of the run's tables is read at most once, its analysis included (the tables it builds
+    are handed on); a second report, with the analysis up to date, reads each once too."""
     import json
 
     from analysis import report, runs
 
     results = tmp_path / "results"
     synthetic.write_run(str(results / "scaled_d100" / "seed0"), n_snapshots=41, n=600)
-    report.analyse_run(str(results / "scaled_d100" / "seed0"))
     reads = []
     real = pd.read_csv
     monkeypatch.setattr(pd, "read_csv", lambda path, *a, **k: reads.append(os.path.basename(str(path))) or
@@ -331,7 +331,10 @@ def test_report_writes_markdown_and_claims_json_from_the_same_verdicts(tmp_path,
         assert e["word"] in verdicts.WORDS
         assert f"| {e['claim']} | {e['study']} |" in text
     assert "## The runs' timelines" in text
-    assert sorted(reads) == sorted(set(reads)), reads  # each file of the run read once
+    assert sorted(reads) == sorted(set(reads)), reads  # each file of the run read at most once
+    reads.clear()
+    reproduction.write(str(results), str(out))
+    assert sorted(reads) == sorted(set(reads)) and "timeseries.csv" in reads, reads
     assert runs.RunTables(str(results / "scaled_d100" / "seed0")).timeline["spin_up"] is not None
 
 
