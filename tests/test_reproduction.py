@@ -183,6 +183,7 @@ def test_a_run_that_stops_mid_rise():
     assert c["rev"] == pytest.approx(16.0, abs=0.6) and not c["rise"]["ended"]
     v = claims.first_cycle(run)
     assert v.word == "partly" and [h for _, h in v.parts] == [True, True, False]
+    assert v.waits_for == "the quasi-plateau" and v.text.endswith("; waits for the quasi-plateau)")
     assert claims.oscillations_in_rise(run).word == "not yet"
     assert claims.second_cycle(run).word == "not yet"
     for judge in (claims.final_least, claims.final_drop, claims.final_by_class):

@@ -69,7 +69,9 @@ def relaxation(run):
               f"a quasi-stationary minimum (still falling at the run's end; lowest at rev {m['lowest_rev']:.1f})",
               m["confirmed"])]
     word, why = of_parts(parts)
-    return Verdict(**base(run, claim, word=word, why=why, parts=parts,
+    waits = "" if m["confirmed"] or run.finished else "the quasi-stationary minimum"
+    why += f"; waits for {waits}" if waits else ""
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, waits_for=waits,
                             shows=f"early level {1e3 * level:.1f} mW -> {1e3 * m['value']:.1f} mW at rev "
                                   f"{m['lowest_rev']:.1f}",
                             numbers={"start_rev": (rel["rev"], rel["uncertainty"]), "drop": (drop, u / level)}))

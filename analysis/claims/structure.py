@@ -87,7 +87,9 @@ def cycle_claim(run, k):
     c = cycles[k]
     parts = cycle_parts(run, c, *noises(run))
     word, why = of_parts(parts)
-    return Verdict(**base(run, claim, word=word, why=why, parts=parts, shows=cycle_words(c),
+    waits = "" if c["rise"]["ended"] or run.finished else "the quasi-plateau"
+    why += f"; waits for {waits}" if waits else ""
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, shows=cycle_words(c), waits_for=waits,
                             windows={"rise": (c["rise"]["from_rev"], c["rise"]["to_rev"])},
                             numbers={"minimum_rev": (c["rev"], c["uncertainty"]),
                                      "rise_o": (c["rise"]["rise_o"], None), "rise_a": (c["rise"]["rise_a"], None)}))
