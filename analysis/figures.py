@@ -15,6 +15,7 @@ save(fig, path) writes any of them (and the comparison and reproduction figures)
 palette PNG.
 """
 import io
+import textwrap
 
 import matplotlib
 
@@ -45,6 +46,17 @@ def save(fig, path, dpi=DPI):
     with Image.open(buf) as im:
         img = im.convert("RGB").quantize(colors=PALETTE_COLOURS)
     layout.atomic_write(path, lambda tmp: img.save(tmp, format="PNG", optimize=True))
+
+
+TIMELINE_KEY = ("dotted: end of the spin-up (grey), phi_r's first minimum (orange); solid: a common minimum of "
+                "phi_o and phi_a (+- shaded), hatched: its rise; dashed: the dissipation leaves its early level; "
+                "grey band: the final state")
+
+
+def timeline_title(ax, title, tl):
+    """A title, with the key of mark_timeline's marks under it when a timeline is marked."""
+    key = "\n".join(textwrap.wrap(TIMELINE_KEY, 110))
+    ax.set_title(title + (f"\n{key}" if tl else ""), fontsize=10 if not tl else 7)
 
 
 def mark_timeline(axes, tl):
@@ -93,7 +105,7 @@ def fig1_order_parameters(op, smooth_rev=0.25, title=None, tl=None):
     ax.set_ylabel("order parameter (wall layers merged)")
     ax.set_ylim(0, 1.05)
     ax.legend(handles=handles, loc="lower left", fontsize=8)
-    ax.set_title(title or f"Order parameters (running mean over {smooth_rev:g} rev)")
+    timeline_title(ax, title or f"Order parameters (running mean over {smooth_rev:g} rev)", tl)
     fig.tight_layout()
     return fig
 
@@ -161,7 +173,7 @@ def fig5_dissipation(diss, smooth_rev=0.25, tl=None):
     ax.set_xlabel("revolutions after onset of rotation")
     ax.set_ylabel("dissipation [W]")
     ax.legend()
-    ax.set_title(f"Energy dissipation by collision class (running mean over {smooth_rev:g} rev)")
+    timeline_title(ax, f"Energy dissipation by collision class (running mean over {smooth_rev:g} rev)", tl)
     fig.tight_layout()
     return fig
 
@@ -201,7 +213,7 @@ def fig6_power(power, smooth_rev=0.25, tl=None):
     bottom.set_ylabel("end-wall power [W]")
     bottom.set_xlabel("revolutions after onset of rotation")
     bottom.legend()
-    top.set_title(f"Power delivered by the walls (running mean over {smooth_rev:g} rev)")
+    timeline_title(top, f"Power delivered by the walls (running mean over {smooth_rev:g} rev)", tl)
     fig.tight_layout()
     return fig
 
@@ -264,7 +276,7 @@ def fig_space_time(bed, L, tl=None):
     slices along the axis (vertical) against revolution (horizontal), in the whole bed (top) and in
     its free-surface layer (bottom): bands forming, moving and merging; the timeline's common minima
     marked (mark_timeline)."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True, layout="constrained")
     image = None
     for ax, layer, title in zip(axes, ("bed", "surface"), ("whole bed", "free-surface layer")):
         image = draw_space_time(ax, bed, layer, f"large-particle fraction along the axis, {title}") or image

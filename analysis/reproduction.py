@@ -213,7 +213,7 @@ def fig_timeline(run):
     top.legend(loc="lower left", fontsize=8)
     bottom.set_ylabel("dissipation [W]")
     bottom.set_xlabel("revolutions after onset of rotation")
-    top.set_title(f"{run.name}: the run's own timeline")
+    figures.timeline_title(top, f"{run.name}: the run's own timeline", tl)
     fig.tight_layout()
     return fig
 
@@ -222,7 +222,7 @@ def fig_space_time_side_by_side(shown):
     """The space-time figure of each drum side by side (shown: [(label, runs.RunTables)]): the
     large-particle fraction along the axis against revolution, whole bed above, free-surface layer
     below; the common minima of the run's timeline dashed."""
-    fig, axes = plt.subplots(2, len(shown), figsize=(4.5 * len(shown), 5), squeeze=False)
+    fig, axes = plt.subplots(2, len(shown), figsize=(4.5 * len(shown), 5), squeeze=False, layout="constrained")
     image = None
     for j, (label, run) in enumerate(shown):
         for i, layer in enumerate(("bed", "surface")):
