@@ -79,6 +79,8 @@ THRESHOLDS = {
                                                        "no number): |change| > max(this, sigmas x u)"),
     "cylinder_share": (0.5, "power", "the cylinder's share of the delivered power above this"),
     "oscillation_min_rev": (3.0, "oscillations", "a rise shorter than this has too few periods to be judged"),
+    "period_p_value": (0.05, "oscillations", "a period is significant when fewer than this share of red-noise "
+                                             "surrogates fit as well (p-value below this)"),
     "paper_period_rev": (1.5, "oscillations", "the paper's period of the fast oscillations"),
     "period_factor": (1.5, "oscillations", "a period within this factor of the paper's is the paper's"),
     "antiphase_deg": (135, "oscillations", "phi_a and phi_r in anti-phase: their phase difference at least this"),

@@ -133,10 +133,11 @@ def oscillation_parts(osc):
     phi_a at phi_a's period, that period significant against red noise, phi_o hardly moving."""
     pa = osc["period_a"] or {}
     amp = osc["amplitude_at_period"]
+    p, limit = pa.get("p_value"), T("period_p_value")
     return [(f"phi_r in anti-phase with phi_a (|{osc['phase_a_r_deg']:.0f}| >= {T('antiphase_deg')} deg)",
              finite(osc["phase_a_r_deg"]) and abs(osc["phase_a_r_deg"]) >= T("antiphase_deg")),
-            (f"a significant phi_a period ({pa['period_rev']:.2f} rev, p = {pa['p_value']:.3f}, below 0.05)"
-             if pa.get("period_rev") else f"a phi_a period ({pa.get('reason')})", bool(pa.get("significant"))),
+            (f"a significant phi_a period ({pa['period_rev']:.2f} rev, p = {p:.3f} < {limit:g})"
+             if pa.get("period_rev") else f"a phi_a period ({pa.get('reason')})", finite(p) and p < limit),
             (f"hardly visible in phi_o ({amp['o']:.4f} < {T('phi_o_amplitude_ratio')} x {amp['a']:.4f})",
              finite(amp["o"]) and amp["o"] < T("phi_o_amplitude_ratio") * amp["a"])]
 
@@ -191,9 +192,10 @@ def oscillation_period(run):
         return Verdict(**base(run, claim, word="not", why="no period in the rise", windows=v.windows))
     ratio = period / T("paper_period_rev")
     ok = 1 / T("period_factor") <= ratio <= T("period_factor")
-    word = ("reproduced" if ok else "not") if p is not None and p < 0.05 else ("partly" if ok else "not")
+    significant = p is not None and p < T("period_p_value")
+    word = ("reproduced" if ok else "not") if significant else ("partly" if ok else "not")
     return Verdict(**base(run, claim, word=word, windows=v.windows,
                             why=f"{period:.2f} rev is {ratio:.2f} x the paper's (within {T('period_factor'):g}x: "
-                                f"{'yes' if ok else 'no'}); p = {p:.3f}" + ("" if p < 0.05 else ", not significant"),
+                                f"{'yes' if ok else 'no'}); p = {p:.3f}" + ("" if significant else ", not significant"),
                             shows=f"{period:.2f} rev in {span(v.windows['rise'])}",
                             numbers={"period_rev": (period, None)}))
