@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # drum-segregation batch runner: a short dispatcher, meant to be read and edited.
 #
+#   ./run_all.sh help                    this text (also -h, --help)
 #   ./run_all.sh                         the default job: setup, run the demo study afresh (in .build/),
 #                                        analyse it, check its rows against results/demo/seed0
 #   ./run_all.sh setup [--target T]      install packages and build the plugin (no-op when done); T: native
@@ -92,9 +93,21 @@ results_dir() {  # the --results folder among run_study.py options (default resu
   echo "$dir"
 }
 
+COMMANDS="setup test run analyse compare status thin report slurm vtk bench help"
+
+usage() {  # the header above, every command with its options
+  sed -n '2,/^# Runs go to/p' "$0" | sed 's/^# \{0,1\}//'
+}
+
+did_you_mean() {  # the nearest command to $1 (shares its first two letters), or nothing
+  local c
+  for c in $COMMANDS; do [ "${c:0:2}" = "${1:0:2}" ] && { echo " (did you mean '$c'?)"; return; }; done
+}
+
 cmd=${1:-default}
 [ $# -gt 0 ] && shift
 case "$cmd" in
+  help|-h|--help) usage; exit 0 ;;
   default)  # a fresh demo run (never the committed one), analysed, checked against the reference
     setup
     out=.build/default_job
@@ -152,5 +165,6 @@ case "$cmd" in
     else
       $YADE yade_scripts/benchmark.py "$@"
     fi ;;
-  *) echo "run_all.sh: unknown command '$cmd' (setup, test, run, analyse, compare, status, report, vtk, slurm, bench)" >&2; exit 2 ;;
+  *) echo "run_all.sh: unknown command '$cmd'$(did_you_mean "$cmd"); the commands: ${COMMANDS// /, } (./run_all.sh help)" >&2
+     exit 2 ;;
 esac

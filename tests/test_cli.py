@@ -1,0 +1,25 @@
+"""run_all.sh as a new user meets it: help, and a mistyped command."""
+import os
+import re
+import subprocess
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run_all(*args):
+    return subprocess.run(["bash", os.path.join(ROOT, "run_all.sh"), *args], capture_output=True, text=True, timeout=60)
+
+
+def test_help_lists_every_command_of_the_dispatcher():
+    text = open(os.path.join(ROOT, "run_all.sh")).read()
+    cases = set(re.findall(r"^  ([a-z]+)(?:\|[a-z-]+)*\)", text, flags=re.M)) - {"default"}
+    for flag in ("help", "-h", "--help"):
+        out = run_all(flag)
+        assert out.returncode == 0 and not out.stderr
+        listed = set(re.findall(r"^  \./run_all\.sh ([a-z]+)", out.stdout, flags=re.M))
+        assert cases <= listed, cases - listed
+
+
+def test_a_mistyped_command_exits_2_with_the_nearest_one():
+    out = run_all("repotr")
+    assert out.returncode == 2 and "did you mean 'report'?" in out.stderr and "thin" in out.stderr
