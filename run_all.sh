@@ -66,20 +66,29 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
   local seeds; seeds=$(seeds_of "$study")
   local name; name=$(basename "$study" .toml)
   local logs; logs=$(mktemp -d)
-  local pids=() running=0
-  trap 'kill -TERM "${pids[@]}" 2>/dev/null; wait' TERM INT  # pass a stop request on to every seed
+  local pids=() stopping=0
+  # a stop request (SIGTERM, SIGINT) goes on to every running seed, which checkpoints and pauses;
+  # no further seed starts, and the summary waits for them all
+  trap 'stopping=1; kill -TERM "${pids[@]}" 2>/dev/null' TERM INT
   for s in $seeds; do
-    while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
-    ( rc=0; $YADE yade_scripts/run_study.py "$study" --seed "$s" "${rest[@]}" > "$logs/seed$s.log" 2>&1 || rc=$?
+    while [ "$stopping" = 0 ] && [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
+    [ "$stopping" = 1 ] && break
+    ( rc=0
+      trap 'kill -TERM "$child" 2>/dev/null' TERM INT  # the subshell hands the request to its simulation
+      $YADE yade_scripts/run_study.py "$study" --seed "$s" "${rest[@]}" > "$logs/seed$s.log" 2>&1 &
+      child=$!
+      while :; do wait "$child" && rc=0 || rc=$?; kill -0 "$child" 2>/dev/null || break; done  # to its own exit
       echo $rc > "$logs/seed$s.rc" ) &
     pids+=($!)
     echo "run_all.sh: $study seed $s started (log: $logs/seed$s.log)"
   done
-  wait
+  while [ -n "$(jobs -rp)" ]; do wait || true; done  # every seed to its end or its checkpoint
   local failed=0
+  [ "$stopping" = 1 ] && echo "run_all.sh: $study: stopped on request; the seeds started have checkpointed"
   echo "run_all.sh: $study, every seed:"
   for s in $seeds; do
-    local rc; rc=$(cat "$logs/seed$s.rc" 2>/dev/null || echo "?")
+    [ -e "$logs/seed$s.rc" ] || { echo "  seed $s: not started"; continue; }
+    local rc; rc=$(cat "$logs/seed$s.rc")
     local state; state=$($PY -m yade_scripts.layout state "$(results_dir "${rest[@]}")" "$name" "$s")
     [ "$rc" = 0 ] || failed=1
     echo "  seed $s: exit $rc, $state"

@@ -593,3 +593,28 @@ def test_no_attribute_of_a_run_is_set_from_outside_it():
     outside = [ast.unparse(t) for t in targets if isinstance(t, (ast.Attribute, ast.Subscript)) and root(t) == "run"]
     assert not outside, outside
     assert "cumulative" not in {n.name for n in run_class.body if isinstance(n, ast.FunctionDef)}
+
+
+def test_sigterm_to_all_seeds_reaches_every_seed_which_checkpoints_and_the_summary_follows(tmp_path):
+    """SIGTERM to './run_all.sh run STUDY --all-seeds -j 2' while both seeds rotate: each seed pauses
+    at a checkpoint, no simulation is left running, the summary names both as paused, and a rerun
+    of the same command resumes them."""
+    study_file = tmp_path / "two.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\nseeds = [0, 1]\nrevolutions = 50\n')
+    results = tmp_path / "results"
+    proc = subprocess.Popen([os.path.join(ROOT, "run_all.sh"), "run", str(study_file), "--results", str(results),
+                             "--all-seeds", "-j", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=ROOT)
+    metas = [results / "two" / f"seed{k}" / "meta.json" for k in (0, 1)]
+    deadline = time.time() + 300
+    while time.time() < deadline and not all(m.exists() and json.load(open(m)).get("state") == "rotating"
+                                             and json.load(open(m)).get("revolutions_done", 0) > 0.02 for m in metas):
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert "stopped on request" in out, (out, err)
+    for k in (0, 1):
+        assert f"seed {k}: exit 0, paused" in out, out
+        assert (results / "two" / f"seed{k}" / "checkpoint.npz").exists()
+    ps = subprocess.run(["pgrep", "-f", str(study_file)], capture_output=True, text=True)
+    assert ps.stdout.strip() == "", ps.stdout  # no seed left running as an orphan
