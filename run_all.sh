@@ -65,7 +65,8 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
   fi
   local seeds; seeds=$(seeds_of "$study")
   local name; name=$(basename "$study" .toml)
-  local logs; logs=$(mktemp -d)
+  local logs=".build/all_seeds/$name-$(date -u +%Y%m%dT%H%M%SZ)-$$"  # the seeds' logs, beside the build (ignored by git)
+  mkdir -p "$logs"
   local pids=() stopping=0
   # a stop request (SIGTERM, SIGINT) goes on to every running seed, which checkpoints and pauses;
   # no further seed starts, and the summary waits for them all
