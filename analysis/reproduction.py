@@ -34,7 +34,7 @@ REPOSE_STUDIES = ("scaled_d100", "mono_small", "mono_large", "periodic", "paper_
 
 # The rows of the claims table, in the paper's order: (judge of claims.py, the studies it is judged on)
 ROWS = tuple((judge, SEQUENCE_STUDIES) for judge in claims.SEQUENCE) + (
-    (claims.paper_repose, ("paper",)),
+    (claims.paper_repose, ("paper", "paper_mono_large")),
     (claims.repose_at_the_ends, REPOSE_STUDIES),
     (claims.periodic_no_axial, ("periodic",)),
 )
