@@ -52,8 +52,9 @@ def final_window(run):
 
 
 def relaxed_window(run):
-    """The window of the relaxed state: last_rev around the relaxation's minimum, else the final
-    state, else the run's last last_rev revolutions."""
+    """The window of the relaxed state: last_rev around the lowest point of the relaxation's
+    quasi-stationary minimum once confirmed, else the run's last last_rev revolutions (the final
+    state's window, once reached)."""
     rel, w = run.timeline.get("relaxation") or {}, T("last_rev")
     if rel.get("rev") is not None and rel["minimum"]["confirmed"]:
         r = rel["minimum"]["lowest_rev"]
