@@ -136,7 +136,7 @@ def oscillation_parts(osc):
     p, limit = pa.get("p_value"), T("period_p_value")
     return [(f"phi_r in anti-phase with phi_a (|{osc['phase_a_r_deg']:.0f}| >= {T('antiphase_deg')} deg)",
              finite(osc["phase_a_r_deg"]) and abs(osc["phase_a_r_deg"]) >= T("antiphase_deg")),
-            (f"a significant phi_a period ({pa['period_rev']:.2f} rev, p = {p:.3f} < {limit:g})"
+            (f"a significant phi_a period ({pa['period_rev']:.2f} rev, p = {p:.3f}; needs < {limit:g})"
              if pa.get("period_rev") else f"a phi_a period ({pa.get('reason')})", finite(p) and p < limit),
             (f"hardly visible in phi_o ({amp['o']:.4f} < {T('phi_o_amplitude_ratio')} x {amp['a']:.4f})",
              finite(amp["o"]) and amp["o"] < T("phi_o_amplitude_ratio") * amp["a"])]
