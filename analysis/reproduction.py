@@ -298,7 +298,8 @@ def claim_lines(judged, here):
     lines = ["| claim | drum | what the run shows | verdict | figure |", "|---|---|---|---|---|"]
     for name, v in judged:
         fig = f"`{os.path.relpath(v.figure, here)}`" if v.figure else ""
-        lines.append(f"| {v.claim} | {name} | {v.shows} | {v.text} | {fig} |")
+        cells = (v.claim, name, v.shows, v.text)  # a '|' inside a cell (|x|) would split it: escaped
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + f" | {fig} |")
     return lines
 
 

@@ -331,6 +331,9 @@ def test_report_writes_markdown_and_claims_json_from_the_same_verdicts(tmp_path,
     for e in entries:
         assert e["word"] in verdicts.WORDS
         assert f"| {e['claim']} | {e['study']} |" in text
+    claims_rows = text.split("## Claims")[1].split("###")[0].splitlines()
+    rows = [line for line in claims_rows if line.startswith("| ") and not line.startswith("| claim |")]
+    assert rows and all(line.replace("\\|", "").count("|") == 6 for line in rows), rows[:2]  # five cells each
     assert "## The runs' timelines" in text
     assert sorted(reads) == sorted(set(reads)), reads  # each file of the run read at most once
     reads.clear()
