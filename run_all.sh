@@ -152,7 +152,13 @@ case "$cmd" in
   slurm)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [--dry-run]" >&2; exit 2; }
     dry=0; args=()
-    for a in "$@"; do if [ "$a" = "--dry-run" ]; then dry=1; else args+=("$a"); fi; done
+    for a in "$@"; do
+      case "$a" in
+        -h|--help) $PY -m yade_scripts.slurm_array --help; echo "  --dry-run             print the script, submit nothing"; exit 0 ;;
+        --dry-run) dry=1 ;;
+        *) args+=("$a") ;;
+      esac
+    done
     script=$($PY -m yade_scripts.slurm_array "${args[@]}") || exit 2
     if [ "$dry" = 1 ]; then printf '%s\n' "$script"; exit 0; fi
     command -v sbatch >/dev/null || { echo "run_all.sh slurm: sbatch not found (use --dry-run to see the script)" >&2; exit 2; }

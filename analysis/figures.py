@@ -26,7 +26,7 @@ from matplotlib.collections import EllipseCollection  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from PIL import Image  # noqa: E402  (matplotlib's own dependency)
 
-from analysis import energy  # noqa: E402
+from analysis import energy, repose  # noqa: E402
 from yade_scripts import layout  # noqa: E402
 
 SPECIES_COLOURS = {0: "#9be39b", 1: "#8b1a1a"}  # small: light green, large: dark red (as in the paper)
@@ -239,7 +239,11 @@ def fig6_wall_contacts(walls, power, smooth_rev=0.25):
 
 def fig_repose_profile(profile, L=None):
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.errorbar(profile["y"], profile["angle_deg"], yerr=profile["angle_se_deg"], marker="o", capsize=3)
+    fitted = profile[np.isfinite(profile["angle_deg"])]
+    if len(fitted):
+        ax.errorbar(fitted["y"], fitted["angle_deg"], yerr=fitted["angle_se_deg"], marker="o", capsize=3)
+    else:
+        ax.text(0.5, 0.5, repose.NO_FIT, transform=ax.transAxes, ha="center", va="center", wrap=True)
     if L is not None:
         for y in (-L / 2, L / 2):
             ax.axvline(y, color="grey", lw=0.8)

@@ -81,8 +81,7 @@ def update_order_parameters(run_dir, params, rebuild=False, written=None):
         smooth = energy.running_mean(table, ["phi_o", "phi_r", "phi_a"], 0.25)
         for c in ("phi_o", "phi_r", "phi_a"):
             table[f"{c}_smooth"] = smooth[c]
-        table.to_csv(path + ".part", index=False)
-        os.replace(path + ".part", path)
+        layout.write_csv(path, table)
     return table
 
 
@@ -92,13 +91,13 @@ def nearest_snapshot(snaps, k):
     return min(snaps, key=lambda j: (abs(j - k), j))
 
 
-def update_snapshot_table(run_dir, name, snaps, written, row_of):
+def update_snapshot_table(run_dir, name, snaps, written, row_of, fresh=False):
     """A table with a row per snapshot (row_of(snapshot) -> dict), keyed by snapshot number: rows of
     the snapshots on disk made from them, the rows of a thinned folder's deleted snapshots kept
-    as they were (those at or past `written` dropped). snaps: {number: snapshot}."""
+    as they were (those at or past `written` dropped; none kept when fresh). snaps: {number: snapshot}."""
     path = os.path.join(run_dir, name)
     rows = pd.DataFrame([{"snapshot": k, **row_of(s)} for k, s in sorted(snaps.items())])
-    if os.path.exists(path):
+    if os.path.exists(path) and not fresh:
         old = pd.read_csv(path, float_precision="round_trip")
         if "snapshot" in old.columns:
             old = old[~old["snapshot"].isin(list(snaps)) & (old["snapshot"] < written)]
@@ -144,10 +143,13 @@ def repose_summary(bed, L, window_rev=2.0):
     chosen = bed[bed["rev"] >= max(0.5, last - window_rev)]
     chosen = chosen if len(chosen) else bed.iloc[-1:]
     profile = repose.mean_profile(profiles_of(chosen))
+    window = {"from_rev": float(chosen["rev"].iloc[0]), "to_rev": float(chosen["rev"].iloc[-1]),
+              "snapshots": len(chosen)}
+    if not np.isfinite(profile["angle_deg"]).any():  # a bed too small or too young for a surface to fit
+        return profile, {"end_minus_middle_deg": None, "uncertainty_deg": None, **window,
+                         "why_none": repose.NO_FIT}
     diff, unc = repose.end_minus_middle(profile, L)
-    return profile, {"end_minus_middle_deg": diff, "uncertainty_deg": unc,
-                     "from_rev": float(chosen["rev"].iloc[0]), "to_rev": float(chosen["rev"].iloc[-1]),
-                     "snapshots": len(chosen)}
+    return profile, {"end_minus_middle_deg": diff, "uncertainty_deg": unc, **window}
 
 
 clean = verdicts.clean  # JSON-safe: NaN as None, numpy scalars as Python's
@@ -207,6 +209,38 @@ def inputs_digest(run_dir):
     return h.hexdigest()[:32]
 
 
+# the tables whose rows outlive the snapshots they were made from (a thinned folder keeps them): their
+# hashes go into analysis.json, and a table that differs from what the analysis wrote is made again
+SNAPSHOT_TABLES = (layout.ORDER_PARAMETERS, layout.BED_PROFILES, layout.WALL_CONTACTS)
+
+
+def file_sha256(path):
+    if not os.path.exists(path):
+        return None
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()[:32]
+
+
+def changed_tables(run_dir, previous, meta):
+    """The SNAPSHOT_TABLES that differ from what the last analysis wrote (cut, edited, deleted):
+    they are made again from the snapshots. In a thinned folder their rows of deleted snapshots
+    cannot be: RunDataError, naming the file, nothing written."""
+    recorded = (previous or {}).get("tables_sha256") or {}
+    changed = [name for name in SNAPSHOT_TABLES
+               if name in recorded and file_sha256(os.path.join(run_dir, name)) != recorded[name]]
+    if changed and meta.get("thinned_snapshots"):
+        raise runs.RunDataError(f"{os.path.join(run_dir, changed[0])} differs from what the analysis wrote, and its "
+                                "rows of the snapshots that thin deleted cannot be made again: restore it (e.g. "
+                                "git checkout of the file); nothing was written")
+    for name in changed:
+        print(f"{run_dir}: {name} differs from what the analysis wrote (cut or edited): made again from the "
+              "snapshots", flush=True)
+    return changed
+
+
 def analyse_run(run_dir, force=False, keep=None):
     """Bring a run's analysis up to date (only what is stale) and return its summary (analysis.json).
     keep: a dict that receives the tables this analysis built, by the names of runs.RunTables
@@ -220,6 +254,7 @@ def analyse_run(run_dir, force=False, keep=None):
     inputs = inputs_digest(run_dir)
     out_json = os.path.join(run_dir, layout.ANALYSIS)
     fig_dir = os.path.join(run_dir, layout.FIGURES)
+    layout.remove_stale_temporaries(run_dir, fig_dir)  # a killed analysis's
     version = analysis_version()
     previous = None
     if os.path.exists(out_json):
@@ -228,19 +263,22 @@ def analyse_run(run_dir, force=False, keep=None):
         except ValueError:
             previous = None
     same_code = previous is not None and previous.get("analysis_version") == version
-    if not force and same_code and previous.get("inputs_sha256") == inputs:
+    changed = changed_tables(run_dir, previous, meta)
+    if not force and same_code and previous.get("inputs_sha256") == inputs and not changed:
         if all(os.path.exists(os.path.join(fig_dir, f)) for f in previous.get("figures", FIGURES)):
             print(f"{run_dir}: up to date")
             return previous
     written = runs.snapshots_written(run_dir, meta)
-    op = update_order_parameters(run_dir, params, rebuild=force or not same_code, written=written)
+    op = update_order_parameters(run_dir, params, rebuild=force or not same_code or layout.ORDER_PARAMETERS in changed,
+                                 written=written)
     ts = runs.load_timeseries(run_dir)
     snaps = {layout.snapshot_index(p): runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)
              if layout.snapshot_index(p) < written}  # read once, used below
     last = [snaps[k] for k in sorted(snaps)]
-    bed = update_snapshot_table(run_dir, layout.BED_PROFILES, snaps, written, bed_row(params))
+    bed = update_snapshot_table(run_dir, layout.BED_PROFILES, snaps, written, bed_row(params),
+                                fresh=layout.BED_PROFILES in changed)
     if len(bed):
-        bed.to_csv(os.path.join(run_dir, layout.BED_PROFILES), index=False)
+        layout.write_csv(os.path.join(run_dir, layout.BED_PROFILES), bed)
     profile, repose_info = repose_summary(bed, params["L"])
     diss = energy.dissipation_table(ts) if len(ts) else pd.DataFrame()  # built once, handed on
     power = energy.power_table(ts) if len(ts) else pd.DataFrame()
@@ -292,15 +330,16 @@ def analyse_run(run_dir, force=False, keep=None):
         shown["fig4_front_views.png"] = front
     if len(ts):
         for name, table in ((layout.DISSIPATION_SMOOTHED, diss), (layout.POWER_SMOOTHED, power)):
-            energy.smoothed(table).to_csv(os.path.join(run_dir, name), index=False)
+            layout.write_csv(os.path.join(run_dir, name), energy.smoothed(table))
         made["fig5_dissipation.png"] = figures.fig5_dissipation(diss, tl=tl)
         by_wall = figures.fig5_wall_dissipation(diss)
         if by_wall is not None:
             made["fig5_wall_dissipation.png"] = by_wall
         made["fig6_power.png"] = figures.fig6_power(power, tl=tl)
-    walls = update_snapshot_table(run_dir, layout.WALL_CONTACTS, snaps, written, contacts.snapshot_row)
+    walls = update_snapshot_table(run_dir, layout.WALL_CONTACTS, snaps, written, contacts.snapshot_row,
+                                  fresh=layout.WALL_CONTACTS in changed)
     if len(walls) and walls["contacts_ss"].notna().any():
-        walls.to_csv(os.path.join(run_dir, layout.WALL_CONTACTS), index=False)
+        layout.write_csv(os.path.join(run_dir, layout.WALL_CONTACTS), walls)
         if len(ts):
             made["fig6_wall_contacts.png"] = figures.fig6_wall_contacts(walls, power)
         summary["wall_contacts"] = {c: dict(zip(("mixed_start", "last_2_rev"), contacts.window_means(walls, c, start_rev=start)))
@@ -309,15 +348,17 @@ def analyse_run(run_dir, force=False, keep=None):
     if bidisperse and len(bed) and "bed_large_0" in bed:
         made["fig_space_time.png"] = figures.fig_space_time(bed, params["L"], tl=tl)
     if profile is not None:
-        profile.to_csv(os.path.join(run_dir, layout.REPOSE_PROFILE), index=False)
+        layout.write_csv(os.path.join(run_dir, layout.REPOSE_PROFILE), profile)
         made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"])
     for name, fig in made.items():
         figures.save(fig, os.path.join(fig_dir, name))
     if not bidisperse:  # fig1 is meaningless for one species: say so in place of the figure
-        open(os.path.join(fig_dir, "fig1_order_parameters.png.txt"), "w").write(
-            "one species only: the order parameters are undefined\n")
+        layout.write_text(os.path.join(fig_dir, "fig1_order_parameters.png.txt"),
+                          "one species only: the order parameters are undefined\n")
     summary["figures"] = sorted(made)
     summary["figure_snapshots"] = shown
+    summary["tables_sha256"] = {name: file_sha256(os.path.join(run_dir, name)) for name in SNAPSHOT_TABLES
+                                if os.path.exists(os.path.join(run_dir, name))}
     layout.write_json(out_json, clean(summary))
     if keep is not None:
         keep.update(meta=meta, timeseries=ts, order_parameters=op, dissipation=diss, power=power, bed_profiles=bed,
@@ -345,6 +386,10 @@ def main(argv=None):
         except runs.RunDataError as e:
             print(f"report: {e}; nothing more of {d} was analysed", file=sys.stderr)
             return 2
+        except OSError as e:  # a full disk: every file is whole (atomic writes); analyse again completes it
+            print(f"report: {d}: {e.strerror or e} writing {e.filename or 'the folder'}; every file is whole: make "
+                  "room and analyse again", file=sys.stderr)
+            return 5
     return 0
 
 

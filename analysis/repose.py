@@ -11,6 +11,10 @@ import math
 import numpy as np
 import pandas as pd
 
+# what a profile without any fitted angle says (each slice held fewer than 10 particles, or its
+# free surface fewer than 3 points in its central part)
+NO_FIT = "no slice had a free surface to fit (fewer than 10 particles in it, or 3 surface points)"
+
 
 def surface_points(pos, radius, bin_width):
     """(x, z_top) of the highest particle top in each x bin."""
@@ -62,8 +66,8 @@ def mean_profile(profiles):
     """Mean over snapshots of per-slice angles, with the standard error of that mean."""
     angles = np.array([p["angle_deg"].to_numpy() for p in profiles])
     out = pd.DataFrame({"y": profiles[0]["y"]})
-    out["angle_deg"] = np.nanmean(angles, axis=0)
     n = np.sum(np.isfinite(angles), axis=0)
+    out["angle_deg"] = np.nansum(angles, axis=0) / np.where(n > 0, n, np.nan)  # NaN where no snapshot fitted
     if len(profiles) > 1:
         out["angle_se_deg"] = np.nanstd(angles, axis=0, ddof=1) / np.sqrt(np.maximum(n, 1))
     else:

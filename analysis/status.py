@@ -10,12 +10,13 @@ import os
 import sys
 
 from analysis import runs
-from yade_scripts import layout, runlock
+from yade_scripts import layout, run_meta, runlock
 
 
-def speed_and_eta(meta):
-    """(simulated revolutions per hour of wall time, hours left to the target) from the last
-    session in meta.json (a running one measured up to its last checkpoint); None when unknown."""
+def speed_and_eta(meta, target=None):
+    """(simulated revolutions per hour of wall time, hours left to the target (target_rev() unless
+    given)) from the last session in meta.json (a running one measured up to its last checkpoint);
+    None when unknown."""
     sessions = meta.get("sessions") or []
     if not sessions:
         return None, None
@@ -27,9 +28,9 @@ def speed_and_eta(meta):
         hours = (datetime.datetime.fromisoformat(meta.get("updated", s["started"])) - start).total_seconds() / 3600
         revs = meta.get("revolutions_done", 0) - s.get("from_rev", 0)
     rate = revs / hours if hours > 0 and revs > 0 else None
-    target = target_rev(meta)
-    if rate is None or meta.get("state") == "finished":
-        return rate, 0.0 if meta.get("state") == "finished" else None
+    target = target_rev(meta) if target is None else target
+    if rate is None or meta.get("state") == run_meta.FINISHED:
+        return rate, 0.0 if meta.get("state") == run_meta.FINISHED else None
     return rate, max(0.0, target - meta.get("revolutions_done", 0)) / rate
 
 
@@ -40,7 +41,7 @@ def target_rev(meta):
     return meta.get("target_rev", sessions[-1].get("target_rev", meta["params"].get("revolutions", float("nan"))))
 
 
-LIVE_STATES = ("settling", "rotating")  # what meta.json says while a process writes the folder
+LIVE_STATES = run_meta.LIVE_STATES  # what meta.json says while a process writes the folder
 
 
 def status_row(run_dir):
@@ -61,11 +62,15 @@ def status_row(run_dir):
             state = f"failed: {m['failure_kind']}"
         sessions = m.get("sessions") or [{}]
         target = target_rev(m)
+        shown = f"{target:.4g}"
+        if m.get("state") == run_meta.AT_TARGET:  # stopped at its --revolutions: the study's, and the time to them
+            target = float(m["params"].get("revolutions", target))
+            shown += f" (study {target:.4g})"
         closure = (m.get("energy_closure") or {}).get("relative_error")
-        rate, eta = speed_and_eta(m) if live or m.get("state") not in LIVE_STATES else (None, None)
+        rate, eta = speed_and_eta(m, target) if live or m.get("state") not in LIVE_STATES else (None, None)
         threads = sessions[-1].get("threads") or 1
         return (m.get("study", "?"), f"seed{m.get('seed', '?')}", state, f"{m.get('revolutions_done', 0):.2f}",
-                f"{target:.4g}", m.get("n_small", 0) + m.get("n_large", 0),
+                shown, m.get("n_small", 0) + m.get("n_large", 0),
                 "" if closure is None else f"{closure:+.1e}", "" if rate is None else f"{rate:.2f}",
                 "" if eta is None else duration(eta), "" if eta is None else f"{eta * threads:.3g}")
     except (OSError, ValueError, TypeError, KeyError, AttributeError) as e:

@@ -22,8 +22,11 @@ the repository over 80 revolutions. So a large folder is committed thinned:
 5. the folder is analysed again: the figures then show kept snapshots only (the nearest kept one
    to the row they are about), and no snapshot is kept for a figure's sake.
 
-A folder that a run is writing (run.lock held) is refused (exit 2), nothing deleted. Plain
-Python, no YADE.
+thin holds the run's lock (run.lock) while it works: a folder that a run is writing is refused
+(exit 2, nothing deleted), and a run started meanwhile is refused (exit 3) until thin is done.
+meta.json names the snapshots to be thinned before the first is deleted, so a thin that is killed
+or stopped by a full disk (exit 5) leaves a folder that a run accepts and that `thin` run again
+completes. Plain Python, no YADE.
 """
 import argparse
 import json
@@ -66,9 +69,12 @@ def thin(run_dir, last_revs=0.0, dry_run=False):
     deleted = sorted(set(paths) - keep)
     if dry_run:
         return sorted(keep), deleted, []
+    record_thinned(run_dir, meta, keep)  # first: the folder says which snapshots go, before any goes
     for k in deleted:
+        layout.fault_point("delete", paths[k])
         os.remove(paths[k])
-    record_thinned(run_dir, meta, keep)
+    if deleted:
+        layout.fsync_folder(paths[deleted[0]])
     compacted = [k for k in sorted(keep) if compact(paths[k])]
     report.analyse_run(run_dir)
     return sorted(keep), deleted, compacted
@@ -86,9 +92,9 @@ def ranges(numbers):
 
 
 def record_thinned(run_dir, meta, present):
-    """meta.json "thinned_snapshots": the snapshots written and no longer on disk whose analysis
-    rows exist (a resumed run accepts their absence: run_study.thinned_snapshots). One missing
-    without a row was lost, not thinned: it is named and not recorded."""
+    """meta.json "thinned_snapshots": the snapshots written and not kept (present: those kept) whose
+    analysis rows exist (a resumed run accepts their absence: run_study.thinned_snapshots). One
+    missing without a row was lost, not thinned: it is named and not recorded."""
     written = runs.snapshots_written(run_dir, meta)
     op = runs.load_order_parameters(run_dir)
     analysed = set(op["snapshot"].astype(int)) if len(op) else set()
@@ -113,14 +119,20 @@ def main(argv=None):
     if not args.last_revs >= 0:
         print(f"thin: --last-revs = {args.last_revs}: must be >= 0", file=sys.stderr)
         return 2
-    if runlock.lock_holder(args.run_dir) is not None:
-        print(f"thin: {args.run_dir} is being written by a run ({layout.LOCK} held); nothing was deleted", file=sys.stderr)
+    try:
+        lock = runlock.acquire(args.run_dir, by="thin")  # noqa: F841 (held to the end: no run starts while thin works)
+    except runlock.RunFolderBusy as e:
+        print(f"thin: {e} ({layout.LOCK} held); nothing was deleted", file=sys.stderr)
         return 2
     try:
         kept, deleted, compacted = thin(args.run_dir, args.last_revs, args.dry_run)
     except runs.RunDataError as e:
         print(f"thin: {e}; nothing was deleted", file=sys.stderr)
         return 2
+    except OSError as e:  # a full disk: every file is whole (atomic writes); thin again completes it
+        print(f"thin: {args.run_dir}: {e.strerror or e} writing {e.filename or 'the folder'}; every file is whole "
+              "and the run can go on: make room and run thin again to complete it", file=sys.stderr)
+        return 5
     print(json.dumps({"run": args.run_dir, "kept": len(kept), "deleted": len(deleted), "compacted": len(compacted),
                       "dry_run": args.dry_run}))
     return 0

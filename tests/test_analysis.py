@@ -510,3 +510,32 @@ def test_currency_is_by_content_not_by_file_time(tmp_path):
     summary = report.analyse_run(run)
     assert summary["inputs_sha256"] != json.loads(before[outputs[0]][0])["inputs_sha256"]
     assert os.path.getmtime(outputs[0]) > old
+
+
+@pytest.mark.parametrize("name", ["order_parameters.csv", "bed_profiles.csv"])
+def test_a_cut_or_edited_snapshot_table_is_made_again_and_refused_where_it_cannot_be(tmp_path, name):
+    """analysis.json holds the hash of each table whose rows outlive their snapshots: a table cut
+    or edited by hand is made again from the snapshots (the same bytes as before), not kept; in a
+    thinned folder, whose deleted snapshots cannot give their rows again, it is refused (exit 2,
+    naming the file, nothing written)."""
+    from analysis import thin
+
+    run = str(tmp_path / "synthetic" / "seed0")
+    write_run(run, n_snapshots=17)
+    report.analyse_run(run)
+    path = os.path.join(run, name)
+    good = open(path, "rb").read()
+    lines = good.decode().splitlines(keepends=True)
+    open(path, "w").write("".join(lines[:5]))  # cut: 4 rows of 17
+    report.analyse_run(run)
+    assert open(path, "rb").read() == good
+    edited = good.decode().replace(lines[3].split(",")[2], "0.5", 1)
+    open(path, "w").write(edited)
+    report.analyse_run(run)
+    assert open(path, "rb").read() == good
+    assert thin.main([run]) == 0
+    thinned = open(path, "rb").read()
+    open(path, "w").write("".join(thinned.decode().splitlines(keepends=True)[:5]))
+    before = {f: open(os.path.join(run, f), "rb").read() for f in ("analysis.json", name)}
+    assert report.main([run]) == 2
+    assert {f: open(os.path.join(run, f), "rb").read() for f in before} == before

@@ -618,3 +618,52 @@ def test_sigterm_to_all_seeds_reaches_every_seed_which_checkpoints_and_the_summa
         assert (results / "two" / f"seed{k}" / "checkpoint.npz").exists()
     ps = subprocess.run(["pgrep", "-f", str(study_file)], capture_output=True, text=True)
     assert ps.stdout.strip() == "", ps.stdout  # no seed left running as an orphan
+
+
+@pytest.mark.parametrize("sig", [signal.SIGHUP, signal.SIGUSR1])
+def test_sighup_and_sigusr1_pause_like_sigterm(tmp_path, sig):
+    """A closed terminal (SIGHUP) or a batch system that warns with SIGUSR1: a checkpoint, state
+    "paused", exit 0 (not killed without one)."""
+    run_dir = tmp_path / "smoke" / "seed0"
+    proc = _start("smoke", tmp_path)
+    _wait_for_state(run_dir, ("rotating",), proc)
+    proc.send_signal(sig)
+    assert proc.wait(timeout=120) == 0
+    meta = json.load(open(run_dir / "meta.json"))
+    assert meta["state"] == "paused" and meta["rows_written"] == len(pd.read_csv(run_dir / "timeseries.csv"))
+
+
+def test_a_signal_in_the_first_moment_pauses_the_run(tmp_path):
+    """SIGTERM while the launcher still imports YADE (before run_study.py has begun): the run is
+    not killed; it starts, pauses at once (while settling) and exits 0."""
+    proc = _start("smoke", tmp_path)
+    time.sleep(0.3)  # YADE's import takes ~1 s
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 0
+    assert json.load(open(tmp_path / "smoke" / "seed0" / "meta.json"))["state"] == "paused while settling"
+
+
+def test_a_closed_stdout_does_not_fail_the_run(smoke_run, tmp_path):
+    """`./run_all.sh run smoke | head -1`: the reader goes away; the run goes on to its end, exit 0,
+    with the rows of any other run."""
+    proc = subprocess.Popen(YADE + [os.path.join(ROOT, "yade_scripts/run_study.py"), "smoke", "--results",
+                                    str(tmp_path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    proc.stdout.readline()
+    proc.stdout.close()
+    assert proc.wait(timeout=300) == 0
+    run_dir = tmp_path / "smoke" / "seed0"
+    assert json.load(open(run_dir / "meta.json"))["state"] == "finished"
+    assert (run_dir / "timeseries.csv").read_bytes() == open(os.path.join(smoke_run, "timeseries.csv"), "rb").read()
+
+
+def test_a_run_to_fewer_revolutions_than_the_study_stops_at_target_not_finished(tmp_path):
+    """--revolutions below the study's: state "at target" (the study's revolutions are not reached);
+    run again to the same target: nothing to do, still "at target"; to the study's: "finished"."""
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.05)
+    meta = json.load(open(tmp_path / "smoke" / "seed0" / "meta.json"))
+    assert meta["state"] == "at target" and meta["finished"] is None
+    again = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.05)
+    assert "nothing to do" in again.stdout and "at target" in again.stdout
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
+    meta = json.load(open(tmp_path / "smoke" / "seed0" / "meta.json"))
+    assert meta["state"] == "finished" and meta["finished"]

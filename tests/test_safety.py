@@ -436,3 +436,102 @@ def test_a_side_by_side_benchmark_from_a_bed_that_is_not_there_is_refused():
     proc = subprocess.run([PY, "-m", "benchmarks.against_liggghts", "demo", "--start", "no_such_bed.npz"],
                           cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode != 0 and "--start no_such_bed.npz: no such file" in proc.stderr
+
+
+def _array_task(tmp_path, results, revolutions=None, signal_after=None):
+    """The array script run as SLURM runs a task, with a stand-in scontrol that records its calls;
+    signal_after: SIGTERM to the task's shell after that many seconds (SLURM's warning)."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir(exist_ok=True)
+    calls = tmp_path / "scontrol.calls"
+    (bin_dir / "scontrol").write_text(f"#!/bin/sh\necho \"$@\" >> {calls}\n")
+    (bin_dir / "scontrol").chmod(0o755)
+    script = slurm_array.script("smoke", seeds=[0], results=str(results), revolutions=revolutions)
+    env = dict(os.environ, PATH=f"{bin_dir}:{os.environ['PATH']}", SLURM_ARRAY_TASK_ID="0", SLURM_ARRAY_JOB_ID="7")
+    proc = subprocess.Popen(["bash", "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    if signal_after is not None:
+        time.sleep(signal_after)
+        proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=300)
+    return proc.returncode, out + err, calls.read_text() if calls.exists() else ""
+
+
+def test_the_array_task_of_a_run_already_at_its_target_ends_not_requeued(half_run, tmp_path):
+    """A folder at the task's --revolutions whose meta.json says "paused" (a pause that came with the
+    last row): the run has nothing to do, says "at target", and the task ends: no requeue loop."""
+    results, run_dir = _copy(half_run, tmp_path)
+    meta = json.load(open(run_dir / "meta.json"))
+    (run_dir / "meta.json").write_text(json.dumps(dict(meta, state="paused")))
+    code, log, calls = _array_task(tmp_path, results, revolutions=0.05)
+    assert code == 0 and "not requeued" in log and "at target" in log, log
+    assert calls == ""
+    assert json.load(open(run_dir / "meta.json"))["state"] == "at target"
+
+
+@pytest.mark.parametrize("seconds", [0.05, 0.6])
+def test_the_array_task_warned_in_its_first_moments_is_requeued(tmp_path, seconds):
+    """SLURM's SIGTERM before the run has begun (the task's shell, setup, the launcher's import):
+    the task requeues itself (exit 0), and the folder is one that the next task continues."""
+    results = tmp_path / "results"
+    code, log, calls = _array_task(tmp_path, results, signal_after=seconds)
+    assert code == 0 and "requeued" in log and "not requeued" not in log, log
+    assert "requeue 7_0" in calls
+    again = _resume(results)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert json.load(open(results / "smoke" / "seed0" / "meta.json"))["state"] == "finished"
+
+
+def test_a_name_or_folder_an_sbatch_line_cannot_hold_is_refused(tmp_path):
+    with pytest.raises(study.StudyError, match="holds a space"):
+        slurm_array.script("smoke", results=str(tmp_path / "my results"))
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", "smoke", "--results", str(tmp_path / "a b"),
+                           "--dry-run"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2 and "holds a space" in proc.stderr
+    assert not (tmp_path / "a b").exists()
+
+
+def test_slurm_help_prints_the_options_and_submits_nothing(tmp_path):
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "sbatch").write_text(f"#!/bin/sh\ntouch {tmp_path}/submitted\n")
+    (bin_dir / "sbatch").chmod(0o755)
+    env = dict(os.environ, PATH=f"{bin_dir}:{os.environ['PATH']}")
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", "--help"], capture_output=True, text=True,
+                          cwd=ROOT, env=env)
+    assert proc.returncode == 0 and "--partition" in proc.stdout and "--dry-run" in proc.stdout
+    assert not (tmp_path / "submitted").exists()
+
+
+def test_thin_holds_the_run_lock_while_it_works(tmp_path, monkeypatch):
+    """A run started while thin deletes snapshots is refused (the folder is busy), not let in to
+    write snapshots that thin then deletes."""
+    from analysis import thin
+    from synthetic import write_run
+
+    run_dir = str(tmp_path / "synthetic" / "seed0")
+    write_run(run_dir, n_snapshots=5)
+    seen = []
+
+    def thin_stub(run_dir, last_revs=0.0, dry_run=False):
+        try:
+            runlock.acquire(run_dir).close()
+            seen.append("a run got in")
+        except runlock.RunFolderBusy as e:
+            seen.append(str(e))
+        return [], [], []
+    monkeypatch.setattr(thin, "thin", thin_stub)
+    assert thin.main([run_dir]) == 0
+    assert len(seen) == 1 and "being written by thin" in seen[0]
+    assert runlock.lock_holder(run_dir) is None  # dropped when thin is done
+
+
+def test_analysis_of_a_run_shorter_than_any_window(tmp_path):
+    """`run smoke --revolutions 0.125` (a valid short run): analyse exits 0; the repose profile says
+    why it has no angle where none could be fitted, and the figure says so."""
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.125)
+    proc = subprocess.run([PY, "-m", "analysis.report", str(tmp_path / "smoke" / "seed0")], capture_output=True,
+                          text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rep = json.load(open(tmp_path / "smoke" / "seed0" / "analysis.json"))["repose"]
+    assert rep["end_minus_middle_deg"] is not None or rep["why_none"]
+    assert (tmp_path / "smoke" / "seed0" / "figures" / "fig_repose_profile.png").exists()

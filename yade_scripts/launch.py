@@ -18,6 +18,9 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PREFIX = os.path.join(ROOT, ".build", "prefix")
 STAMP = os.path.join(ROOT, ".build", "plugin.stamp.json")
+# the scripts that pause on a signal (run_control.PAUSE_SIGNALS) rather than die: their handler is
+# put in place here, before YADE's import
+PAUSABLE = ("run_study.py",)
 
 
 def main(argv):
@@ -36,6 +39,10 @@ def main(argv):
     if not os.path.exists(STAMP):
         sys.stderr.write("yade_scripts/yade: plugin not built; run ./run_all.sh setup\n")
         sys.exit(2)
+    if os.path.basename(args[0]) in PAUSABLE:  # a signal from now on pauses the run (run_control)
+        sys.path.insert(0, ROOT)
+        from yade_scripts.run_control import catch_pause_signals
+        catch_pause_signals()
     os.environ["YADE_PREFIX"] = PREFIX
     os.environ["OMP_NUM_THREADS"] = str(threads or os.environ.get("OMP_NUM_THREADS") or 1)
     if int(os.environ["OMP_NUM_THREADS"]) > 1:

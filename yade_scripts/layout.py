@@ -23,6 +23,7 @@ the last complete file of each kind.
 import io
 import json
 import os
+import re
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -140,10 +141,88 @@ COLUMNS = (["t", "rev"] + [class_dissipation(c) for c in ENERGY_CLASSES] + list(
 
 
 # --- writing ----------------------------------------------------------------------------------
-def atomic_write(path, write):
+# What each write of a run folder is, for the fault-injection hook below (and its test): the
+# file kinds of the simulation, the analysis tables, and thin's deletions.
+WRITE_KINDS = {META: "meta", SETTLING: "settling", SETTLED: "settled", CHECKPOINT: "checkpoint",
+               TIMESERIES: "timeseries"}
+FAULT_KINDS = ("meta", "settling", "settled", "snapshot", "header", "row", "timeseries", "checkpoint", "rotation",
+               "table", "delete")
+# A test hook, tests only: DRUM_SEGREGATION_FAULT="KIND:N:kill" kills this process (SIGKILL) at
+# its N-th write of KIND (FAULT_KINDS), after the bytes are on disk and before the write is made
+# final (an atomic_write's rename, the end of a row); "KIND:N:enospc" makes that write fail as a
+# full disk does. Unset (always, outside the tests): one dictionary lookup per write.
+FAULT_ENV = "DRUM_SEGREGATION_FAULT"
+_faults_seen = {}
+
+
+def write_kind(path):
+    """The FAULT_KINDS entry of an atomic_write of path."""
+    name = os.path.basename(path)
+    return WRITE_KINDS.get(name) or ("snapshot" if snapshot_index(name) is not None else "table")
+
+
+def fault_point(kind, path):
+    """The fault-injection hook (FAULT_ENV): nothing unless the variable names this kind."""
+    spec = os.environ.get(FAULT_ENV)
+    if not spec:
+        return
+    want, n, mode = spec.split(":")
+    if want != kind:
+        return
+    _faults_seen[kind] = _faults_seen.get(kind, 0) + 1
+    if _faults_seen[kind] != int(n):
+        return
+    if mode == "kill":
+        import signal
+        os.kill(os.getpid(), signal.SIGKILL)
+    import errno
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), path)
+
+
+# a temporary file: <name>.<pid>-<random>.part beside its target, so that two writers of one
+# file (two `analyse` of one folder) never share one, and one that a killed writer left is known
+TEMP_SUFFIX = ".part"
+_TEMP = re.compile(r"\.(\d+)-[0-9a-f]{8}\.part$")
+
+
+def temp_path(path):
+    return f"{path}.{os.getpid()}-{os.urandom(4).hex()}{TEMP_SUFFIX}"
+
+
+def temp_target(name):
+    """(the file a temporary name (temp_path) was written for, the writer's pid), or None."""
+    m = _TEMP.search(name)
+    return (name[:m.start()], int(m.group(1))) if m else None
+
+
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(*folders):
+    """Remove the temporary files (temp_path) in these folders whose writer is no longer running on
+    this host (killed mid-write); a live writer's are left alone. Returns their names."""
+    removed = []
+    for folder in folders:
+        for name in os.listdir(folder) if os.path.isdir(folder) else ():
+            temp = temp_target(name)
+            if temp is not None and temp[1] != os.getpid() and not alive(temp[1]):
+                os.remove(os.path.join(folder, name))
+                removed.append(name)
+    return removed
+
+
+def atomic_write(path, write, kind=None):
     """write(tmp) then rename over path; the file and its folder are fsynced, so after a crash of
-    the node the path holds the old or the new content, complete."""
-    tmp = path + ".part"
+    the node the path holds the old or the new content, complete. kind: write_kind(path) unless
+    given (the fault-injection hook)."""
+    tmp = temp_path(path)
     try:
         write(tmp)
         fd = os.open(tmp, os.O_RDONLY)
@@ -151,6 +230,7 @@ def atomic_write(path, write):
             os.fsync(fd)
         finally:
             os.close(fd)
+        fault_point(kind or write_kind(path), path)
     except OSError as e:  # e.g. a full disk: no partial file is left, and the error names the file
         if os.path.exists(tmp):
             os.remove(tmp)
@@ -158,11 +238,28 @@ def atomic_write(path, write):
             e.filename = path
         raise
     os.replace(tmp, path)
+    fsync_folder(path)
+
+
+def fsync_folder(path):
+    """fsync the folder of path (a rename or a removal in it then survives a crash of the node)."""
     fd = os.open(os.path.dirname(os.path.abspath(path)), os.O_RDONLY)
     try:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def write_csv(path, table):
+    """A pandas table as CSV (no index), atomically."""
+    atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
+
+
+def write_text(path, text, kind=None):
+    def w(tmp):
+        with open(tmp, "w") as f:
+            f.write(text)
+    atomic_write(path, w, kind)
 
 
 def json_text(data):
@@ -178,10 +275,7 @@ def write_all(fd, data):
 
 
 def write_json(path, data):
-    def w(tmp):
-        with open(tmp, "w") as f:
-            f.write(json_text(data))
-    atomic_write(path, w)
+    write_text(path, json_text(data))
 
 
 def write_json_in_place(path, data):
@@ -212,13 +306,16 @@ def save_npz(path, **arrays):
     atomic_write(path, w)
 
 
+NO_RUN_FOLDER = "no run folder"
+
+
 def run_state(results, study, seed):
-    """The "state" in a run's meta.json, or "no run folder" (unreadable or missing)."""
+    """The "state" in a run's meta.json, or NO_RUN_FOLDER (unreadable or missing)."""
     try:
         with open(os.path.join(run_dir(results, study, seed), META)) as f:
             return str(json.load(f)["state"])
     except (OSError, ValueError, KeyError, TypeError):
-        return "no run folder"
+        return NO_RUN_FOLDER
 
 
 def main(argv):

@@ -36,6 +36,10 @@ def cumulative_energies():
     return {name: (O.energy[name] if name in keys else 0.0) for name in TRACKED}
 
 
+# a snapshot's contact statistics (contact_statistics)
+CONTACT_STATISTICS = ("contacts", "spheres_on_cylinder", "spheres_on_end_walls")
+
+
 def contact_statistics(p):
     """Contacts at the last step, per class (layout.CONTACT_CLASSES), and the spheres touching the
     cylinder and the end walls per species (small, large): the fused engine's counts; empty
@@ -45,9 +49,9 @@ def contact_statistics(p):
     if p["contact_engine"] != "fused":
         return {}
     e = O.engines[1]
-    return {"contacts": np.array(e.contactCounts, dtype=np.int32),
-            "spheres_on_cylinder": np.array(e.spheresOnWalls[:2], dtype=np.int32),
-            "spheres_on_end_walls": np.array(e.spheresOnWalls[2:], dtype=np.int32)}
+    return dict(zip(CONTACT_STATISTICS, (np.array(e.contactCounts, dtype=np.int32),
+                                         np.array(e.spheresOnWalls[:2], dtype=np.int32),
+                                         np.array(e.spheresOnWalls[2:], dtype=np.int32))))
 
 
 def zero_cumulative_energies():
@@ -77,8 +81,7 @@ class Timeseries:
     def __init__(self, path):
         self.path = path
         if not os.path.exists(path):
-            with open(path, "w") as f:
-                f.write(",".join(COLUMNS) + "\n")
+            layout.write_text(path, ",".join(COLUMNS) + "\n", kind="header")
             return
         with open(path) as f:
             lines = f.readlines()
@@ -111,6 +114,14 @@ class Timeseries:
                     return [f"{name}: row {k} (line {k + 1}) is {what}; the checkpoint follows {n_rows} rows"]
         return []
 
+    @staticmethod
+    def rows_on_disk(path):
+        """Lines after the header (0 for a missing file or a header alone; a line cut short counts)."""
+        if not os.path.exists(path):
+            return 0
+        with open(path) as f:
+            return max(0, sum(1 for _ in f) - 1)
+
     def truncate(self, n_rows):
         with open(self.path) as f:
             lines = f.readlines()
@@ -125,8 +136,10 @@ class Timeseries:
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
         try:
             end = os.fstat(fd).st_size
-            try:
-                layout.write_all(fd, line)
+            try:  # in two parts, with the fault-injection hook between them (a row cut short)
+                layout.write_all(fd, line[:len(line) // 2])
+                layout.fault_point("row", self.path)
+                layout.write_all(fd, line[len(line) // 2:])
                 os.fsync(fd)
             except OSError as e:
                 os.ftruncate(fd, end)

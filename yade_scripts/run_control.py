@@ -1,13 +1,66 @@
 """How a run is steered while it steps: stop requests (signals, the wall-clock limit) and the
 progress line. Plain Python; YADE only to run steps (Stopper.run)."""
+import os
 import signal
 import sys
 import time
 
+# the signals that pause a run (a checkpoint, then exit 0): a batch system's warning before the end
+# of a job (SIGTERM, or SIGUSR1 where it is configured so), Ctrl-C, a closed terminal (SIGHUP)
+PAUSE_SIGNALS = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGUSR1)
+_received = []  # the pause signals received so far, from catch_pause_signals() on
+
+
+def catch_pause_signals():
+    """From now on a pause signal is recorded, not fatal. launch.py calls this for run_study.py
+    before it imports YADE (a second or more), so a signal in the first moments of a run pauses it too."""
+    for sig in PAUSE_SIGNALS:
+        signal.signal(sig, lambda number, frame: _received.append(number))
+
+
+class QuietWhenClosed:
+    """A stream that goes on when what it writes to is closed (a reader that went away: `| head`):
+    the file descriptor is then pointed at /dev/null, and the run carries on."""
+
+    def __init__(self, stream):
+        self.stream = stream
+
+    def write(self, text):
+        try:
+            return self.stream.write(text)
+        except OSError:
+            self.to_devnull()
+            return len(text)
+
+    def flush(self):
+        try:
+            self.stream.flush()
+        except OSError:
+            self.to_devnull()
+
+    def to_devnull(self):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, self.stream.fileno())
+        os.close(devnull)
+        try:
+            self.stream.flush()  # what was buffered goes to /dev/null
+        except OSError:
+            pass
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
+def quiet_when_closed():
+    """stdout and stderr as QuietWhenClosed streams."""
+    if not isinstance(sys.stdout, QuietWhenClosed):
+        sys.stdout = QuietWhenClosed(sys.stdout)
+    if not isinstance(sys.stderr, QuietWhenClosed):
+        sys.stderr = QuietWhenClosed(sys.stderr)
+
 
 class Stopper:
-    """Stop requests: SIGTERM/SIGINT (a batch system's warning before the end of a job) and the
-    --max-minutes wall-clock limit. Steps run in chunks of about `chunk_s` seconds of wall time
+    """Stop requests: the pause signals (PAUSE_SIGNALS) and the --max-minutes wall-clock limit. Steps run in chunks of about `chunk_s` seconds of wall time
     (the chunk size adapts to the measured speed), and the requests are looked at between
     chunks, so a run stops within a few seconds at any phase and any scale. The chunking
     changes nothing in the trajectory."""
@@ -16,9 +69,8 @@ class Stopper:
         self.wall0 = time.time()
         self.max_s = None if max_minutes is None else 60 * max_minutes
         self.chunk_s, self.chunk = chunk_s, 10
-        self.signals = []
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, lambda number, frame: self.signals.append(number))
+        catch_pause_signals()
+        self.signals = _received
 
     def requested(self):
         return bool(self.signals) or (self.max_s is not None and time.time() - self.wall0 > self.max_s)

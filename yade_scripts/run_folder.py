@@ -40,6 +40,7 @@ class RunFolder:
         """Before a new checkpoint is written: the current one becomes the fallback."""
         if os.path.exists(self.checkpoint):
             os.replace(self.checkpoint, self.prev_checkpoint)
+            layout.fault_point("rotation", self.prev_checkpoint)
 
     def has_checkpoint(self):
         return os.path.exists(self.checkpoint) or os.path.exists(self.prev_checkpoint)
@@ -79,6 +80,23 @@ class RunFolder:
                                "changed. Restore the files named (e.g. from a copy or git), or move the folder aside "
                                "to start afresh.")
 
+    def settled_start(self):
+        """settled.npz as the checkpoint of t = 0, when the run stopped after writing it and before its
+        first checkpoint (a kill, a full disk): readable, and no row and no snapshot but snapshot 0
+        on disk. Else None (a folder with more than that is left to load_checkpoint's refusal)."""
+        if not os.path.exists(self.settled) or rec.Timeseries.rows_on_disk(self.timeseries) > 0:
+            return None
+        snaps = os.listdir(self.snapshots) if os.path.isdir(self.snapshots) else []
+        if any(layout.snapshot_index(f) not in (None, 0) for f in snaps):
+            return None
+        try:
+            with np.load(self.settled) as f:
+                ck = {k: f[k] for k in f.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+            return None
+        fits = all(k in ck for k in self.CHECKPOINT_KEYS) and int(ck["rows"]) == 0 and int(ck["snaps"]) == 0
+        return ck if fits else None
+
     def misfits(self, rows, snaps, thinned=()):
         """What keeps the folder from continuing a checkpoint of `rows` rows and `snaps` snapshots:
         timeseries.csv missing, its header not the contract's, fewer than `rows` complete rows;
@@ -109,10 +127,13 @@ class RunFolder:
         return os.path.exists(self.timeseries) or any(layout.snapshot_index(f) is not None for f in snaps)
 
     def cut_back_to(self, rows, snaps):
-        """Drop the rows and snapshots written after a checkpoint (rows, snaps: its counts), and the
-        temporary file of one a kill interrupted."""
+        """Drop the rows and snapshots written after a checkpoint (rows, snaps: its counts)."""
         rec.Timeseries(self.timeseries).truncate(rows)
         for f in os.listdir(self.snapshots):
-            k = layout.snapshot_index(f[:-len(".part")] if f.endswith(".part") else f)
+            k = layout.snapshot_index(f)
             if k is not None and k >= snaps:
                 os.remove(os.path.join(self.snapshots, f))
+
+    def remove_temporaries(self):
+        """The temporary files that a killed writer left in the folder (layout.remove_stale_temporaries)."""
+        return layout.remove_stale_temporaries(self.dir, self.snapshots)

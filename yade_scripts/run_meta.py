@@ -12,6 +12,19 @@ import math
 from yade_scripts import study
 
 
+# meta.json's "state": what the run is doing, or where it stopped (README "Safety")
+SETTLING = "settling"                        # placing or settling the bed (a process writes the folder)
+PAUSED_SETTLING = "paused while settling"    # stopped on a request while settling: run again to go on
+SETTLED = "settled"                          # settled, the rotation about to begin
+ROTATING = "rotating"                        # rotating (a process writes the folder)
+PAUSED = "paused"                            # stopped on a request (a signal, --max-minutes): run again to go on
+AT_TARGET = "at target"                      # at the --revolutions it was run to, short of the study's revolutions
+FINISHED = "finished"                        # at the study's revolutions (or beyond: --revolutions)
+FAILED = "failed"                            # stopped by an error (failure, failure_kind say which)
+LIVE_STATES = (SETTLING, ROTATING)           # the states of a folder that a process is writing
+PAUSED_STATES = (PAUSED, PAUSED_SETTLING)    # stopped on a request, with a checkpoint: a batch task requeues these
+
+
 def now():
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
@@ -48,7 +61,7 @@ def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, s
         "n_small": n_small, "n_large": n_large,
         "solid_volume_m3": solid_volume,
         "fill_fraction_dense": solid_volume / p["dense_packing_fraction"] / study.drum_volume(p),
-        "started": now(), "finished": None, "state": "settling", "revolutions_done": 0.0,
+        "started": now(), "finished": None, "state": SETTLING, "revolutions_done": 0.0,
         "target_rev": schedule.target_rev(),
         "energy_closure": None, "output": {"rows_per_rev": p["timeseries_per_rev"], "dt_row_s": schedule.dt_row,
                                            "rows_per_snapshot": schedule.rows_per_snap},

@@ -6,9 +6,10 @@
 STUDY is a name in studies/ or a path to a .toml file. The run folder is
 DIR/<study>/seed<K> (DIR defaults to results/). A finished run is left alone; a run with a
 checkpoint continues from it; otherwise the bed is placed, settled and rotated.
---revolutions overrides how far to run (the physics stays the study's); --max-minutes
-stops cleanly after that much wall time (state "paused", or "paused while settling"), and
-so do SIGTERM and SIGINT (e.g. a batch system's warning before the end of a job): within
+--revolutions overrides how far to run (the physics stays the study's; a run that reaches it
+short of the study's revolutions is "at target", not "finished"); --max-minutes stops cleanly
+after that much wall time (state "paused", or "paused while settling"), and so do SIGTERM,
+SIGINT, SIGHUP and SIGUSR1 (run_control.PAUSE_SIGNALS; a batch system's warning): within
 about a second of wall time, at any phase and scale, with a checkpoint (inside an output
 row if need be; the resumed run is the same to the bit). --checkpoint-minutes adds
 checkpoints on a wall-clock interval.
@@ -32,8 +33,9 @@ import numpy as np
 from yade_scripts import layout, packing, runlock, settling, study
 from yade_scripts import recorders as rec
 from yade_scripts.layout import ROOT
-from yade_scripts.run_control import Progress, Stopper
+from yade_scripts.run_control import Progress, Stopper, quiet_when_closed
 from yade_scripts.run_folder import RunFolder, RunFolderDamaged
+from yade_scripts import run_meta as states
 from yade_scripts.run_meta import Schedule, changes_since, new_meta, new_session, now
 
 
@@ -147,7 +149,7 @@ class Run:
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
             bad_input(f"{self.folder.settling} is damaged ({type(e).__name__}: {e}); nothing was changed. Move it "
                       "aside to settle afresh.")
-        self.meta.update(state="settling", updated=now())  # settling again, from where it was kept
+        self.meta.update(state=states.SETTLING, updated=now())  # settling again, from where it was kept
         self.folder.write_meta(self.meta)
         rotation = scene.build(self.p)
         self.radius, self.species = s["radius"], s["species"].astype(np.int8)
@@ -167,22 +169,36 @@ class Run:
             return False
         t_settle, speed = settled
         n_small, n_large = self.meta["n_small"], self.meta["n_large"]
-        radius = self.radius
-        self.meta.update(state="settled", settle_time_s=t_settle, settle_max_speed=speed)
+        # meta.json says "settled" first: a settled.npz without a checkpoint after it (a kill or a
+        # full disk in between) is then the checkpoint of t = 0 (proceed: start_from_settled)
+        self.meta.update(state=states.SETTLED, settle_time_s=t_settle, settle_max_speed=speed, updated=now())
+        self.folder.write_meta(self.meta)
         # onset of rotation: t = 0, revolution 0; the law's cumulative energies start from 0
         # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
         self.steps, self.rows, self.snaps = 0, 0, 0
         arrays = rec.sphere_arrays(self.ids)
-        self.ledger = rec.EnergyLedger.at_onset(arrays, radius, p["gravity"])
+        self.ledger = rec.EnergyLedger.at_onset(arrays, self.radius, p["gravity"])
         scene.start_rotation(p, rotation)
-        self.save_state(self.folder.settled, arrays)
-        self.snapshot(arrays)
-        self.checkpoint(arrays)
+        contacts = rec.contact_statistics(p)  # of the settled bed: kept in settled.npz for snapshot 0
+        self.save_state(self.folder.settled, arrays, **contacts)
+        self.begin_rotation(arrays, contacts)
         if os.path.exists(self.folder.settling):
             os.remove(self.folder.settling)
         print(f"{self.name}/seed{self.seed}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
               flush=True)
         return True
+
+    def begin_rotation(self, arrays, contacts):
+        """Snapshot 0 and the checkpoint of t = 0 (after settled.npz)."""
+        self.snapshot(arrays, contacts)
+        self.checkpoint(arrays)
+
+    def start_from_settled(self, settled, meta):
+        """The run was stopped after settled.npz and before the checkpoint of t = 0: rotate from
+        settled.npz, writing snapshot 0 and that checkpoint again (the same bytes)."""
+        self.resume(settled, meta)
+        contacts = {k: settled[k] for k in rec.CONTACT_STATISTICS if k in settled}
+        self.begin_rotation(rec.sphere_arrays(self.ids), contacts)
 
     def settle(self, steps_done=0):
         """Settle (settling.drop), keeping the bed in settling.npz every --checkpoint-minutes of wall
@@ -190,11 +206,11 @@ class Run:
         None, else (time settled, largest speed)."""
         p = self.p
         steps_done, speed, settled = settling.drop(p, self.ids, self.stopper, steps_done,
-                                                   keep=lambda steps: self.keep_settling(steps, "settling"),
+                                                   keep=lambda steps: self.keep_settling(steps, states.SETTLING),
                                                    keep_every_s=60 * self.checkpoint_minutes)
         if settled:
             return steps_done * p["dt"], speed
-        self.keep_settling(steps_done, "paused while settling")
+        self.keep_settling(steps_done, states.PAUSED_SETTLING)
         print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s", flush=True)
         return None
 
@@ -236,16 +252,17 @@ class Run:
     def rev(self):
         return self.schedule.rev(self.steps)
 
-    def save_state(self, path, arrays):
+    def save_state(self, path, arrays, **extra):
         from yade_scripts import scene
 
         pos, vel, ang_vel, _ = arrays
         layout.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
                         steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
                         drum_angle=self.p["omega"] * self.t(), **self.ledger.checkpoint_arrays(),
-                        **scene.engine_state(self.p))
+                        **scene.engine_state(self.p), **extra)
 
-    def snapshot(self, arrays):
+    def snapshot(self, arrays, contacts=None):
+        """The next snapshot; contacts: the contact statistics, when not those of the last step."""
         pos, vel, ang_vel, _ = arrays
         if self.p["boundary"] == "periodic":  # report positions in the drum's span y in [-L/2, L/2)
             pos = pos.copy()
@@ -253,7 +270,7 @@ class Run:
         layout.save_npz(self.folder.snapshot(self.snaps), pos=pos.astype(np.float32),
                         vel=vel.astype(np.float32), ang_vel=ang_vel.astype(np.float32),
                         radius=self.radius.astype(np.float32), species=self.species, t=self.t(), rev=self.rev(),
-                        **rec.contact_statistics(self.p))
+                        **(rec.contact_statistics(self.p) if contacts is None else contacts))
         self.snaps += 1
 
     def checkpoint(self, arrays, state=None, mech=None):
@@ -276,7 +293,7 @@ class Run:
         from yade import O
 
         series = rec.Timeseries(self.folder.timeseries)
-        self.meta["state"] = "rotating"
+        self.meta["state"] = states.ROTATING
         session = new_session(self.p, self.rev(), self.schedule.target_rev(), git_commit(), law_sources_sha256(),
                               int(os.environ.get("OMP_NUM_THREADS", "1")), plugin_build())
         previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
@@ -312,32 +329,59 @@ class Run:
                 series.append(self.ledger.close_row(self.t(), self.p["omega"], self.schedule.dt_row, cum, mech))
                 if self.rows % self.schedule.rows_per_snap == 0:
                     self.snapshot(arrays)
-                    self.checkpoint(arrays, "rotating", mech)
+                    self.checkpoint(arrays, states.ROTATING, mech)
                     last_checkpoint = time.time()
                 progress.row(mech)
             if self.stopper.requested():
                 break
             if time.time() - last_checkpoint > 60 * self.checkpoint_minutes:  # also inside a row
-                self.checkpoint(rec.sphere_arrays(self.ids), "rotating")
+                self.checkpoint(rec.sphere_arrays(self.ids), states.ROTATING)
                 last_checkpoint = time.time()
         progress.close()
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
         arrays = rec.sphere_arrays(self.ids)
-        if self.rows >= self.schedule.n_rows_target:
+        state = self.end_state(self.rows)
+        if state == states.FINISHED:
             self.meta["finished"] = now()
-            self.checkpoint(arrays, "finished")
-            print(f"{self.name}/seed{self.seed}: finished at rev {self.rev():.3f}", flush=True)
-        else:
-            self.checkpoint(arrays, "paused")
-            print(f"{self.name}/seed{self.seed}: paused at rev {self.rev():.3f}", flush=True)
+        self.checkpoint(arrays, state)
+        print(f"{self.name}/seed{self.seed}: {self.end_words(state)}", flush=True)
         return 0
+
+    def end_state(self, rows):
+        """The state of a run stopped after `rows` rows: finished at the study's revolutions, at the
+        target of --revolutions short of them, else paused."""
+        if rows >= Schedule(self.p, self.p["revolutions"]).n_rows_target:
+            return states.FINISHED
+        return states.AT_TARGET if rows >= self.schedule.n_rows_target else states.PAUSED
+
+    def end_words(self, state):
+        words = f"{state} at rev {self.rev():.3f}"
+        if state == states.AT_TARGET:
+            words += f" (--revolutions; the study's revolutions: {self.p['revolutions']:g})"
+        return words
+
+    def at_target(self, ck, meta):
+        """A checkpoint at or past the target: nothing to run; meta.json's state made right if a kill
+        came between the last checkpoint and its final meta.json (it would say "rotating")."""
+        self.meta, self.steps, self.rows, self.snaps = meta, int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
+        state = self.end_state(self.rows)
+        if meta.get("state") != state or meta.get("rows_written") != self.rows:
+            meta.update(state=state, revolutions_done=self.rev(), rows_written=self.rows, snapshots_written=self.snaps,
+                        updated=now())
+            if state == states.FINISHED and not meta.get("finished"):
+                meta["finished"] = now()
+            if meta["sessions"] and "ended" not in meta["sessions"][-1]:
+                meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), stopped="after its last checkpoint")
+            self.folder.write_meta(meta)
+        print(f"{self.name}/seed{self.seed}: already {self.end_words(state)}, nothing to do", flush=True)
+        return EXIT["done"]
 
     def fail(self, why, kind="not finite"):
         """Stop as failed: meta.json says when and why (failure, failure_kind: a key of EXIT); the
         checkpoint and data stay as they were. Returns the exit code."""
         if self.meta["sessions"] and "ended" not in self.meta["sessions"][-1]:
             self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), failed=why)
-        self.meta.update(state="failed", failure=why, failure_kind=kind, updated=now())
+        self.meta.update(state=states.FAILED, failure=why, failure_kind=kind, updated=now())
         print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
         self.folder.write_meta(self.meta)
         return EXIT[kind]
@@ -369,6 +413,7 @@ class Run:
 def main(argv):
     """Read the command line, check it and the folder, take the folder's lock and go on. Returns
     the exit code (EXIT)."""
+    quiet_when_closed()  # a closed stdout (`| head`) never fails a run
     args = parse_args(argv)
     name, params, chain, seed, target = checked(args)
     run_dir = layout.run_dir(args.results, name, seed)
@@ -440,6 +485,7 @@ def proceed(run):
     import json
 
     label = f"{run.name}/seed{run.seed}"
+    run.folder.remove_temporaries()
     if not os.path.exists(run.folder.meta):
         return run.rotate() if start_fresh(run) else EXIT["done"]
     meta = json.load(open(run.folder.meta))  # as it is now that this process owns the folder
@@ -452,9 +498,10 @@ def proceed(run):
         except RunFolderDamaged as e:
             bad_input(str(e))
         if int(ck["rows"]) >= run.schedule.n_rows_target:
-            print(f"{label}: already at rev {meta['revolutions_done']:.3f}, nothing to do")
-            return EXIT["done"]
+            return run.at_target(ck, meta)
         run.resume(ck, meta)
+    elif (settled := run.folder.settled_start()) is not None:  # stopped after settled.npz, before a checkpoint
+        run.start_from_settled(settled, meta)
     elif os.path.exists(run.folder.settling):  # paused while settling
         if not run.resume_settling(meta):
             return EXIT["done"]

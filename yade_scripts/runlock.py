@@ -25,9 +25,10 @@ class RunFolderBusy(RuntimeError):
     """Another process writes this run folder; the message names it."""
 
 
-def acquire(run_dir):
+def acquire(run_dir, by="run"):
     """Lock run_dir (created if missing) for this process; returns the open lock file, which
-    must stay open (referenced) for as long as the run writes the folder."""
+    must stay open (referenced) for as long as the run writes the folder. by: who holds it, "run"
+    or "thin" (analysis.thin holds it while it deletes snapshots)."""
     os.makedirs(run_dir, exist_ok=True)
     path = os.path.join(run_dir, layout.LOCK)
     f = open(path, "a+")
@@ -45,12 +46,13 @@ def acquire(run_dir):
         except json.JSONDecodeError:
             holder = {}
         f.close()
-        raise RunFolderBusy(f"{run_dir} is being written by another run (host {holder.get('host', '?')}, "
+        who = "thin (analysis.thin)" if holder.get("by") == "thin" else "another run"
+        raise RunFolderBusy(f"{run_dir} is being written by {who} (host {holder.get('host', '?')}, "
                             f"pid {holder.get('pid', '?')}, since {holder.get('since', '?')}); nothing was changed. "
                             "Wait for it to end, or stop it (SIGTERM pauses it with a checkpoint).") from None
     f.seek(0)
     f.truncate()
-    json.dump({"host": socket.gethostname(), "pid": os.getpid(),
+    json.dump({"by": by, "host": socket.gethostname(), "pid": os.getpid(),
                "since": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}, f)
     f.flush()
     return f

@@ -18,7 +18,7 @@ import re
 import shlex
 import sys
 
-from yade_scripts import layout, study
+from yade_scripts import layout, run_meta, study
 from yade_scripts.layout import ROOT
 
 TEMPLATE = """#!/bin/bash
@@ -32,24 +32,37 @@ TEMPLATE = """#!/bin/bash
 #SBATCH --open-mode=append
 #SBATCH --output={logs}/{name}_%A_%a.log
 {partition}# written by yade_scripts/slurm_array.py for study {name}: one task per seed
+stop=0; pid=
+trap 'stop=1; [ -z "$pid" ] || kill -TERM "$pid" 2>/dev/null' TERM INT   # SLURM's warning, from the first moment
 seeds=({seeds})
 seed=${{seeds[$SLURM_ARRAY_TASK_ID]}}
 cd {root}
 echo "task $SLURM_ARRAY_TASK_ID (seed $seed) on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}"
 ./run_all.sh run {study} --seed "$seed" --results {results}{revolutions} &
 pid=$!
-trap 'kill -TERM $pid' TERM INT   # SLURM's warning before the limit: the run checkpoints and pauses
+[ "$stop" = 0 ] || kill -TERM "$pid" 2>/dev/null   # a warning that came before the run had started
 rc=0
-wait $pid || rc=$?
-if kill -0 $pid 2>/dev/null; then rc=0; wait $pid || rc=$?; fi   # woken by the trap: wait for the pause
-state=$(/usr/bin/python3 -m yade_scripts.layout state {results} {name} "$seed")
-if [ "$rc" = 0 ] && [ "${{state#paused}}" != "$state" ]; then   # paused on the signal: go on in a new task
-  echo "seed $seed: exit 0, $state: requeued"
+wait "$pid" || rc=$?
+while kill -0 "$pid" 2>/dev/null; do rc=0; wait "$pid" || rc=$?; done   # woken by the trap: wait for the pause
+state=$(/usr/bin/python3 -m yade_scripts.layout state {results} {name_arg} "$seed")
+case "$state" in {go_on}) go_on=1 ;; *) go_on=0 ;; esac
+# go on in a new task: paused on the signal (exit 0), or stopped by it before the run could catch it
+# (exit 143, the folder as a kill leaves it: whole); never a run that ended or cannot go on
+if [ "$go_on" = 1 ] && {{ [ "$rc" = 0 ] || {{ [ "$stop" = 1 ] && [ "$rc" = 143 ]; }}; }}; then
+  echo "seed $seed: exit $rc, $state: requeued"
   scontrol requeue "${{SLURM_ARRAY_JOB_ID}}_${{SLURM_ARRAY_TASK_ID}}"; exit 0
 fi
-echo "seed $seed: exit $rc, state $state: not requeued"   # finished, or cannot go on (run_study.py's exit codes)
+echo "seed $seed: exit $rc, state $state: not requeued"   # ended, or cannot go on (run_study.py's exit codes)
 exit $rc
 """
+
+# what `#SBATCH` lines cannot hold (sbatch splits them at white space; quotes are not the shell's)
+SBATCH_UNSAFE = re.compile(r"[\s\"'\\$`]")
+
+
+def logs_folder(results, logs=None):
+    """Where the tasks' logs go: <results>/slurm-logs unless given."""
+    return os.path.abspath(logs or os.path.join(results, "slurm-logs"))
 
 
 def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolutions=None, results=None,
@@ -63,10 +76,20 @@ def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolution
     if grace_seconds < 10:
         raise study.StudyError(f"--grace-seconds = {grace_seconds!r}: must be >= 10")
     results = os.path.abspath(results or layout.RESULTS)
+    logs = logs_folder(results, logs)
+    for what, value in (("the study's name", name), ("the logs folder (--results)", logs)):
+        if SBATCH_UNSAFE.search(value):
+            raise study.StudyError(f"{what} {value!r} holds a space, quote or '$': an #SBATCH line cannot hold it; "
+                                   "choose a name or --results folder without them")
+    # the states in which a task requeues itself (a batch task's case pattern)
+    # (a live state or no folder yet: the signal came before the run could catch it, its exit is then 143)
+    go_on = "|".join(shlex.quote(s) for s in (run_meta.PAUSED_STATES + run_meta.LIVE_STATES
+                                              + (run_meta.SETTLED, layout.NO_RUN_FOLDER)))
     return TEMPLATE.format(
-        name=name, last=len(seeds) - 1, time=time, grace=grace_seconds, root=shlex.quote(ROOT),
+        name=name, name_arg=shlex.quote(name), go_on=go_on, last=len(seeds) - 1, time=time, grace=grace_seconds,
+        root=shlex.quote(ROOT),
         study=shlex.quote(os.path.abspath(study.study_path(study_arg))), seeds=" ".join(map(str, seeds)),
-        results=shlex.quote(results), logs=shlex.quote(os.path.abspath(logs or os.path.join(results, "slurm-logs"))),
+        results=shlex.quote(results), logs=logs,
         revolutions=f" --revolutions {revolutions}" if revolutions is not None else "",
         partition=f"#SBATCH --partition={partition}\n" if partition else "")
 
