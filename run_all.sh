@@ -26,13 +26,15 @@
 #   ./run_all.sh bench STUDY --against liggghts [--threads 1 2] [--repeats K] [--start BED]
 #                                        the same drum in LIGGGHTS, alternating, with the ratio
 #
-# Runs go to results/<study>/seed<k>/ and resume from their checkpoint when re-run.
+# Runs go to results/<study>/seed<k>/ and resume from their checkpoint when re-run. Paths given
+# (a study file, --results, RUN_DIR) are read from the folder you call this from.
 set -euo pipefail
-cd "$(dirname "$0")"
+ROOT=$(cd "$(dirname "$0")" && pwd)
+export PYTHONPATH="$ROOT${PYTHONPATH:+:$PYTHONPATH}"  # the packages, from any folder
 PY=/usr/bin/python3
-YADE=yade_scripts/yade
+YADE=$ROOT/yade_scripts/yade
 
-setup() { bash yade_scripts/setup.sh "$@"; }
+setup() { bash "$ROOT/yade_scripts/setup.sh" "$@"; }
 
 analysis_ready() {  # the analysis needs Debian's numpy, pandas and matplotlib (setup installs them)
   $PY -c 'import numpy, pandas, matplotlib' 2>/dev/null && return 0
@@ -61,11 +63,11 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
   done
   [[ "$jobs" =~ ^[1-9][0-9]*$ ]] || { echo "run_all.sh: -j $jobs: must be a whole number >= 1" >&2; exit 2; }
   if [ "$all" = 0 ]; then  # one seed: -j N is its threads (OpenMP)
-    exec $YADE -j "$jobs" yade_scripts/run_study.py "$study" "${rest[@]}"  # exec: signals reach the simulation
+    exec "$YADE" -j "$jobs" "$ROOT/yade_scripts/run_study.py" "$study" "${rest[@]}"  # exec: signals reach the simulation
   fi
   local seeds; seeds=$(seeds_of "$study")
   local name; name=$(basename "$study" .toml)
-  local logs=".build/all_seeds/$name-$(date -u +%Y%m%dT%H%M%SZ)-$$"  # the seeds' logs, beside the build (ignored by git)
+  local logs="$ROOT/.build/all_seeds/$name-$(date -u +%Y%m%dT%H%M%SZ)-$$"  # the seeds' logs, beside the build (ignored by git)
   mkdir -p "$logs"
   local pids=() stopping=0
   # a stop request (SIGTERM, SIGINT) goes on to every running seed, which checkpoints and pauses;
@@ -76,7 +78,7 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
     [ "$stopping" = 1 ] && break
     ( rc=0
       trap 'kill -TERM "$child" 2>/dev/null' TERM INT  # the subshell hands the request to its simulation
-      $YADE yade_scripts/run_study.py "$study" --seed "$s" "${rest[@]}" > "$logs/seed$s.log" 2>&1 &
+      "$YADE" "$ROOT/yade_scripts/run_study.py" "$study" --seed "$s" "${rest[@]}" > "$logs/seed$s.log" 2>&1 &
       child=$!
       while :; do wait "$child" && rc=0 || rc=$?; kill -0 "$child" 2>/dev/null || break; done  # to its own exit
       echo $rc > "$logs/seed$s.rc" ) &
@@ -98,7 +100,7 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
 }
 
 results_dir() {  # the --results folder among run_study.py options (default results/)
-  local dir=results
+  local dir=$ROOT/results
   while [ $# -gt 0 ]; do [ "$1" = "--results" ] && dir=$2; shift; done
   echo "$dir"
 }
@@ -106,7 +108,7 @@ results_dir() {  # the --results folder among run_study.py options (default resu
 COMMANDS="setup test run analyse compare status thin report slurm vtk bench help"
 
 usage() {  # the header above, every command with its options
-  sed -n '2,/^# Runs go to/p' "$0" | sed 's/^# \{0,1\}//'
+  sed -n '2,/^set -euo/{/^set -euo/d;p}' "$0" | sed 's/^# \{0,1\}//'
 }
 
 did_you_mean() {  # the nearest command to $1 (shares its first two letters), or nothing
@@ -120,17 +122,17 @@ case "$cmd" in
   help|-h|--help) usage; exit 0 ;;
   default)  # a fresh demo run (never the committed one), analysed, checked against the reference
     setup
-    out=.build/default_job
+    out=$ROOT/.build/default_job
     rm -rf "$out"
     start=$(date +%s)
-    $YADE yade_scripts/run_study.py demo --results "$out"
+    "$YADE" "$ROOT/yade_scripts/run_study.py" demo --results "$out"
     $PY -m analysis.report "$($PY -m yade_scripts.layout run-dir "$out" demo 0)"
     $PY -m analysis.demo_check "$($PY -m yade_scripts.layout run-dir "$out" demo 0)" \
-      "$($PY -m yade_scripts.layout run-dir results demo 0)" --wall-s $(( $(date +%s) - start )) ;;
+      "$($PY -m yade_scripts.layout run-dir "$ROOT/results" demo 0)" --wall-s $(( $(date +%s) - start )) ;;
   setup) setup "$@" ;;
   test)
     setup
-    $PY -m pytest -q tests "$@" ;;
+    cd "$ROOT" && $PY -m pytest -q tests "$@" ;;
   run)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh run STUDY [options]" >&2; exit 2; }
     setup
@@ -175,11 +177,11 @@ case "$cmd" in
     setup
     if [ "${2:-}" = "--against" ]; then
       [ "${3:-}" = "liggghts" ] || { echo "run_all.sh: bench --against: only 'liggghts' is known (got '${3:-}')" >&2; exit 2; }
-      bash yade_scripts/setup.sh liggghts
+      bash "$ROOT/yade_scripts/setup.sh" liggghts
       study=$1; shift 3
       $PY -m benchmarks.against_liggghts "$study" "$@"
     else
-      $YADE yade_scripts/benchmark.py "$@"
+      "$YADE" "$ROOT/yade_scripts/benchmark.py" "$@"
     fi ;;
   *) echo "run_all.sh: unknown command '$cmd'$(did_you_mean "$cmd"); the commands: ${COMMANDS// /, } (./run_all.sh help)" >&2
      exit 2 ;;

@@ -32,7 +32,7 @@ import pandas as pd
 from analysis import contacts, energy, figures, oscillations, repose, runs, timeline, verdicts
 from analysis.order_parameters import (geometry_of, large_fraction_along_axis, large_fraction_by_eighth,
                                        last_revolution_summary, order_parameters)
-from yade_scripts import layout
+from yade_scripts import layout, run_meta
 
 FIGURES = ("fig1_order_parameters.png", "fig2_bed_views.png", "fig5_dissipation.png", "fig6_power.png",
            "fig_repose_profile.png")
@@ -48,7 +48,7 @@ def update_order_parameters(run_dir, params, rebuild=False, written=None):
     path = os.path.join(run_dir, layout.ORDER_PARAMETERS)
     present = {layout.snapshot_index(p): p for p in runs.snapshot_paths(run_dir)}
     written = max(present, default=-1) + 1 if written is None else written
-    old = pd.read_csv(path, float_precision="round_trip") if os.path.exists(path) else pd.DataFrame()
+    old = runs.load_table(run_dir, layout.ORDER_PARAMETERS)
     if len(old) and "phi_o_random" not in old.columns:
         old = pd.DataFrame()  # made before the per-snapshot grids with wall layers: rebuild
     kept = []
@@ -98,7 +98,7 @@ def update_snapshot_table(run_dir, name, snaps, written, row_of, fresh=False):
     path = os.path.join(run_dir, name)
     rows = pd.DataFrame([{"snapshot": k, **row_of(s)} for k, s in sorted(snaps.items())])
     if os.path.exists(path) and not fresh:
-        old = pd.read_csv(path, float_precision="round_trip")
+        old = runs.load_table(run_dir, name)
         if "snapshot" in old.columns:
             old = old[~old["snapshot"].isin(list(snaps)) & (old["snapshot"] < written)]
             rows = pd.concat([old, rows], ignore_index=True) if len(old) else rows
@@ -247,6 +247,7 @@ def analyse_run(run_dir, force=False, keep=None):
     (meta, timeseries, order_parameters, dissipation, power, bed_profiles, wall_contacts,
     repose_profile), so that a caller hands them on instead of reading the files again; left empty
     when the analysis was up to date."""
+    runs.not_while_thinning(run_dir)
     meta = runs.load_meta(run_dir)
     if "params" not in meta:
         raise runs.RunDataError(f"{os.path.join(run_dir, layout.META)}: no 'params' table (the resolved study)")
@@ -262,6 +263,9 @@ def analyse_run(run_dir, force=False, keep=None):
             previous = json.load(open(out_json))
         except ValueError:
             previous = None
+        if not isinstance(previous, dict):  # the analysis's own output, damaged: made again
+            print(f"{out_json}: not an analysis (garbled or hand-made): the run is analysed afresh", file=sys.stderr)
+            previous = None
     same_code = previous is not None and previous.get("analysis_version") == version
     changed = changed_tables(run_dir, previous, meta)
     if not force and same_code and previous.get("inputs_sha256") == inputs and not changed:
@@ -274,6 +278,10 @@ def analyse_run(run_dir, force=False, keep=None):
     ts = runs.load_timeseries(run_dir)
     snaps = {layout.snapshot_index(p): runs.load_snapshot(p) for p in runs.snapshot_paths(run_dir)
              if layout.snapshot_index(p) < written}  # read once, used below
+    lost = sorted(set(range(written)) - set(snaps) - run_meta.thinned_snapshots(meta))
+    if lost:  # neither on disk nor thinned: said, and kept in analysis.json, never skipped in silence
+        print(f"{run_dir}: WARNING: snapshots {lost[:10]}{' ...' if len(lost) > 10 else ''} are missing (not "
+              "thinned): their rows are absent from the analysis", file=sys.stderr)
     last = [snaps[k] for k in sorted(snaps)]
     bed = update_snapshot_table(run_dir, layout.BED_PROFILES, snaps, written, bed_row(params),
                                 fresh=layout.BED_PROFILES in changed)
@@ -295,6 +303,7 @@ def analyse_run(run_dir, force=False, keep=None):
         "order_parameters": ("undefined: one species" if not bidisperse else
                              last_revolution_summary(op)),
         "fast_oscillations": oscillations.fast_oscillations(op) if bidisperse and len(op) else None,
+        "lost_snapshots": lost,
         "produced_by": "analysis/report.py", "analysis_version": version, "inputs_sha256": inputs,
         "updated": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }

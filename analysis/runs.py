@@ -10,7 +10,7 @@ import zipfile
 import numpy as np
 import pandas as pd
 
-from yade_scripts import layout
+from yade_scripts import layout, run_meta
 
 
 def run_dirs(study, results=layout.RESULTS, seed=None):
@@ -42,7 +42,21 @@ def cli(prog, main):
         return 2
 
 
+def not_while_thinning(run_dir):
+    """RunDataError when another process's `thin` holds the folder (it deletes snapshots as it goes):
+    the analysis, vtk and the report wait for it to end rather than read a folder in change. A
+    run's lock (a live run) does not stop them."""
+    from yade_scripts import runlock
+
+    holder = runlock.lock_holder(run_dir)
+    if holder and holder.get("by") == "thin" and holder.get("pid") != os.getpid():
+        raise RunDataError(f"{run_dir}: thin (pid {holder.get('pid', '?')}) is working on it; run this again when it "
+                           "is done (nothing was written)")
+
+
 def load_meta(run_dir):
+    """meta.json, checked: a table, its 'params' a table, its 'thinned_snapshots' [first, last]
+    ranges of snapshot numbers below snapshots_written; RunDataError naming the file otherwise."""
     path = os.path.join(run_dir, layout.META)
     try:
         with open(path) as f:
@@ -51,21 +65,61 @@ def load_meta(run_dir):
         raise RunDataError(f"{path}: not valid JSON ({e})") from None
     if not isinstance(meta, dict) or not isinstance(meta.get("params", {}), dict):
         raise RunDataError(f"{path}: not a table with a 'params' table (got {str(meta)[:60]})")
+    problem = run_meta.thinned_problem(meta.get("thinned_snapshots"), meta.get("snapshots_written"))
+    if problem:
+        raise RunDataError(f"{path}: thinned_snapshots {problem}")
     return meta
 
 
+def read_csv(path, required=(), finite=()):
+    """A CSV table of a run folder, checked: readable, not empty, the `required` columns there, every
+    cell a number (or empty), none empty or NaN in the `finite` columns; RunDataError naming the
+    file, the column and the row otherwise. Values round-trip exactly (float_precision). A last
+    line without its newline (a row being written by a live run) is not read."""
+    import io
+
+    try:
+        with open(path, "rb") as f:
+            text = f.read()
+        table = pd.read_csv(io.BytesIO(text[:text.rfind(b"\n") + 1] if b"\n" in text else text),
+                            float_precision="round_trip")
+    except pd.errors.EmptyDataError:
+        raise RunDataError(f"{path}: empty (not even a header)") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as e:
+        raise RunDataError(f"{path}: not a CSV table ({type(e).__name__}: {str(e)[:80]})") from None
+    missing = [c for c in required if c not in table.columns]
+    if missing:
+        raise RunDataError(f"{path}: no column {', '.join(missing)}")
+    for c in table.columns:
+        if table[c].dtype == object:
+            bad = pd.to_numeric(table[c], errors="coerce").isna() & table[c].notna()
+            if bad.any():
+                k = int(np.flatnonzero(bad.to_numpy())[0])
+                raise RunDataError(f"{path}: column {c}, row {k + 1}: {str(table[c].iloc[k])[:30]!r} is not a number")
+    for c in finite:
+        if c in table.columns and not np.isfinite(table[c].to_numpy(dtype=float)).all():
+            k = int(np.flatnonzero(~np.isfinite(table[c].to_numpy(dtype=float)))[0])
+            raise RunDataError(f"{path}: column {c}, row {k + 1}: empty or not finite "
+                               f"({table[c].iloc[k]!r}); the analysis never averages such a cell in")
+    return table
+
+
 def load_timeseries(run_dir):
+    """timeseries.csv, checked (read_csv): the contract's first columns there and finite in every
+    row (layout.CORE_COLUMNS; the later ones may be empty in an older file's rows); an empty table
+    when the run has written none yet."""
     path = os.path.join(run_dir, layout.TIMESERIES)
     if not os.path.exists(path):
         return pd.DataFrame()
-    return pd.read_csv(path)
+    return read_csv(path, required=layout.CORE_COLUMNS, finite=layout.CORE_COLUMNS)
 
 
 def load_table(run_dir, name):
-    """A CSV table of a run folder (name: a layout constant, e.g. layout.WALL_CONTACTS), or an
+    """A CSV table the analysis wrote in a run folder (name: a layout constant, e.g.
+    layout.WALL_CONTACTS), checked (read_csv: keyed by a finite 'snapshot' where it has one), or an
     empty table when the run has none yet."""
     path = os.path.join(run_dir, name)
-    return pd.read_csv(path) if os.path.exists(path) else pd.DataFrame()
+    return read_csv(path, finite=("snapshot",)) if os.path.exists(path) else pd.DataFrame()
 
 
 def load_order_parameters(run_dir):
@@ -131,6 +185,10 @@ def snapshot_time(path):
         raise RunDataError(f"{path}: unreadable ({type(e).__name__}: {e})") from None
 
 
+# what the analysis reads of every snapshot (layout.py's contract)
+SNAPSHOT_REQUIRED = ("pos", "radius", "species", "t", "rev")
+
+
 def load_snapshot(path):
     """A snapshot's arrays; RunDataError naming the file when it cannot be read (cut short, not an
     npz, no pos/species/t) or its positions or species are unusable (snapshot_problem)."""
@@ -139,8 +197,12 @@ def load_snapshot(path):
             snap = {k: s[k] for k in s.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
         raise RunDataError(f"{path}: unreadable ({type(e).__name__}: {e})") from None
-    missing = [k for k in ("pos", "species", "t") if k not in snap]
+    missing = [k for k in SNAPSHOT_REQUIRED if k not in snap]
     problem = f"no {', '.join(missing)}" if missing else snapshot_problem(snap["pos"], snap["species"])
+    if not problem and snap["radius"].shape != snap["species"].shape:
+        problem = f"radius has shape {snap['radius'].shape}: needs ({len(snap['pos'])},)"
+    if not problem and not all(np.shape(snap[k]) == () and np.isfinite(snap[k]) for k in ("t", "rev")):
+        problem = "t and rev must be finite numbers"
     if problem:
         raise RunDataError(f"{path}: {problem}")
     return snap

@@ -112,6 +112,7 @@ def main(argv=None):
     if not layout.is_run_dir(args.run_dir):
         print(f"vtk_export: {args.run_dir}: not a run folder (no {layout.META})", file=sys.stderr)
         return 2
+    runs.not_while_thinning(args.run_dir)
     out, n = export(args.run_dir, args.every, args.out)
     print(f"vtk_export: {n} snapshots written to {out} (open {os.path.join(out, 'run.pvd')} in ParaView)")
     return 0

@@ -23,3 +23,18 @@ def test_help_lists_every_command_of_the_dispatcher():
 def test_a_mistyped_command_exits_2_with_the_nearest_one():
     out = run_all("repotr")
     assert out.returncode == 2 and "did you mean 'report'?" in out.stderr and "thin" in out.stderr
+
+
+def test_paths_are_read_from_the_callers_folder(tmp_path):
+    """A study file, --results and a run folder given relative to the folder run_all.sh is called
+    from (not the project's root)."""
+    (tmp_path / "mine.toml").write_text('extends = "smoke"\nrevolutions = 0.01\n')
+    run_all = os.path.join(ROOT, "run_all.sh")
+    proc = subprocess.run([run_all, "run", "mine.toml", "--results", "res"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert (tmp_path / "res" / "mine" / "seed0" / "meta.json").exists()
+    status = subprocess.run([run_all, "status", "--results", "res"], cwd=tmp_path, capture_output=True, text=True)
+    assert status.returncode == 0 and "mine" in status.stdout and "finished" in status.stdout
+    thin = subprocess.run([run_all, "thin", "res/mine/seed0"], cwd=tmp_path, capture_output=True, text=True)
+    assert thin.returncode == 0, thin.stderr[-2000:]

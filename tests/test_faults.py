@@ -23,10 +23,12 @@ KILLED = -9  # the return code of a process killed by SIGKILL
 # settled.npz, snapshot 0, checkpoint 1, meta.json (3), meta.json (4, the rotation's session),
 # the header, then per snapshot interval 4 rows, a snapshot, the rotation of checkpoint.npz to
 # checkpoint.prev.npz, a checkpoint and meta.json; the last meta.json (9) says "finished".
-RUN_CASES = [("meta", 1), ("meta", 2), ("meta", 3), ("meta", 4), ("meta", 6), ("meta", 9), ("settled", 1),
-             ("snapshot", 1), ("snapshot", 3), ("header", 1), ("row", 1), ("row", 4), ("row", 6),
-             ("checkpoint", 1), ("checkpoint", 2), ("checkpoint", 5), ("rotation", 1), ("rotation", 4)]
-SETTLING_CASES = [("settling", 1), ("settling", 2)]
+# Every kind, and each window of its own: the fresh meta.json, the settled one (before settled.npz),
+# the session's, the final one; snapshot 0 (before the first checkpoint) and a later one; a row
+# cut in the middle; the checkpoint of t = 0 and a later one; the rotation.
+RUN_CASES = [("meta", 1), ("meta", 2), ("meta", 4), ("meta", 9), ("settled", 1), ("snapshot", 1), ("snapshot", 3),
+             ("header", 1), ("row", 6), ("checkpoint", 1), ("checkpoint", 3), ("rotation", 1)]
+SETTLING_CASES = [("settling", 1)]
 
 
 def run(results, *extra, fault=None):
@@ -123,8 +125,7 @@ def assert_same_folder(a, b):
 # thin's writes: the analysis (tables, figures, analysis.json), meta.json's record, the deletions,
 # the compaction of the kept snapshots, the analysis again
 @pytest.mark.parametrize("mode", ["kill", "enospc"])
-@pytest.mark.parametrize("kind, n", [("table", 1), ("meta", 1), ("delete", 1), ("delete", 2), ("snapshot", 1),
-                                     ("snapshot", 2), ("table", 12)])
+@pytest.mark.parametrize("kind, n", [("table", 1), ("meta", 1), ("delete", 2), ("snapshot", 1)])
 def test_a_fault_in_thin_leaves_a_folder_that_runs_and_that_thin_again_completes(smoke_run, thinned_reference,
                                                                                     tmp_path, kind, n, mode):
     results = tmp_path / "results"

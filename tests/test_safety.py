@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from yade_scripts import recorders as rec
-from yade_scripts import runlock
+from yade_scripts import run_meta, runlock
 from yade_scripts import slurm_array
 from yade_scripts import study
 from conftest import ROOT, YADE, run_yade
@@ -535,3 +535,110 @@ def test_analysis_of_a_run_shorter_than_any_window(tmp_path):
     rep = json.load(open(tmp_path / "smoke" / "seed0" / "analysis.json"))["repose"]
     assert rep["end_minus_middle_deg"] is not None or rep["why_none"]
     assert (tmp_path / "smoke" / "seed0" / "figures" / "fig_repose_profile.png").exists()
+
+
+def _edit_csv_cell(path, column, value, row=3):
+    lines = path.read_text().splitlines(keepends=True)
+    header = lines[0].rstrip("\n").split(",")
+    cells = lines[row].rstrip("\n").split(",")
+    cells[header.index(column)] = value
+    lines[row] = ",".join(cells) + "\n"
+    path.write_text("".join(lines))
+
+
+def _drop_key(path, key):
+    s = dict(np.load(path))
+    s.pop(key)
+    np.savez(path, **s)
+
+
+def _set_key(path, key, value):
+    s = dict(np.load(path))
+    s[key] = value
+    np.savez(path, **s)
+
+
+def _set_meta(run_dir, **values):
+    meta = json.load(open(run_dir / "meta.json"))
+    meta.update(values)
+    (run_dir / "meta.json").write_text(json.dumps(meta))
+
+
+DAMAGED_INPUTS = [
+    ("timeseries empty", lambda d: (d / "timeseries.csv").write_text(""), "timeseries.csv: empty"),
+    ("timeseries text cell", lambda d: _edit_csv_cell(d / "timeseries.csv", "e_kin", "abc"),
+     "timeseries.csv: column e_kin, row 3: 'abc' is not a number"),
+    ("timeseries NaN cell", lambda d: _edit_csv_cell(d / "timeseries.csv", "diss_ss", ""),
+     "timeseries.csv: column diss_ss, row 3: empty or not finite"),
+    ("timeseries no column", lambda d: (d / "timeseries.csv").write_text("t,rev\n0.1,0.025\n"),
+     "timeseries.csv: no column diss_ss"),
+    ("order parameters empty", lambda d: (d / "order_parameters.csv").write_text(""), "order_parameters.csv: empty"),
+    ("bed profiles text", lambda d: _edit_csv_cell(d / "bed_profiles.csv", "snapshot", "x"),
+     "bed_profiles.csv: column snapshot, row 3: 'x' is not a number"),
+    ("thinned huge range", lambda d: _set_meta(d, thinned_snapshots=[[0, 3e9]]), "thinned_snapshots holds [0, 3000000000.0]"),
+    ("thinned past written", lambda d: _set_meta(d, thinned_snapshots=[[1, 10 ** 9]]), "past the"),
+    ("thinned not a list", lambda d: _set_meta(d, thinned_snapshots={"a": 1}), "must be a list"),
+    ("snapshot no radius", lambda d: _drop_key(d / "snapshots" / "snap_000004.npz", "radius"), "snap_000004.npz: no radius"),
+    ("snapshot no rev", lambda d: _drop_key(d / "snapshots" / "snap_000004.npz", "rev"), "snap_000004.npz: no rev"),
+    ("snapshot radius shape", lambda d: _set_key(d / "snapshots" / "snap_000004.npz", "radius", np.ones(3)),
+     "snap_000004.npz: radius has shape (3,)"),
+    ("snapshot t not a number", lambda d: _set_key(d / "snapshots" / "snap_000004.npz", "t", np.array([1.0, 2.0])),
+     "snap_000004.npz: t and rev must be finite numbers"),
+]
+
+
+@pytest.mark.parametrize("what, damage, needle", DAMAGED_INPUTS, ids=[c[0] for c in DAMAGED_INPUTS])
+def test_damaged_analysis_inputs_are_named_with_exit_2_never_a_traceback(tmp_path, what, damage, needle):
+    """Each damaged input of the analysis (the run's files and the analysis's own tables) ends
+    `analyse` with exit 2 and a message naming the file and what is wrong; nothing is averaged in."""
+    run_dir = tmp_path / "demo" / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+    damage(run_dir)
+    out = subprocess.run([PY, "-m", "analysis.report", str(run_dir), "--force"], capture_output=True, text=True,
+                         cwd=ROOT)
+    assert out.returncode == 2 and needle in out.stderr, out.stderr[-2000:]
+    assert "Traceback" not in out.stderr
+
+
+def test_an_analysis_json_that_is_not_an_analysis_is_made_again(tmp_path):
+    run_dir = tmp_path / "demo" / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+    (run_dir / "analysis.json").write_text("[1, 2]")
+    out = subprocess.run([PY, "-m", "analysis.report", str(run_dir)], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0 and "analysed afresh" in out.stderr, out.stderr[-2000:]
+    assert isinstance(json.load(open(run_dir / "analysis.json")), dict)
+
+
+def test_a_lost_snapshot_is_named_by_the_analysis_and_kept_in_analysis_json(tmp_path):
+    run_dir = tmp_path / "demo" / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+    meta = json.load(open(run_dir / "meta.json"))
+    thinned = run_meta.thinned_snapshots(meta)
+    k = next(k for k in range(1, meta["snapshots_written"]) if k not in thinned)
+    (run_dir / "snapshots" / f"snap_{k:06d}.npz").unlink()
+    out = subprocess.run([PY, "-m", "analysis.report", str(run_dir)], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0 and f"snapshots [{k}] are missing (not thinned)" in out.stderr, out.stderr[-2000:]
+    assert json.load(open(run_dir / "analysis.json"))["lost_snapshots"] == [k]
+
+
+def test_a_run_refuses_a_malformed_thinned_record_before_expanding_it(half_run, tmp_path):
+    results, run_dir = _copy(half_run, tmp_path)
+    _set_meta(run_dir, thinned_snapshots=[[0, 3e9]])
+    _refused_untouched(results, run_dir, "thinned_snapshots holds [0, 3000000000.0]")
+
+
+def test_the_analysis_waits_for_thin_and_not_for_a_live_run(tmp_path):
+    """While thin holds a folder, analyse and vtk refuse (exit 2, "thin is working on it") and write
+    nothing; a run's lock (a live run) does not stop them."""
+    run_dir = tmp_path / "demo" / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+    for by, code in (("thin", 2), ("run", 0)):
+        lock = runlock.acquire(str(run_dir), by=by)
+        try:
+            for args in (["analysis.report", str(run_dir), "--force"],
+                         ["analysis.vtk_export", str(run_dir), "--out", str(tmp_path / "v"), "--every", "50"]):
+                out = subprocess.run([PY, "-m", *args], capture_output=True, text=True, cwd=ROOT)
+                assert out.returncode == code, (by, args, out.stderr[-1500:])
+                assert ("thin (pid" in out.stderr) == (by == "thin")
+        finally:
+            lock.close()

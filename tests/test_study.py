@@ -131,3 +131,24 @@ def test_schedule_of_rows_snapshots_and_revolutions():
     session = run_meta.new_session(p, 0.0, 25.0, "abc", "law1", 1)
     assert run_meta.changes_since(None, session) == []
     assert run_meta.changes_since(dict(session, law_sha256="law0"), session) == ["law_sha256"]
+
+
+@pytest.mark.parametrize("where, needle", [
+    ("folder", "not a study file (a folder)"),
+    ("device", "not a study file (a special file)"),
+    ("extends device", "/dev/zero: not a study file (a special file)"),
+    ("huge", "larger than 1048576 bytes"),
+    ("typo", "did you mean 'paper'?"),
+])
+def test_a_study_that_is_not_a_file_is_refused_at_once(tmp_path, where, needle):
+    """A folder, a device (read without end before), a huge file, or a near-miss name: a StudyError
+    naming it, never a traceback or a read that does not end."""
+    arg = {"folder": str(tmp_path) + "/", "device": "/dev/zero", "typo": "papr"}.get(where)
+    if where == "extends device":
+        (tmp_path / "s.toml").write_text('extends = "/dev/zero"\n')
+        arg = str(tmp_path / "s.toml")
+    if where == "huge":
+        (tmp_path / "h.toml").write_text("# " + "x" * (1 << 20) + "\n")
+        arg = str(tmp_path / "h.toml")
+    with pytest.raises(study.StudyError, match=needle.replace("(", r"\(").replace(")", r"\)").replace("?", r"\?")):
+        study.load(arg)

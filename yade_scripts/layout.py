@@ -136,8 +136,11 @@ WALL_SPLIT = [wall_split(c, wall) for c in WALL_CLASSES for wall in WALLS]
 CONTACT_CLASSES = ("ss", "sl", "ll", "small_cylinder", "large_cylinder", "small_end", "large_end")
 # timeseries.csv; new columns go at the end: an older file keeps its columns in place and gains
 # these (recorders.Timeseries)
-COLUMNS = (["t", "rev"] + [class_dissipation(c) for c in ENERGY_CLASSES] + list(WALL_WORK) + ["e_kin", "e_pot", "e_elastic"]
-           + DISSIPATION_CLASS_NAMES + ["diss_total", "power_total"] + WALL_SPLIT)
+# (the first columns are in every timeseries.csv ever written; those after them came later, and an
+# older file's rows have them empty: only the first may never be NaN)
+CORE_COLUMNS = (["t", "rev"] + [class_dissipation(c) for c in ENERGY_CLASSES] + list(WALL_WORK)
+                + ["e_kin", "e_pot", "e_elastic"])
+COLUMNS = CORE_COLUMNS + DISSIPATION_CLASS_NAMES + ["diss_total", "power_total"] + WALL_SPLIT
 
 
 # --- writing ----------------------------------------------------------------------------------

@@ -83,3 +83,25 @@ def new_session(p, from_rev, target_rev, git_commit, law_sha256, threads, build=
 def changes_since(previous, session):
     """The NOTED_CHANGES keys whose value differs from the previous session's (none for the first)."""
     return [k for k in NOTED_CHANGES if previous and previous.get(k) != session[k]]
+
+
+def thinned_problem(ranges, written):
+    """What is wrong with meta.json's thinned_snapshots (analysis.thin's [first, last] ranges), or None;
+    checked before any range is expanded (a range [0, 3e9] is refused, not built)."""
+    if ranges is None:
+        return None
+    if not isinstance(ranges, list):
+        return f"= {str(ranges)[:60]}: must be a list of [first, last] snapshot numbers"
+    limit = written if isinstance(written, int) else None
+    for r in ranges:
+        if not (isinstance(r, list) and len(r) == 2 and all(type(k) is int for k in r) and 0 <= r[0] <= r[1]):
+            return f"holds {str(r)[:40]}: each must be [first, last], whole numbers, 0 <= first <= last"
+        if limit is not None and r[1] >= limit:
+            return f"holds {r}: past the {limit} snapshots the run has written"
+    return None
+
+
+def thinned_snapshots(meta):
+    """The snapshot numbers analysis.thin removed from the folder (meta.json "thinned_snapshots":
+    [first, last] ranges, checked by thinned_problem first)."""
+    return {k for first, last in meta.get("thinned_snapshots") or () for k in range(first, last + 1)}

@@ -35,7 +35,7 @@ from yade_scripts import recorders as rec
 from yade_scripts.layout import ROOT
 from yade_scripts.run_control import Progress, Stopper, quiet_when_closed
 from yade_scripts.run_folder import RunFolder, RunFolderDamaged
-from yade_scripts import run_meta as states
+from yade_scripts import run_meta
 from yade_scripts.run_meta import Schedule, changes_since, new_meta, new_session, now
 
 
@@ -149,7 +149,7 @@ class Run:
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
             bad_input(f"{self.folder.settling} is damaged ({type(e).__name__}: {e}); nothing was changed. Move it "
                       "aside to settle afresh.")
-        self.meta.update(state=states.SETTLING, updated=now())  # settling again, from where it was kept
+        self.meta.update(state=run_meta.SETTLING, updated=now())  # settling again, from where it was kept
         self.folder.write_meta(self.meta)
         rotation = scene.build(self.p)
         self.radius, self.species = s["radius"], s["species"].astype(np.int8)
@@ -171,7 +171,7 @@ class Run:
         n_small, n_large = self.meta["n_small"], self.meta["n_large"]
         # meta.json says "settled" first: a settled.npz without a checkpoint after it (a kill or a
         # full disk in between) is then the checkpoint of t = 0 (proceed: start_from_settled)
-        self.meta.update(state=states.SETTLED, settle_time_s=t_settle, settle_max_speed=speed, updated=now())
+        self.meta.update(state=run_meta.SETTLED, settle_time_s=t_settle, settle_max_speed=speed, updated=now())
         self.folder.write_meta(self.meta)
         # onset of rotation: t = 0, revolution 0; the law's cumulative energies start from 0
         # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
@@ -206,11 +206,11 @@ class Run:
         None, else (time settled, largest speed)."""
         p = self.p
         steps_done, speed, settled = settling.drop(p, self.ids, self.stopper, steps_done,
-                                                   keep=lambda steps: self.keep_settling(steps, states.SETTLING),
+                                                   keep=lambda steps: self.keep_settling(steps, run_meta.SETTLING),
                                                    keep_every_s=60 * self.checkpoint_minutes)
         if settled:
             return steps_done * p["dt"], speed
-        self.keep_settling(steps_done, states.PAUSED_SETTLING)
+        self.keep_settling(steps_done, run_meta.PAUSED_SETTLING)
         print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s", flush=True)
         return None
 
@@ -293,7 +293,7 @@ class Run:
         from yade import O
 
         series = rec.Timeseries(self.folder.timeseries)
-        self.meta["state"] = states.ROTATING
+        self.meta["state"] = run_meta.ROTATING
         session = new_session(self.p, self.rev(), self.schedule.target_rev(), git_commit(), law_sources_sha256(),
                               int(os.environ.get("OMP_NUM_THREADS", "1")), plugin_build())
         previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
@@ -329,19 +329,19 @@ class Run:
                 series.append(self.ledger.close_row(self.t(), self.p["omega"], self.schedule.dt_row, cum, mech))
                 if self.rows % self.schedule.rows_per_snap == 0:
                     self.snapshot(arrays)
-                    self.checkpoint(arrays, states.ROTATING, mech)
+                    self.checkpoint(arrays, run_meta.ROTATING, mech)
                     last_checkpoint = time.time()
                 progress.row(mech)
             if self.stopper.requested():
                 break
             if time.time() - last_checkpoint > 60 * self.checkpoint_minutes:  # also inside a row
-                self.checkpoint(rec.sphere_arrays(self.ids), states.ROTATING)
+                self.checkpoint(rec.sphere_arrays(self.ids), run_meta.ROTATING)
                 last_checkpoint = time.time()
         progress.close()
         self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
         arrays = rec.sphere_arrays(self.ids)
         state = self.end_state(self.rows)
-        if state == states.FINISHED:
+        if state == run_meta.FINISHED:
             self.meta["finished"] = now()
         self.checkpoint(arrays, state)
         print(f"{self.name}/seed{self.seed}: {self.end_words(state)}", flush=True)
@@ -351,12 +351,12 @@ class Run:
         """The state of a run stopped after `rows` rows: finished at the study's revolutions, at the
         target of --revolutions short of them, else paused."""
         if rows >= Schedule(self.p, self.p["revolutions"]).n_rows_target:
-            return states.FINISHED
-        return states.AT_TARGET if rows >= self.schedule.n_rows_target else states.PAUSED
+            return run_meta.FINISHED
+        return run_meta.AT_TARGET if rows >= self.schedule.n_rows_target else run_meta.PAUSED
 
     def end_words(self, state):
         words = f"{state} at rev {self.rev():.3f}"
-        if state == states.AT_TARGET:
+        if state == run_meta.AT_TARGET:
             words += f" (--revolutions; the study's revolutions: {self.p['revolutions']:g})"
         return words
 
@@ -368,7 +368,7 @@ class Run:
         if meta.get("state") != state or meta.get("rows_written") != self.rows:
             meta.update(state=state, revolutions_done=self.rev(), rows_written=self.rows, snapshots_written=self.snaps,
                         updated=now())
-            if state == states.FINISHED and not meta.get("finished"):
+            if state == run_meta.FINISHED and not meta.get("finished"):
                 meta["finished"] = now()
             if meta["sessions"] and "ended" not in meta["sessions"][-1]:
                 meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), stopped="after its last checkpoint")
@@ -381,7 +381,7 @@ class Run:
         checkpoint and data stay as they were. Returns the exit code."""
         if self.meta["sessions"] and "ended" not in self.meta["sessions"][-1]:
             self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), failed=why)
-        self.meta.update(state=states.FAILED, failure=why, failure_kind=kind, updated=now())
+        self.meta.update(state=run_meta.FAILED, failure=why, failure_kind=kind, updated=now())
         print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
         self.folder.write_meta(self.meta)
         return EXIT[kind]
@@ -492,9 +492,13 @@ def proceed(run):
     meta["target_rev"] = run.schedule.target_rev()
     for key in ("failure", "failure_kind"):  # an earlier failure stays in its session's record
         meta.pop(key, None)
+    problem = run_meta.thinned_problem(meta.get("thinned_snapshots"), meta.get("snapshots_written"))
+    if problem:
+        bad_input(f"{run.folder.meta}: thinned_snapshots {problem}; nothing was changed. Restore meta.json (e.g. "
+                  "from git).")
     if run.folder.has_checkpoint():
         try:
-            ck = run.folder.load_checkpoint(label, thinned_snapshots(meta))
+            ck = run.folder.load_checkpoint(label, run_meta.thinned_snapshots(meta))
         except RunFolderDamaged as e:
             bad_input(str(e))
         if int(ck["rows"]) >= run.schedule.n_rows_target:
@@ -512,12 +516,6 @@ def proceed(run):
     elif not start_fresh(run):  # died while placing or settling before its first settling checkpoint
         return EXIT["done"]
     return run.rotate()
-
-
-def thinned_snapshots(meta):
-    """The snapshot numbers analysis.thin removed from the folder (meta.json "thinned_snapshots":
-    [first, last] ranges)."""
-    return {k for first, last in meta.get("thinned_snapshots") or () for k in range(first, last + 1)}
 
 
 def start_fresh(run):

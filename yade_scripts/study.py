@@ -94,14 +94,44 @@ CONTACT_ENGINES = ("fused", "interaction_loop")
 FUSED_SHELLS = ("strips", "facet_triangles")
 
 
+# a study file is a few lines: one larger than this is not one (and is not read to its end)
+MAX_STUDY_BYTES = 1 << 20
+
+
 def _read(path):
+    if not os.path.exists(path):
+        raise StudyError(f"study file not found: {path}{did_you_mean(path)}")
+    if not os.path.isfile(path):  # a folder, a device (/dev/zero), a pipe
+        raise StudyError(f"{path}: not a study file (a {'folder' if os.path.isdir(path) else 'special file'})")
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError:
-        raise StudyError(f"study file not found: {path}") from None
+            text = f.read(MAX_STUDY_BYTES + 1)
+    except OSError as e:
+        raise StudyError(f"{path}: cannot be read ({e.strerror or e})") from None
+    if len(text) > MAX_STUDY_BYTES:
+        raise StudyError(f"{path}: larger than {MAX_STUDY_BYTES} bytes: not a study file")
+    try:
+        return tomllib.loads(text.decode())
+    except UnicodeDecodeError as e:
+        raise StudyError(f"{path}: not text ({e})") from None
     except (tomllib.TOMLDecodeError, ValueError) as e:  # ValueError: e.g. an integer of > 4300 digits
         raise StudyError(f"{path}: not valid TOML: {e}") from None
+
+
+def study_names():
+    """The studies in studies/ by name."""
+    return sorted(os.path.splitext(f)[0] for f in os.listdir(STUDIES_DIR) if f.endswith(".toml"))
+
+
+def did_you_mean(path):
+    """' (did you mean 'x'?)' for a study in studies/ close to a path's name, else ''."""
+    import difflib
+
+    if os.path.dirname(os.path.abspath(path)) != os.path.abspath(STUDIES_DIR):
+        return ""
+    close = difflib.get_close_matches(os.path.splitext(os.path.basename(path))[0], study_names(), n=1)
+    return f" (did you mean '{close[0]}'? the studies: {', '.join(study_names())})" if close else \
+        f" (the studies: {', '.join(study_names())})"
 
 
 def study_path(name_or_path, relative_to=None):
