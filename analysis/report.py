@@ -21,6 +21,7 @@ Works on a run that is still going (partial data) and on finished runs.
 """
 import argparse
 import datetime
+import errno
 import hashlib
 import json
 import os
@@ -396,8 +397,9 @@ def main(argv=None):
             print(f"report: {e}; nothing more of {d} was analysed", file=sys.stderr)
             return 2
         except OSError as e:  # a full disk: every file is whole (atomic writes); analyse again completes it
-            print(f"report: {d}: {e.strerror or e} writing {e.filename or 'the folder'}; every file is whole: make "
-                  "room and analyse again", file=sys.stderr)
+            fix = "make room" if e.errno in (errno.ENOSPC, errno.EDQUOT) else "make it writable"
+            print(f"report: {d}: {e.strerror or e} writing {e.filename or 'the folder'}; every file is whole: {fix} "
+                  "and analyse again", file=sys.stderr)
             return 5
     return 0
 

@@ -642,3 +642,30 @@ def test_the_analysis_waits_for_thin_and_not_for_a_live_run(tmp_path):
                 assert ("thin (pid" in out.stderr) == (by == "thin")
         finally:
             lock.close()
+
+
+@pytest.fixture
+def read_only(tmp_path):
+    """A folder mounted read-only (a tmpfs remounted ro); skipped where it cannot be mounted."""
+    mnt = tmp_path / "ro"
+    mnt.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=10m", "tmpfs", str(mnt)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("a tmpfs cannot be mounted here (root and mount needed)")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def test_a_read_only_results_folder_gives_messages_not_tracebacks(read_only, smoke_run, half_run):
+    """A finished run there: nothing to do, exit 0; one that would go on: exit 5, nothing written;
+    its analysis: exit 5, naming the file it could not write."""
+    shutil.copytree(smoke_run, read_only / "done" / "smoke" / "seed0")
+    shutil.copytree(half_run, read_only / "half" / "smoke" / "seed0")
+    subprocess.run(["mount", "-o", "remount,ro", str(read_only)], check=True)
+    done = _resume(read_only / "done")
+    assert done.returncode == 0 and "nothing to do" in done.stdout, done.stderr[-1500:]
+    half = _resume(read_only / "half")
+    assert half.returncode == 5 and "Traceback" not in half.stderr and "nothing was written" in half.stderr
+    ana = subprocess.run([PY, "-m", "analysis.report", str(read_only / "half" / "smoke" / "seed0"), "--force"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert ana.returncode == 5 and "Traceback" not in ana.stderr and "make it writable" in ana.stderr, ana.stderr[-1500:]

@@ -10,7 +10,6 @@ drum (single thread unless OMP_NUM_THREADS says otherwise) and prints one JSON l
 """
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -108,7 +107,7 @@ def main(argv):
         yade.timing.stats()
     n = len(ids)
     us = wall / (args.steps * n) * 1e6
-    steps_per_rev = 2 * math.pi / p["omega"] / p["dt"]
+    steps_per_rev = study.revolution_period(p) / p["dt"]
     out = {"study": name, "particles": n, "steps": args.steps, "wall_s": round(wall, 3),
            "us_per_particle_step": round(us, 4), "revolutions_per_hour": round(3600 / (wall / args.steps * steps_per_rev), 4),
            "cpu_hours_per_revolution": round(wall / args.steps * steps_per_rev / 3600, 4),

@@ -312,13 +312,18 @@ def save_npz(path, **arrays):
 NO_RUN_FOLDER = "no run folder"
 
 
-def run_state(results, study, seed):
-    """The "state" in a run's meta.json, or NO_RUN_FOLDER (unreadable or missing)."""
+def folder_state(path):
+    """The "state" in the meta.json of the run folder path, or NO_RUN_FOLDER (unreadable or missing)."""
     try:
-        with open(os.path.join(run_dir(results, study, seed), META)) as f:
+        with open(os.path.join(path, META)) as f:
             return str(json.load(f)["state"])
     except (OSError, ValueError, KeyError, TypeError):
         return NO_RUN_FOLDER
+
+
+def run_state(results, study, seed):
+    """folder_state of a study's seed."""
+    return folder_state(run_dir(results, study, seed))
 
 
 def main(argv):

@@ -4,12 +4,11 @@ its columns are called: layout.py (the data contract, see README).
 
 Rows are appended whole or not at all; on resume rows after the checkpoint are dropped.
 """
-import math
 import os
 
 import numpy as np
 
-from yade_scripts import layout
+from yade_scripts import layout, study
 from yade_scripts.layout import COLUMNS, ENERGY_CLASSES, TRACKED, WALL_WORK
 
 
@@ -209,7 +208,7 @@ class EnergyLedger:
 def make_row(t, omega, dt_row, cum_now, cum_before, mech):
     """One timeseries row from cumulative energies at the ends of an interval of length dt_row."""
     d = {k: (cum_now[k] - cum_before[k]) / dt_row for k in TRACKED}  # NaN where cum_before is (not measured)
-    row = {"t": t, "rev": omega * t / (2 * math.pi)}
+    row = {"t": t, "rev": study.revolutions(omega, t)}
     for c in ENERGY_CLASSES:
         normal, tangential = (d[layout.dissipation_name(kind, c)] for kind in layout.DISSIPATION_KINDS)
         row[layout.dissipation_name("normal", c)] = normal

@@ -95,31 +95,29 @@ class Stopper:
 class Progress:
     """Revolutions done / target, simulated revolutions per hour, ETA and the energy closure so
     far: on a terminal one line updated in place every few seconds, otherwise (a log file) one
-    line per output row."""
+    line per output row. It is told each row's revolution and closure (row()); it reads nothing
+    of the run."""
 
-    def __init__(self, run, wall0, every_s=3.0):
-        self.run, self.wall0, self.rev0, self.every_s = run, wall0, run.rev(), every_s
+    def __init__(self, label, rev0, target_rev, wall0, every_s=3.0):
+        self.label, self.rev0, self.target, self.wall0, self.every_s = label, rev0, target_rev, wall0, every_s
         self.tty = sys.stdout.isatty()
         self.last = 0.0
 
-    def line(self, mech):
-        r = self.run
-        target = r.schedule.target_rev()
+    def line(self, rev, closure):
         hours = (time.time() - self.wall0) / 3600
-        rate = (r.rev() - self.rev0) / hours if hours > 0 else float("nan")
-        eta = (target - r.rev()) / rate * 60 if rate > 0 else float("nan")
-        closure = r.ledger.closure(mech)["relative_error"]
-        return (f"{r.name}/seed{r.seed}: rev {r.rev():.3f} / {target:.3f}, {rate:.2f} rev/h, "
-                f"ETA {eta:.1f} min, energy closure {closure:+.1e}")
+        rate = (rev - self.rev0) / hours if hours > 0 else float("nan")
+        eta = (self.target - rev) / rate * 60 if rate > 0 else float("nan")
+        return (f"{self.label}: rev {rev:.3f} / {self.target:.3f}, {rate:.2f} rev/h, "
+                f"ETA {eta:.1f} min, energy closure (relative error) {closure:+.1e}")
 
-    def row(self, mech):
+    def row(self, rev, closure):
         now_s = time.time()
         if self.tty:
             if now_s - self.last >= self.every_s:
-                print("\r" + self.line(mech), end="", flush=True)
+                print("\r" + self.line(rev, closure), end="", flush=True)
                 self.last = now_s
         else:
-            print(self.line(mech), flush=True)
+            print(self.line(rev, closure), flush=True)
 
     def close(self):
         if self.tty:

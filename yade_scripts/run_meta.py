@@ -46,11 +46,11 @@ class Schedule:
         return steps * self.dt
 
     def rev(self, steps):
-        return self.omega * self.t(steps) / (2 * math.pi)
+        return study.revolutions(self.omega, self.t(steps))
 
     def target_rev(self):
         """The revolution the schedule runs to (the end of its last output row)."""
-        return self.omega * self.n_rows_target * self.dt_row / (2 * math.pi)
+        return study.revolutions(self.omega, self.n_rows_target * self.dt_row)
 
 
 def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, solid_volume, schedule):

@@ -307,7 +307,7 @@ class Run:
         self.meta["updated"] = now()
         self.folder.write_meta(self.meta)  # the state says "rotating" from the start of the session
         wall0 = time.time()
-        progress = Progress(self, wall0)
+        progress = Progress(f"{self.name}/seed{self.seed}", self.rev(), self.schedule.target_rev(), wall0)
         last_checkpoint = time.time()
         while self.rows < self.schedule.n_rows_target:
             # back here at least every few seconds, for the wall-clock checkpoints
@@ -331,7 +331,7 @@ class Run:
                     self.snapshot(arrays)
                     self.checkpoint(arrays, run_meta.ROTATING, mech)
                     last_checkpoint = time.time()
-                progress.row(mech)
+                progress.row(self.rev(), self.ledger.closure(mech)["relative_error"])
             if self.stopper.requested():
                 break
             if time.time() - last_checkpoint > 60 * self.checkpoint_minutes:  # also inside a row
@@ -419,7 +419,7 @@ def main(argv):
     run_dir = layout.run_dir(args.results, name, seed)
     check_folder_params(run_dir, params)
     run = Run(name, params, chain, seed, run_dir, target, Stopper(args.max_minutes), args.checkpoint_minutes)
-    lock = take_lock(run_dir)  # noqa: F841 (held until the process ends)
+    lock = take_lock(run_dir, run.schedule)  # noqa: F841 (held until the process ends)
     try:
         return proceed(run)
     except OSError as e:  # a full disk (or another I/O error) while writing the folder
@@ -527,17 +527,35 @@ def start_fresh(run):
         bad_input(str(e))
 
 
-def take_lock(run_dir):
-    """The run folder's exclusive lock, or exit 3 naming the process that holds it."""
+def rows_done(run_dir):
+    """meta.json's rows_written (0 when there is none to read)."""
+    import json
+
+    try:
+        with open(os.path.join(run_dir, layout.META)) as f:
+            return int(json.load(f).get("rows_written") or 0)
+    except (OSError, ValueError, TypeError, AttributeError):
+        return 0
+
+
+def take_lock(run_dir, schedule):
+    """The run folder's exclusive lock, or exit 3 naming the process that holds it; in a folder this
+    process cannot write, exit 0 when the run is already at the target (schedule), else 5."""
     try:
         return runlock.acquire(run_dir)
     except runlock.RunFolderBusy as e:
         print(f"run_study.py: {e}", file=sys.stderr)
         sys.exit(EXIT["busy"])
-    except OSError as e:  # the folder cannot be made: nothing was written
-        print(f"run_study.py: cannot make the run folder {run_dir} ({e.strerror or e}); nothing was written",
+    except OSError as e:  # the folder cannot be made or written: nothing was written
+        read_only = e.errno in (errno.EROFS, errno.EACCES, errno.EPERM)
+        if read_only and rows_done(run_dir) >= schedule.n_rows_target:  # nothing would be written anyway
+            print(f"{run_dir}: {layout.folder_state(run_dir)} at its target (a folder this process cannot write), "
+                  "nothing to do")
+            sys.exit(EXIT["done"])
+        print(f"run_study.py: cannot make or write the run folder {run_dir} ({e.strerror or e}); nothing was written",
               file=sys.stderr)
-        sys.exit(EXIT["disk full"] if e.errno in (errno.ENOSPC, errno.EDQUOT) else EXIT["bad input"])
+        sys.exit(EXIT["disk full"] if e.errno in (errno.ENOSPC, errno.EDQUOT) else
+                 EXIT["write error"] if e.errno in (errno.EROFS, errno.EACCES, errno.EPERM) else EXIT["bad input"])
 
 
 if __name__ == "__main__":

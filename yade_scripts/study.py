@@ -296,7 +296,14 @@ def verlet_skin(p):
 
 
 def revolution_period(p):
+    """The drum's period [s]: 2 pi / omega."""
     return 2 * math.pi / p["omega"]
+
+
+def revolutions(omega, t):
+    """The revolutions the drum has turned at time t [s] after the onset of rotation: the one place
+    they are computed from omega (the rows' "rev", a run's progress, its target)."""
+    return omega * t / (2 * math.pi)
 
 
 def describe_schema():
