@@ -47,7 +47,8 @@ seeds_of() {  # the seeds listed in a study
 try:
     print(" ".join(map(str, study.load(sys.argv[1])[1]["seeds"])))
 except study.StudyError as e:
-    sys.exit(f"run_all.sh: {e}")' "$1"
+    print(f"run_all.sh: {e}", file=sys.stderr)
+    sys.exit(2)' "$1"
 }
 
 run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any order

@@ -3,6 +3,8 @@ import os
 import re
 import subprocess
 
+import pytest
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -38,3 +40,11 @@ def test_paths_are_read_from_the_callers_folder(tmp_path):
     assert status.returncode == 0 and "mine" in status.stdout and "finished" in status.stdout
     thin = subprocess.run([run_all, "thin", "res/mine/seed0"], cwd=tmp_path, capture_output=True, text=True)
     assert thin.returncode == 0, thin.stderr[-2000:]
+
+
+@pytest.mark.parametrize("extra", [[], ["--all-seeds"]])
+def test_a_mistyped_study_exits_2_with_the_nearest_one(extra):
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "run", "papr", *extra], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+    assert proc.returncode == 2 and "did you mean 'paper'?" in proc.stderr, proc.stderr[-1500:]
+    assert "Traceback" not in proc.stderr
