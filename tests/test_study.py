@@ -34,10 +34,11 @@ def write(tmp_path, text, name="bad.toml"):
 
 @pytest.mark.parametrize("line, words", [
     ("diamter = 0.1", ["unknown key", "diamter"]),
+    ("omgea = 1.0", ["unknown key", "omgea", "did you mean 'omega'?"]),
     ("D = 'wide'", ["D", "'wide'", "float"]),
     ("D = -0.1", ["D", "-0.1", "> 0"]),
     ("radius_small = 0", ["radius_small", "0"]),
-    ("fill_fraction = 0.9", ["fill_fraction", "does not fit"]),
+    ("fill_fraction = 0.9", ["fill_fraction", "does not fit", "lower fill_fraction to"]),
     ("dt = 1e-4", ["dt", "0.0001", "stability"]),
     ("seeds = [1, -2]", ["seeds"]),
     ("boundary = 'open'", ["boundary", "'open'"]),
@@ -152,3 +153,11 @@ def test_a_study_that_is_not_a_file_is_refused_at_once(tmp_path, where, needle):
         arg = str(tmp_path / "h.toml")
     with pytest.raises(study.StudyError, match=needle.replace("(", r"\(").replace(")", r"\)").replace("?", r"\?")):
         study.load(arg)
+
+
+def test_a_fill_that_does_not_fit_names_the_key_to_raise_and_its_limit():
+    """The smoke drum places 0.276 at placement_solid_fraction = 0.32, 0.302 at its largest, 0.35."""
+    _, p, _ = study.load("smoke")
+    with pytest.raises(study.StudyError, match=r"raise placement_solid_fraction to 0\.3[23]\d \(at most 0\.35\)"):
+        study.validate(dict(p, fill_fraction=0.29), where="s")
+    study.validate(dict(p, fill_fraction=0.29, placement_solid_fraction=0.35), where="s")

@@ -33,6 +33,9 @@ def _fraction(v):
 MAX_SEGMENTS = 4096
 
 # key: (type, check, what the check means, doc)
+# the densest random placement the packing can make (a denser gas of spheres jams before it settles)
+PLACEMENT_MAX = 0.35
+
 SCHEMA = {
     "description": (str, None, "", "one line saying what the study is for"),
     # drum
@@ -66,7 +69,7 @@ SCHEMA = {
     "revolutions": (float, _positive, "> 0", "revolutions to simulate after the onset of rotation"),
     "seeds": (list, lambda v: len(v) > 0 and all(type(s) is int and s >= 0 for s in v) and len(set(v)) == len(v),
               "a non-empty list of distinct integers >= 0", "random seeds, one run each"),
-    "placement_solid_fraction": (float, lambda v: 0 < v <= 0.35, "in (0, 0.35]",
+    "placement_solid_fraction": (float, lambda v: 0 < v <= PLACEMENT_MAX, f"in (0, {PLACEMENT_MAX}]",
                                  "solid fraction of the region where particles are first placed at random"),
     "settle_speed": (float, _positive, "> 0", "settling ends when no particle is faster [m/s]"),
     "settle_max_time": (float, _positive, "> 0", "settling ends at the latest after this time [s]"),
@@ -168,7 +171,11 @@ def load(name_or_path):
 def validate(params, where="study"):
     for key, value in params.items():
         if key not in SCHEMA:
-            raise StudyError(f"{where}: unknown key '{key}' (= {value!r}); known keys: {', '.join(sorted(SCHEMA))}")
+            import difflib
+
+            close = difflib.get_close_matches(key, list(SCHEMA), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise StudyError(f"{where}: unknown key '{key}' (= {value!r}){hint}; known keys: {', '.join(sorted(SCHEMA))}")
         typ, check, meaning, _ = SCHEMA[key]
         if typ is float and type(value) is int:
             try:
@@ -211,9 +218,14 @@ def validate(params, where="study"):
                          f"{counts[1]} large particles (species = {p['species']!r}, number_ratio = "
                          f"{p['number_ratio']!r}); a {p['species']} bed needs at least one of each of its species")
     if solid / room > p["placement_solid_fraction"]:
+        fits = p["fill_fraction"] * p["placement_solid_fraction"] / (solid / room)
+        fix = (f"raise placement_solid_fraction to {solid / room:.3f} (at most {PLACEMENT_MAX}) or lower fill_fraction "
+               f"to {fits:.3g}" if solid / room <= PLACEMENT_MAX else
+               f"lower fill_fraction to {fits:.3g} (or to {fits * PLACEMENT_MAX / p['placement_solid_fraction']:.3g} "
+               f"with placement_solid_fraction = {PLACEMENT_MAX}, its largest)")
         raise StudyError(f"{where}: fill_fraction = {p['fill_fraction']!r}: the bed does not fit; its solid volume "
                          f"{solid:.4g} m^3 is {solid / room:.3f} of the drum's room for particle centres "
-                         f"{room:.4g} m^3, above placement_solid_fraction = {p['placement_solid_fraction']!r}")
+                         f"{room:.4g} m^3, above placement_solid_fraction = {p['placement_solid_fraction']!r}: {fix}")
     if p["timeseries_per_rev"] % p["snapshots_per_rev"] != 0:
         raise StudyError(f"{where}: snapshots_per_rev = {p['snapshots_per_rev']!r}: must divide timeseries_per_rev = "
                          f"{p['timeseries_per_rev']!r} (a snapshot is taken at the end of an output row)")
