@@ -17,7 +17,8 @@
 #   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
 #   ./run_all.sh thin RUN_DIR            analyse every snapshot, then keep one per revolution and the last,
 #                                        without velocities (a large folder before a commit; README)
-#   ./run_all.sh vtk RUN_DIR [--every K] snapshots and the turning drum as VTK + run.pvd (ParaView)
+#   ./run_all.sh vtk STUDY|RUN_DIR [--seed K] [--every K] [--out DIR]   snapshots and the turning drum as
+#                                        VTK (binary, zlib) + run.pvd for ParaView
 #   ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--dry-run]   an sbatch array (one task per seed,
 #                                        checkpoint before the limit, requeue until finished)
 #   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile] [--start BED | --drop-seconds S]
@@ -117,8 +118,26 @@ did_you_mean() {  # the nearest command to $1 (shares its first two letters), or
   for c in $COMMANDS; do [ "${c:0:2}" = "${1:0:2}" ] && { echo " (did you mean '$c'?)"; return; }; done
 }
 
+wants_help() { local a; for a in "$@"; do case "$a" in -h|--help) return 0 ;; esac; done; return 1; }
+
+command_help() {  # COMMAND --help: its options, without building and without YADE
+  case "$1" in
+    run) $PY -m yade_scripts.run_study --help | sed 's/^usage: run_study.py/usage: .\/run_all.sh run/'
+         echo "  -j N, --jobs N        one seed: its OpenMP threads; --all-seeds: the seeds run at once (default 1)"
+         echo "  --all-seeds           every seed of the study (a summary at the end; SIGTERM pauses them all)" ;;
+    analyse|analyze) $PY -m analysis.report --help ;;
+    compare) $PY -m analysis.compare --help ;;
+    status) $PY -m analysis.status --help ;;
+    thin) $PY -m analysis.thin --help ;;
+    report) $PY -m analysis.reproduction --help ;;
+    vtk) $PY -m analysis.vtk_export --help ;;
+    *) usage | sed -n "/^  \.\/run_all\.sh $1\b/,/^  \.\/run_all\.sh [a-z]/p" | sed '$d' | grep . || usage ;;
+  esac
+}
+
 cmd=${1:-default}
 [ $# -gt 0 ] && shift
+if [ "$cmd" != slurm ] && wants_help "$@"; then command_help "$cmd"; exit 0; fi
 case "$cmd" in
   help|-h|--help) usage; exit 0 ;;
   default)  # a fresh demo run (never the committed one), analysed, checked against the reference
@@ -170,7 +189,7 @@ case "$cmd" in
     mkdir -p "$logs"
     printf '%s\n' "$script" | sbatch ;;
   vtk)
-    [ $# -ge 1 ] || { echo "usage: ./run_all.sh vtk RUN_DIR [--every K]" >&2; exit 2; }
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh vtk STUDY|RUN_DIR [--seed K] [--every K] [--out DIR]" >&2; exit 2; }
     analysis_ready
     $PY -m analysis.vtk_export "$@" ;;
   bench)

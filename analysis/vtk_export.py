@@ -1,15 +1,19 @@
 """A run's snapshots as VTK files for ParaView: one animation of the bed and the turning drum.
 
-    /usr/bin/python3 -m analysis.vtk_export RUN_DIR [--every K] [--out DIR]    (./run_all.sh vtk)
+    /usr/bin/python3 -m analysis.vtk_export STUDY|RUN_DIR [--seed K] [--results DIR] [--every K]
+                                            [--out DIR]                    (./run_all.sh vtk)
 
-Writes into RUN_DIR/vtk/ (or --out): for every K-th snapshot `spheres_NNNNNN.vtp` (points at
-the sphere centres with point data radius [m], species (0 small, 1 large), and velocity [m/s]
-and angular_velocity [rad/s] when the snapshot has them: a thinned folder's compact snapshots
-have neither) and `drum_NNNNNN.vtp` (the shell's
-strips and, with end walls, the two end discs, at the drum's angle at that time: the
-polygon's vertex k at polar angle 2 pi k / sides - omega t in the x-z plane), plus
-`run.pvd`, a collection with the snapshots' times, which ParaView opens as one animation
-(show spheres with the Glyph filter, scale by radius, factor 2). Plain numpy, XML ASCII.
+Writes into RUN_DIR/vtk/ (or --out, for one run): for every K-th snapshot `spheres_NNNNNN.vtp`
+(points at the sphere centres with point data radius [m] (float32), species (uint8: 0 small,
+1 large), id (int32: the particle's place in the run's arrays, the same in every frame), and
+velocity [m/s] and angular_velocity [rad/s] when the snapshot has them (a thinned folder's compact
+snapshots have neither); field data t [s] and rev) and `drum_NNNNNN.vtp` (the shell's strips and,
+with end walls, the two end discs, at the drum's angle at that time: the polygon's vertex k at
+polar angle 2 pi k / sides - omega t in the x-z plane), plus `run.pvd`, a collection with the
+snapshots' times, which ParaView opens as one animation (show spheres with the Glyph filter:
+glyph type Sphere, scale array radius, scale factor 2). Written by VTK's own
+vtkXMLPolyDataWriter: binary, appended, zlib-compressed, each array in the type it has in the
+snapshot (README "VTK" gives the bytes per frame).
 """
 import argparse
 import math
@@ -21,41 +25,53 @@ import numpy as np
 from analysis import runs
 from yade_scripts import layout
 
-
-def _array(name, values, components):
-    flat = " ".join(f"{v:.9g}" for v in np.asarray(values, dtype=float).ravel())
-    return (f'<DataArray type="Float64" Name="{name}" NumberOfComponents="{components}" format="ascii">'
-            f"{flat}</DataArray>")
+# how to look at the files, printed after an export
+HOW_TO_VIEW = ("open {pvd} in ParaView; spheres: Filters > Glyph, glyph type Sphere, scale array radius, "
+               "scale factor 2, colour by species")
 
 
-def write_polydata(path, points, point_data=None, polys=None):
-    """A .vtp file: points (n,3), optional point data {name: (n,) or (n,3)}, optional polygons
-    (list of vertex index lists); vertices are written for the points when there are no polygons."""
-    points = np.asarray(points, dtype=float)
-    n = len(points)
-    lines = ['<?xml version="1.0"?>', '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian">',
-             "<PolyData>"]
+def write_polydata(path, points, point_data=None, polys=None, field_data=None):
+    """A .vtp file through vtkXMLPolyDataWriter (binary, appended, zlib), atomically: points (n,3),
+    point data {name: (n,) or (n,3) array, kept in its type}, polygons (lists of vertex indices; a
+    vertex per point when there are none), field data {name: number}."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
+    points = np.ascontiguousarray(points)
+    poly = vtkPolyData()
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(points, deep=True))
+    poly.SetPoints(pts)
+    cells = vtkCellArray()
     if polys:
-        conn = " ".join(str(i) for p in polys for i in p)
-        offsets = " ".join(str(v) for v in np.cumsum([len(p) for p in polys]))
-        lines.append(f'<Piece NumberOfPoints="{n}" NumberOfVerts="0" NumberOfLines="0" NumberOfStrips="0" '
-                     f'NumberOfPolys="{len(polys)}">')
+        offsets = np.concatenate([[0], np.cumsum([len(p) for p in polys])])
+        connectivity = np.concatenate([np.asarray(p) for p in polys])
     else:
-        conn, offsets = " ".join(str(i) for i in range(n)), " ".join(str(i + 1) for i in range(n))
-        lines.append(f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" '
-                     'NumberOfPolys="0">')
-    lines.append("<PointData>")
+        offsets, connectivity = np.arange(len(points) + 1), np.arange(len(points))
+    cells.SetData(numpy_to_vtkIdTypeArray(offsets.astype(np.int64), deep=True),
+                  numpy_to_vtkIdTypeArray(connectivity.astype(np.int64), deep=True))
+    (poly.SetPolys if polys else poly.SetVerts)(cells)
     for name, values in (point_data or {}).items():
-        values = np.asarray(values)
-        lines.append(_array(name, values, 1 if values.ndim == 1 else values.shape[1]))
-    lines += ["</PointData>", "<Points>", _array("Points", points, 3), "</Points>"]
-    cells = "Polys" if polys else "Verts"
-    lines += [f"<{cells}>", f'<DataArray type="Int64" Name="connectivity" format="ascii">{conn}</DataArray>',
-              f'<DataArray type="Int64" Name="offsets" format="ascii">{offsets}</DataArray>', f"</{cells}>"]
-    lines += ["</Piece>", "</PolyData>", "</VTKFile>"]
-    with open(path + ".part", "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(path + ".part", path)
+        arr = numpy_to_vtk(np.ascontiguousarray(values), deep=True)
+        arr.SetName(name)
+        poly.GetPointData().AddArray(arr)
+    for name, value in (field_data or {}).items():
+        arr = numpy_to_vtk(np.array([value], dtype=np.float64), deep=True)
+        arr.SetName(name)
+        poly.GetFieldData().AddArray(arr)
+
+    def write(tmp):
+        w = vtkXMLPolyDataWriter()
+        w.SetFileName(tmp)
+        w.SetInputData(poly)
+        w.SetDataModeToAppended()
+        w.EncodeAppendedDataOff()  # raw binary, not base64
+        w.SetCompressorTypeToZLib()
+        if w.Write() != 1:
+            raise OSError(f"vtkXMLPolyDataWriter could not write {tmp}")
+    layout.atomic_write(path, write)
 
 
 def drum_geometry(params, t):
@@ -72,7 +88,11 @@ def drum_geometry(params, t):
 
 
 def export(run_dir, every=1, out=None):
+    """Every `every`-th snapshot of a run as .vtp files and run.pvd in `out` (RUN_DIR/vtk by default).
+    Returns (the folder, the frames written)."""
     meta = runs.load_meta(run_dir)
+    if "params" not in meta:
+        raise runs.RunDataError(f"{os.path.join(run_dir, layout.META)}: no 'params' table (the resolved study)")
     params = meta["params"]
     out = out or os.path.join(run_dir, "vtk")
     os.makedirs(out, exist_ok=True)
@@ -82,39 +102,49 @@ def export(run_dir, every=1, out=None):
             continue
         s = runs.load_snapshot(path)
         stem = f"{layout.snapshot_index(path):06d}"
-        data = {"radius": s["radius"], "species": s["species"].astype(float)}
+        data = {"radius": s["radius"], "species": s["species"].astype(np.uint8),
+                "id": np.arange(len(s["radius"]), dtype=np.int32)}
         for name, key in (("velocity", "vel"), ("angular_velocity", "ang_vel")):
             if key in s:
                 data[name] = s[key]
-        write_polydata(os.path.join(out, f"spheres_{stem}.vtp"), s["pos"], data)
-        points, polys = drum_geometry(params, float(s["t"]))
-        write_polydata(os.path.join(out, f"drum_{stem}.vtp"), points, polys=polys)
-        entries.append((float(s["t"]), stem))
+        t, rev = float(s["t"]), float(s["rev"])
+        write_polydata(os.path.join(out, f"spheres_{stem}.vtp"), s["pos"], data, field_data={"t": t, "rev": rev})
+        points, polys = drum_geometry(params, t)
+        write_polydata(os.path.join(out, f"drum_{stem}.vtp"), points, polys=polys, field_data={"t": t, "rev": rev})
+        entries.append((t, stem))
     lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="1.0">', "<Collection>"]
     for t, stem in entries:
         lines.append(f'<DataSet timestep="{t:.9g}" part="0" file="spheres_{stem}.vtp"/>')
         lines.append(f'<DataSet timestep="{t:.9g}" part="1" file="drum_{stem}.vtp"/>')
     lines += ["</Collection>", "</VTKFile>"]
-    with open(os.path.join(out, "run.pvd"), "w") as f:
-        f.write("\n".join(lines) + "\n")
+    layout.write_text(os.path.join(out, "run.pvd"), "\n".join(lines) + "\n")
     return out, len(entries)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="vtk_export", description=__doc__.split("\n\n")[0])
-    ap.add_argument("run_dir")
+    ap.add_argument("study", help="a study's name (its runs under --results) or a run folder")
+    ap.add_argument("--seed", type=int, default=None, help="one seed of the study (default: every seed)")
+    ap.add_argument("--results", default=layout.RESULTS)
     ap.add_argument("--every", type=int, default=1, help="every K-th snapshot (default 1: all)")
-    ap.add_argument("--out", default=None, help="folder (default RUN_DIR/vtk)")
+    ap.add_argument("--out", default=None, help="folder (default RUN_DIR/vtk; one run only)")
     args = ap.parse_args(argv)
     if args.every < 1:
         print(f"vtk_export: --every = {args.every}: must be >= 1", file=sys.stderr)
         return 2
-    if not layout.is_run_dir(args.run_dir):
-        print(f"vtk_export: {args.run_dir}: not a run folder (no {layout.META})", file=sys.stderr)
+    dirs = runs.run_dirs(args.study, args.results, args.seed)
+    if not dirs:
+        print(f"vtk_export: {args.study}: not a run folder (no {layout.META}) and no runs of such a study"
+              + (f" with seed {args.seed}" if args.seed is not None else "") + f" under {args.results}",
+              file=sys.stderr)
         return 2
-    runs.not_while_thinning(args.run_dir)
-    out, n = export(args.run_dir, args.every, args.out)
-    print(f"vtk_export: {n} snapshots written to {out} (open {os.path.join(out, 'run.pvd')} in ParaView)")
+    if args.out and len(dirs) > 1:
+        print(f"vtk_export: --out is for one run; {args.study} has {len(dirs)} (give --seed)", file=sys.stderr)
+        return 2
+    for d in dirs:
+        runs.not_while_thinning(d)
+        out, n = export(d, args.every, args.out)
+        print(f"vtk_export: {n} snapshots written to {out}; " + HOW_TO_VIEW.format(pvd=os.path.join(out, "run.pvd")))
     return 0
 
 

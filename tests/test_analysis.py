@@ -262,6 +262,14 @@ def test_vtk_export_reads_back_in_vtk(tmp_path):
     np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("species")), snap["species"])
     np.testing.assert_allclose(vtk_to_numpy(poly.GetPoints().GetData()), snap["pos"], rtol=1e-6, atol=1e-9)
     assert poly.GetPointData().GetArray("velocity") is not None
+    # VTK's own writer: binary appended zlib, each array in its snapshot's type, an id, the revolution
+    head = open(os.path.join(out, "spheres_000004.vtp"), "rb").read(2000)
+    assert b'format="appended"' in head and b"vtkZLibDataCompressor" in head
+    types = {name: poly.GetPointData().GetArray(name).GetDataTypeAsString() for name in ("radius", "species", "id")}
+    assert types == {"radius": "float", "species": "unsigned char", "id": "int"}
+    assert poly.GetPoints().GetData().GetDataTypeAsString() == "float"  # float32 kept float32
+    np.testing.assert_array_equal(vtk_to_numpy(poly.GetPointData().GetArray("id")), np.arange(len(snap["radius"])))
+    assert vtk_to_numpy(poly.GetFieldData().GetArray("rev"))[0] == float(snap["rev"])
     reader.SetFileName(os.path.join(out, "drum_000004.vtp"))
     reader.Update()
     pts = vtk_to_numpy(reader.GetOutput().GetPoints().GetData())

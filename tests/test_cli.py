@@ -48,3 +48,28 @@ def test_a_mistyped_study_exits_2_with_the_nearest_one(extra):
                           cwd=ROOT, timeout=300)
     assert proc.returncode == 2 and "did you mean 'paper'?" in proc.stderr, proc.stderr[-1500:]
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("command, needles", [
+    ("run", ["--revolutions", "--max-minutes", "-j N", "--all-seeds", "--seed"]),
+    ("analyse", ["--seed", "--force"]), ("compare", ["studies"]), ("status", ["--results"]),
+    ("thin", ["--last-revs", "--dry-run"]), ("report", ["--out"]), ("vtk", ["--every", "--out"]),
+    ("slurm", ["--partition", "--dry-run"]), ("bench", ["--steps"]), ("setup", ["--target"]),
+])
+def test_every_command_has_its_help_without_building_or_yade(command, needles):
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), command, "--help"], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    for needle in needles:
+        assert needle in proc.stdout, (command, needle, proc.stdout)
+    assert "Using python version" not in proc.stdout + proc.stderr  # YADE was not imported
+
+
+def test_vtk_takes_a_study_and_a_seed_like_analyse(tmp_path):
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "vtk", "demo", "--seed", "0", "--every", "50", "--out",
+                           str(tmp_path / "v")], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "Glyph" in proc.stdout and (tmp_path / "v" / "run.pvd").exists()
+    bad = subprocess.run([os.path.join(ROOT, "run_all.sh"), "vtk", "demo", "--seed", "7"], capture_output=True,
+                         text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "no runs of such a study with seed 7" in bad.stderr
