@@ -13,6 +13,7 @@
 #                                        others; summary at the end)
 #   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
+#   ./run_all.sh studies                 the studies: description, particles, revolutions, measured CPU-h per rev
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
 #   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
 #   ./run_all.sh thin RUN_DIR            analyse every snapshot, then keep one per revolution and the last,
@@ -107,7 +108,7 @@ results_dir() {  # the --results folder among run_study.py options (default resu
   echo "$dir"
 }
 
-COMMANDS="setup test run analyse compare status thin report slurm vtk bench help"
+COMMANDS="setup test run analyse compare status studies thin report slurm vtk bench help"
 
 usage() {  # the header above, every command with its options
   sed -n '2,/^set -euo/{/^set -euo/d;p}' "$0" | sed 's/^# \{0,1\}//'
@@ -128,6 +129,7 @@ command_help() {  # COMMAND --help: its options, without building and without YA
     analyse|analyze) $PY -m analysis.report --help ;;
     compare) $PY -m analysis.compare --help ;;
     status) $PY -m analysis.status --help ;;
+    studies) $PY -m analysis.studies --help ;;
     thin) $PY -m analysis.thin --help ;;
     report) $PY -m analysis.reproduction --help ;;
     vtk) $PY -m analysis.vtk_export --help ;;
@@ -166,6 +168,7 @@ case "$cmd" in
     analysis_ready
     $PY -m analysis.compare "$@" ;;
   status) analysis_ready; $PY -m analysis.status "$@" ;;
+  studies) analysis_ready; $PY -m analysis.studies "$@" ;;
   thin)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh thin RUN_DIR [--last-revs R] [--dry-run]" >&2; exit 2; }
     analysis_ready

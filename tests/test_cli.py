@@ -1,4 +1,5 @@
 """run_all.sh as a new user meets it: help, and a mistyped command."""
+import json
 import os
 import re
 import subprocess
@@ -73,3 +74,24 @@ def test_vtk_takes_a_study_and_a_seed_like_analyse(tmp_path):
     bad = subprocess.run([os.path.join(ROOT, "run_all.sh"), "vtk", "demo", "--seed", "7"], capture_output=True,
                          text=True, cwd=ROOT)
     assert bad.returncode == 2 and "no runs of such a study with seed 7" in bad.stderr
+
+
+def test_studies_lists_every_study_with_its_particles_and_measured_cost(tmp_path):
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "studies"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(f[:-5] for f in os.listdir(os.path.join(ROOT, "studies")) if f.endswith(".toml"))
+    listed = [line.split()[0] for line in proc.stdout.splitlines()[1:]]
+    assert listed == names
+    paper = next(line for line in proc.stdout.splitlines() if line.startswith("paper "))
+    assert "41,769" in paper
+    # the measured cost: CPU-hours (wall time x threads) over the revolutions of the ended sessions
+    from analysis import studies
+    from synthetic import write_run
+    run = tmp_path / "demo" / "seed0"
+    write_run(str(run), n_snapshots=3)
+    meta = json.load(open(run / "meta.json"))
+    meta["sessions"] = [{"from_rev": 0, "to_rev": 2, "wall_s": 3600, "threads": 2, "ended": "x"},
+                        {"from_rev": 2, "to_rev": 3, "wall_s": 1800, "threads": 1, "ended": "x"},
+                        {"from_rev": 3, "to_rev": 3.5, "threads": 1}]  # still running: not counted
+    (run / "meta.json").write_text(json.dumps(meta))
+    assert studies.measured_cost("demo", str(tmp_path)) == (pytest.approx(2.5 / 3), 3)
