@@ -3,8 +3,12 @@
     /usr/bin/python3 -m analysis.compare STUDY [STUDY ...] [--results DIR] [--name NAME]
 
 Brings each run's analysis up to date (analysis.report), then writes
-results/comparisons/NAME.csv (one row per run) and NAME.png (phi_a and total dissipation
-against revolutions, one line per run). NAME defaults to the studies joined by '+'.
+results/comparisons/NAME.csv (one row per run) and NAME.png (phi_o, phi_r, phi_a on one scale
+with 1 = random mixing, the total dissipation and the power of the cylinder and the end walls,
+one line per run), and prints the table (markdown) and both paths. NAME defaults to the studies
+joined by '+'. A number a run cannot give is blank, and the row's `why_blank` says why (one
+species: no order parameter; a run shorter than a window). The minima and windows are the
+report's (analysis/timeline.py: the windows begin at the end of the spin-up).
 """
 import argparse
 import os
@@ -51,27 +55,93 @@ def run_row(run, window_rev=2.0):
     row["repose_end_minus_middle_deg"] = rep.get("end_minus_middle_deg")
     row["repose_uncertainty_deg"] = rep.get("uncertainty_deg")
     osc = summary.get("fast_oscillations") or {}
-    row["oscillation_period_rev"] = osc.get("period_rev_a")
+    period = osc.get("period_a") or {}
+    row["oscillation_period_rev"] = period.get("period_rev", osc.get("period_rev_a"))
+    row["oscillation_p_value"] = period.get("p_value")
     row["correlation_phi_a_phi_r"] = osc.get("correlation_a_r")
+    row["why_blank"] = "; ".join(why_blank(run, row, window_rev))
     return row
 
 
+def why_blank(run, row, window_rev):
+    """The reasons for the blank numbers of a row."""
+    why = []
+    if not (row["n_small"] and row["n_large"]):
+        why.append("one species: no order parameter, no oscillation")
+    elif "phi_o_last" not in row:
+        why.append("no order parameters yet")
+    done = row.get("revolutions_done") or 0
+    start = row.get("spin_up_end_rev") or 0
+    if done < start + 2 * window_rev:
+        why.append(f"{done:.2g} rev: shorter than the spin-up ({start:.2g} rev) and two {window_rev:g}-rev windows")
+    if row.get("repose_end_minus_middle_deg") is None:
+        why.append(f"repose: {(run.summary.get('repose') or {}).get('why_none', 'not measured')}")
+    if row.get("oscillation_period_rev") is None and row["n_small"] and row["n_large"]:
+        reason = ((run.summary.get("fast_oscillations") or {}).get("period_a") or {}).get("reason")
+        why.append(f"oscillation period: {reason or 'none found'}")
+    return why
+
+
+# the table's columns as printed (the CSV has them all)
+SHOWN = {"run": "run", "revolutions_done": "rev", "phi_o_last": "phi_o last", "phi_r_last": "phi_r last",
+         "phi_a_last": "phi_a last", "phi_o_min": "phi_o min", "phi_o_min_rev": "at rev",
+         "diss_total_first_W": "diss first [W]", "diss_total_last_W": "diss last [W]", "diss_drop": "drop",
+         "repose": "repose end-mid [deg]", "oscillation": "period [rev] (p)", "why_blank": "blank because"}
+
+
+def markdown(rows):
+    """The printed table: a line a run, the columns of SHOWN, blanks left blank."""
+    def cell(r, key):
+        if key == "repose":
+            v, u = r.get("repose_end_minus_middle_deg"), r.get("repose_uncertainty_deg")
+            return "" if v is None else f"{v:+.2f} ± {u:.2f}"
+        if key == "oscillation":
+            v, p = r.get("oscillation_period_rev"), r.get("oscillation_p_value")
+            return "" if v is None else f"{v:.2f}" + ("" if p is None else f" (p = {p:.2g})")
+        v = r.get(key)
+        if v is None or (isinstance(v, float) and v != v):
+            return ""
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+    lines = ["| " + " | ".join(SHOWN.values()) + " |", "|" + "---|" * len(SHOWN)]
+    lines += ["| " + " | ".join(cell(r, k).replace("|", "\\|") for k in SHOWN) + " |" for r in rows]
+    return "\n".join(lines)
+
+
 def fig_comparison(tables):
-    """phi_a and the total dissipation of each run (tables: {label: runs.RunTables})."""
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for label, run in tables.items():
+    """phi_o, phi_r, phi_a on one scale (1: random mixing), the total dissipation, and the power of
+    the cylinder and of the end walls of each run (tables: {label: runs.RunTables}); a run of one
+    species is named in the phi panels' legends as having none."""
+    fig, axes = plt.subplots(5, 1, figsize=(8, 12), sharex=True)
+    phis = axes[:3]
+    for k, (label, run) in enumerate(tables.items()):
+        color = f"C{k % 10}"
         op = run.order_parameters
-        if len(op) and op["phi_a"].notna().any():
-            top.plot(op["rev"], energy.running_mean(op, ["phi_a"], 0.25)["phi_a"], label=label)
+        has_phi = len(op) and op["phi_a"].notna().any()
+        for ax, c in zip(phis, ("phi_o", "phi_r", "phi_a")):
+            if has_phi:
+                ax.plot(op["rev"], energy.running_mean(op, [c], 0.25)[c], color=color, label=label)
+            else:
+                ax.plot([], [], color=color, label=f"{label}: one species, no order parameter")
         if len(run.dissipation):
             d = energy.smoothed(run.dissipation[["rev", "diss_total"]], 0.25)
-            bottom.plot(d["rev"], d["diss_total"], label=label)
-    top.set_ylabel(r"$\phi_a$ (quarter-rev mean)")
-    bottom.set_ylabel("total dissipation [W]")
-    bottom.set_xlabel("revolutions after onset of rotation")
-    top.legend(fontsize=8)
-    bottom.legend(fontsize=8)
-    top.set_title("Comparison of runs")
+            axes[3].plot(d["rev"], d["diss_total"], color=color, label=label)
+        if len(run.power):
+            p = energy.smoothed(run.power, 0.25)
+            for wall, style in (("cyl", "-"), ("end", "--")):
+                cols = [layout.power_name(wall, sp) for sp in layout.SPECIES if layout.power_name(wall, sp) in p]
+                axes[4].plot(p["rev"], p[cols].sum(axis=1), style, color=color,
+                             label=f"{label}, {'cylinder' if wall == 'cyl' else 'end walls'}")
+    for ax, c in zip(phis, (r"\phi_o", r"\phi_r", r"\phi_a")):
+        ax.axhline(1.0, color="grey", lw=0.8, ls=":")
+        ax.set_ylim(0, 1.1)
+        ax.set_ylabel(f"${c}$ (1: random mixing)")
+        ax.legend(fontsize=7, loc="lower left")
+    axes[3].set_ylabel("total dissipation [W]")
+    axes[4].set_ylabel("power delivered [W]")
+    axes[4].set_xlabel("revolutions after onset of rotation (quarter-revolution means)")
+    axes[3].legend(fontsize=7)
+    axes[4].legend(fontsize=6, ncol=2)
+    axes[0].set_title("Comparison of runs")
     fig.tight_layout()
     return fig
 
@@ -90,15 +160,17 @@ def main(argv=None):
     for study in args.studies:
         for d in runs.run_dirs(study, args.results):
             run = runs.RunTables(d, report.analyse_run(d))  # each file read once, handed on
-            rows.append(run_row(run))
-            tables[f"{study}/{os.path.basename(d)}"] = run
+            label = f"{os.path.basename(os.path.normpath(study))}/{os.path.basename(d)}"
+            rows.append({"run": label, **run_row(run)})
+            tables[label] = run
     name = args.name or "+".join(os.path.basename(os.path.normpath(s)) for s in args.studies)
     out = os.path.join(args.results, "comparisons")
     os.makedirs(out, exist_ok=True)
-    pd.DataFrame(rows).to_csv(os.path.join(out, f"{name}.csv"), index=False)
-    fig = fig_comparison(tables)
-    figures.save(fig, os.path.join(out, f"{name}.png"))
-    print(f"compare: {len(rows)} runs -> {os.path.join(out, name + '.csv')}")
+    csv, png = os.path.join(out, f"{name}.csv"), os.path.join(out, f"{name}.png")
+    layout.write_csv(csv, pd.DataFrame(rows))
+    figures.save(fig_comparison(tables), png)
+    print(markdown(rows))
+    print(f"\ncompare: {len(rows)} runs; table {csv}; figure {png}")
     return 0
 
 

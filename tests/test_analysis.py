@@ -547,3 +547,27 @@ def test_a_cut_or_edited_snapshot_table_is_made_again_and_refused_where_it_canno
     before = {f: open(os.path.join(run, f), "rb").read() for f in ("analysis.json", name)}
     assert report.main([run]) == 2
     assert {f: open(os.path.join(run, f), "rb").read() for f in before} == before
+
+
+def test_compare_prints_its_table_and_paths_and_says_why_a_number_is_blank(tmp_path, capsys):
+    """compare over a bidisperse run and a one-species control: the markdown table has a row each,
+    the control's order parameters blank with the reason, and the CSV and the PNG are named."""
+    from analysis import compare
+
+    results = tmp_path / "results"
+    write_run(str(results / "bi" / "seed0"), n_snapshots=41)
+    mono = str(results / "mono" / "seed0")
+    write_run(mono, n_snapshots=41, species_fn=lambda pos, rev: np.zeros(len(pos), dtype=np.int8))
+    meta = json.load(open(os.path.join(mono, "meta.json")))
+    meta.update(n_small=meta["n_small"] + meta["n_large"], n_large=0)
+    json.dump(meta, open(os.path.join(mono, "meta.json"), "w"))
+    assert compare.main(["bi", "mono", "--results", str(results)]) == 0
+    out = capsys.readouterr().out
+    lines = [ln for ln in out.splitlines() if ln.startswith("| ")]
+    assert len(lines) == 3 and lines[0].startswith("| run | rev | phi_o last")
+    mono_row = next(ln for ln in lines if ln.startswith("| mono/seed0"))
+    assert "one species: no order parameter" in mono_row and "| 0.9" not in mono_row.split("|")[3]
+    csv = results / "comparisons" / "bi+mono.csv"
+    png = results / "comparisons" / "bi+mono.png"
+    assert f"table {csv}" in out and f"figure {png}" in out and png.exists()
+    assert len(pd.read_csv(csv)) == 2
