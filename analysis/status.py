@@ -41,6 +41,15 @@ def target_rev(meta):
     return meta.get("target_rev", sessions[-1].get("target_rev", meta["params"].get("revolutions", float("nan"))))
 
 
+def study_rev(meta):
+    """The study's revolutions (0 where meta.json's params do not say)."""
+    return float(meta["params"].get("revolutions") or 0.0)
+
+
+def half_row(meta):
+    return 0.5 / float(meta["params"].get("timeseries_per_rev", 1))
+
+
 LIVE_STATES = run_meta.LIVE_STATES  # what meta.json says while a process writes the folder
 
 
@@ -63,6 +72,9 @@ def status_row(run_dir):
         sessions = m.get("sessions") or [{}]
         target = target_rev(m)
         shown = f"{target:.4g}"
+        short = m.get("state") == run_meta.FINISHED and m.get("revolutions_done", 0) < study_rev(m) - half_row(m)
+        if short:  # a run of older code said "finished" at its --revolutions: it is at target
+            state, m = run_meta.AT_TARGET, dict(m, state=run_meta.AT_TARGET)
         if m.get("state") == run_meta.AT_TARGET:  # stopped at its --revolutions: the study's, and the time to them
             target = float(m["params"].get("revolutions", target))
             shown += f" (study {target:.4g})"

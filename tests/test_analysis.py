@@ -571,3 +571,21 @@ def test_compare_prints_its_table_and_paths_and_says_why_a_number_is_blank(tmp_p
     png = results / "comparisons" / "bi+mono.png"
     assert f"table {csv}" in out and f"figure {png}" in out and png.exists()
     assert len(pd.read_csv(csv)) == 2
+
+
+def test_status_shows_a_run_short_of_the_studys_revolutions_at_target_with_the_time_to_them(tmp_path, capsys):
+    """A run at the --revolutions it was given (state "at target"), or one that older code marked
+    "finished" there: status says "at target", shows the study's revolutions and the time to them."""
+    from analysis import status
+    for seed, state in ((0, "at target"), (1, "finished")):
+        run = tmp_path / "synthetic" / f"seed{seed}"
+        write_run(str(run), n_snapshots=9, seed=seed)
+        meta = json.load(open(run / "meta.json"))
+        meta["params"]["revolutions"] = 60.0
+        meta.update(state=state, target_rev=1.0, sessions=[{"started": "2026-01-01T00:00:00+00:00", "from_rev": 0.0,
+                                                             "to_rev": 1.0, "wall_s": 3600, "threads": 1,
+                                                             "ended": "2026-01-01T01:00:00+00:00"}])
+        json.dump(meta, open(run / "meta.json", "w"))
+    assert status.main(["--results", str(tmp_path)]) == 0
+    for line in capsys.readouterr().out.splitlines()[1:]:
+        assert "at target" in line and "(study 60)" in line and "2.5 d" in line, line  # 59 rev at 1 rev/h

@@ -161,3 +161,19 @@ def test_a_fill_that_does_not_fit_names_the_key_to_raise_and_its_limit():
     with pytest.raises(study.StudyError, match=r"raise placement_solid_fraction to 0\.3[23]\d \(at most 0\.35\)"):
         study.validate(dict(p, fill_fraction=0.29), where="s")
     study.validate(dict(p, fill_fraction=0.29, placement_solid_fraction=0.35), where="s")
+
+
+@pytest.mark.parametrize("name, rev", [("scaled_d100", 60.0), ("scaled_d100", 45.0), ("scaled_d150", 60.0),
+                                       ("demo", 2.0), ("paper", 100.0)])
+def test_a_run_ends_at_the_revolution_asked_not_a_row_past_it(name, rev):
+    """The rows are whole steps long (iter_per_row = round(period / rows per rev / dt)): the target
+    falls short of or past a row by that rounding only, and the run ends at that row (before,
+    scaled_d100 ran 2401 rows to 60.025 rev); a target inside a row still ends at the row after."""
+    from yade_scripts.run_meta import Schedule
+
+    _, p, _ = study.load(name)
+    s = Schedule(p, rev)
+    assert s.n_rows_target == round(rev * p["timeseries_per_rev"])
+    assert abs(s.target_rev() - rev) < 0.5 / p["timeseries_per_rev"]
+    inside = Schedule(p, rev + 0.4 / p["timeseries_per_rev"])
+    assert inside.n_rows_target == s.n_rows_target + 1

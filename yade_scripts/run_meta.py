@@ -32,7 +32,8 @@ def now():
 class Schedule:
     """The study's output schedule: a row every iter_per_row steps (timeseries_per_rev rows per
     revolution), a snapshot and checkpoint every rows_per_snap rows, n_rows_target rows to reach
-    target_rev revolutions (whole rows, rounded up)."""
+    target_rev revolutions (whole rows, rounded up, unless the target is within the rows' rounding to
+    whole steps of a row: that row)."""
 
     def __init__(self, p, target_rev):
         self.dt, self.omega = p["dt"], p["omega"]
@@ -40,7 +41,11 @@ class Schedule:
         self.iter_per_row = max(1, int(round(self.period / (p["timeseries_per_rev"] * p["dt"]))))
         self.rows_per_snap = max(1, int(round(p["timeseries_per_rev"] / p["snapshots_per_rev"])))
         self.dt_row = self.iter_per_row * p["dt"]
-        self.n_rows_target = int(math.ceil(target_rev * self.period / self.dt_row - 1e-9))
+        # rows to the target, whole rows rounded up; but a target that the rows miss only by the rounding
+        # of a row to whole steps (at most half a step a row) ends at that row, not one past it
+        exact = target_rev * self.period / self.dt_row
+        slack = math.ceil(exact) * 0.5 / self.iter_per_row + 1e-9
+        self.n_rows_target = max(1, int(round(exact)) if abs(exact - round(exact)) <= slack else int(math.ceil(exact)))
 
     def t(self, steps):
         return steps * self.dt
