@@ -102,7 +102,7 @@ def fig1_order_parameters(op, smooth_rev=0.25, title=None, tl=None):
     if any(f"{c}_random" in op.columns for c in ("phi_o", "phi_r", "phi_a")):
         handles.append(Line2D([], [], color="k", ls="--", lw=0.6, label="random mixing (same cells)"))
     ax.set_xlabel("revolutions after onset of rotation")
-    ax.set_ylabel("order parameter (wall layers merged)")
+    ax.set_ylabel("order parameter (1: random mixing, 0: fully segregated)")
     ax.set_ylim(0, 1.05)
     ax.legend(handles=handles, loc="lower left", fontsize=8)
     timeline_title(ax, title or f"Order parameters (running mean over {smooth_rev:g} rev)", tl)
@@ -205,7 +205,7 @@ def fig6_power(power, smooth_rev=0.25, tl=None):
     for col, label in energy.POWER_CYLINDER.items():
         top.plot(table["rev"], table[col], label=label)
     top.plot(table["rev"], table["power_total"], "k", label="total (all walls)")
-    top.set_ylabel("cylinder power [W]")
+    top.set_ylabel("power [W]: cylinder per species,\nand all walls together")
     top.legend()
     for col, label in energy.POWER_END_WALLS.items():
         bottom.plot(table["rev"], table[col], label=label)
@@ -237,7 +237,11 @@ def fig6_wall_contacts(walls, power, smooth_rev=0.25):
     return fig
 
 
-def fig_repose_profile(profile, L=None):
+def fig_repose_profile(profile, L=None, info=None):
+    """profile: the mean profile (report.repose_summary); info: its window (from_rev, to_rev, snapshots)."""
+    info = info or {}
+    window = (f", rev {info['from_rev']:.1f}-{info['to_rev']:.1f} ({info['snapshots']} snapshots)"
+              if info.get("from_rev") is not None else "")
     fig, ax = plt.subplots(figsize=(6, 4))
     fitted = profile[np.isfinite(profile["angle_deg"])]
     if len(fitted):
@@ -249,7 +253,8 @@ def fig_repose_profile(profile, L=None):
             ax.axvline(y, color="grey", lw=0.8)
     ax.set_xlabel("position along the axis y [m]")
     ax.set_ylabel("dynamic angle of repose [deg]")
-    ax.set_title("Angle of repose along the axis")
+    bars = "the line fit's standard error" if info.get("snapshots") == 1 else "standard error over the snapshots"
+    ax.set_title(f"Angle of repose along the axis{window}\n(error bars: {bars})", fontsize=9)
     fig.tight_layout()
     return fig
 

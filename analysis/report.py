@@ -359,7 +359,7 @@ def analyse_run(run_dir, force=False, keep=None):
         made["fig_space_time.png"] = figures.fig_space_time(bed, params["L"], tl=tl)
     if profile is not None:
         layout.write_csv(os.path.join(run_dir, layout.REPOSE_PROFILE), profile)
-        made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"])
+        made["fig_repose_profile.png"] = figures.fig_repose_profile(profile, params["L"], repose_info)
     for name, fig in made.items():
         figures.save(fig, os.path.join(fig_dir, name))
     if not bidisperse:  # fig1 is meaningless for one species: say so in place of the figure

@@ -205,9 +205,12 @@ class Run:
         time (a kill loses at most that much settling); on a stop request keep it there and return
         None, else (time settled, largest speed)."""
         p = self.p
-        steps_done, speed, settled = settling.drop(p, self.ids, self.stopper, steps_done,
-                                                   keep=lambda steps: self.keep_settling(steps, run_meta.SETTLING),
-                                                   keep_every_s=60 * self.checkpoint_minutes)
+        label = f"{self.name}/seed{self.seed}"
+        steps_done, speed, settled = settling.drop(
+            p, self.ids, self.stopper, steps_done, keep=lambda steps: self.keep_settling(steps, run_meta.SETTLING),
+            keep_every_s=60 * self.checkpoint_minutes,
+            report=lambda t, v, v_max, t_max: print(f"{label}: settling, t = {t:.3f} s of at most {t_max:g} s, largest "
+                                                    f"speed {v:.3g} m/s (settled below {v_max:g})", flush=True))
         if settled:
             return steps_done * p["dt"], speed
         self.keep_settling(steps_done, run_meta.PAUSED_SETTLING)
