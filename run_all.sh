@@ -13,6 +13,7 @@
 #                                        others; summary at the end)
 #   ./run_all.sh analyse STUDY [--seed K] [--force]   order parameters, energy, figures (only what is stale)
 #   ./run_all.sh compare STUDY...        compare studies (e.g. scaled_d100 mono_small periodic)
+#   ./run_all.sh python SCRIPT [ARGS]    your own script, with the packages importable (analysis.runs.load_run)
 #   ./run_all.sh studies                 the studies: description, particles, revolutions, measured CPU-h per rev
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
 #   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
@@ -108,7 +109,7 @@ results_dir() {  # the --results folder among run_study.py options (default resu
   echo "$dir"
 }
 
-COMMANDS="setup test run analyse compare status studies thin report slurm vtk bench help"
+COMMANDS="setup test run analyse compare status studies python thin report slurm vtk bench help"
 
 usage() {  # the header above, every command with its options
   sed -n '2,/^set -euo/{/^set -euo/d;p}' "$0" | sed 's/^# \{0,1\}//'
@@ -139,7 +140,7 @@ command_help() {  # COMMAND --help: its options, without building and without YA
 
 cmd=${1:-default}
 [ $# -gt 0 ] && shift
-if [ "$cmd" != slurm ] && wants_help "$@"; then command_help "$cmd"; exit 0; fi
+if [ "$cmd" != slurm ] && [ "$cmd" != python ] && wants_help "$@"; then command_help "$cmd"; exit 0; fi
 case "$cmd" in
   help|-h|--help) usage; exit 0 ;;
   default)  # a fresh demo run (never the committed one), analysed, checked against the reference
@@ -169,6 +170,7 @@ case "$cmd" in
     $PY -m analysis.compare "$@" ;;
   status) analysis_ready; $PY -m analysis.status "$@" ;;
   studies) analysis_ready; $PY -m analysis.studies "$@" ;;
+  python) analysis_ready; exec $PY "$@" ;;  # PYTHONPATH holds the project (above)
   thin)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh thin RUN_DIR [--last-revs R] [--dry-run]" >&2; exit 2; }
     analysis_ready

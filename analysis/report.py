@@ -210,6 +210,52 @@ def inputs_digest(run_dir):
     return h.hexdigest()[:32]
 
 
+# analysis.json, key by key: what analyse_run writes (docs/analysis_json.md is made from this
+# table, `python3 -m analysis.report --keys`, and a test holds both against an analysis)
+ANALYSIS_KEYS = {
+    "run": "the run folder (relative to the project when inside it)",
+    "study": "the study's name (meta.json)",
+    "seed": "the seed",
+    "state": "meta.json's state when analysed (run_meta: settling ... finished, at target, failed)",
+    "revolutions_done": "revolutions the run had done",
+    "energy_balance_timeseries": "work of the walls, dissipation, change of mechanical energy and relative error, "
+                                 "summed from timeseries.csv's rows (energy.energy_balance)",
+    "energy_closure_run": "the same balance as the run booked it (meta.json's energy_closure)",
+    "dissipation_drop_mixed_start_to_last": "relative drop of the total dissipation from the 2 rev after the "
+                                            "spin-up to the last 2 rev (energy.relative_drop)",
+    "dissipation_mean_W": "mean dissipation [W] per collision class, the walls' split and the total, over the run",
+    "repose": "end_minus_middle_deg and uncertainty_deg of the dynamic angle of repose over the last 2 rev "
+              "(from_rev, to_rev, snapshots; why_none where no angle could be fitted)",
+    "order_parameters": "phi_o, phi_r, phi_a (mean and more) over the last revolution, or why undefined "
+                        "(one species)",
+    "fast_oscillations": "periods of phi_a and phi_r (period_a/period_r: period_rev, p_value, significant), "
+                         "their correlation and phase, amplitudes (oscillations.fast_oscillations)",
+    "lost_snapshots": "snapshot numbers neither on disk nor thinned (damage): their rows are absent",
+    "produced_by": "analysis/report.py",
+    "analysis_version": "hash of the analysis code (code_of_analysis): another hash redoes the analysis",
+    "inputs_sha256": "hash of meta.json, timeseries.csv and every snapshot: another hash redoes it",
+    "updated": "when (UTC)",
+    "timeline": "the run's own timeline (timeline.run_timeline): end_rev, spin_up, relaxation, radial, "
+                "cycles, lowest, final; each stage a revolution and an uncertainty, or what it waits for",
+    "wall_contacts": "fraction of each species on the cylinder and coordination, over the mixed start and the "
+                     "last 2 rev (fused engine runs)",
+    "figures": "the figures made (figures/)",
+    "figure_snapshots": "the snapshot numbers each figure of a bed shows",
+    "tables_sha256": "hashes of order_parameters.csv, bed_profiles.csv, wall_contacts.csv as written: a table "
+                     "that differs is made again (or refused in a thinned folder)",
+}
+
+
+def analysis_keys_markdown():
+    """docs/analysis_json.md: the reference of analysis.json's keys, from ANALYSIS_KEYS."""
+    lines = ["# analysis.json", "", "What `./run_all.sh analyse` writes into each run folder's analysis.json, key by "
+             "key (made from `analysis/report.py`'s ANALYSIS_KEYS by `python3 -m analysis.report --keys`; a test "
+             "holds it against the code). Read it with `analysis.runs.load_run(...).analysis`.", "",
+             "| key | what it holds |", "|---|---|"]
+    lines += [f"| `{k}` | {v.replace('|', '/')} |" for k, v in ANALYSIS_KEYS.items()]
+    return "\n".join(lines) + "\n"
+
+
 # the tables whose rows outlive the snapshots they were made from (a thinned folder keeps them): their
 # hashes go into analysis.json, and a table that differs from what the analysis wrote is made again
 SNAPSHOT_TABLES = (layout.ORDER_PARAMETERS, layout.BED_PROFILES, layout.WALL_CONTACTS)
@@ -380,11 +426,17 @@ def analyse_run(run_dir, force=False, keep=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m analysis.report", description=__doc__.split("\n\n")[0])
-    ap.add_argument("study", help="study name (all its seeds) or a run folder")
+    ap.add_argument("study", nargs="?", help="study name (all its seeds) or a run folder")
     ap.add_argument("--seed", type=int, default=None)
     ap.add_argument("--results", default=layout.RESULTS)
     ap.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    ap.add_argument("--keys", action="store_true", help="print the reference of analysis.json's keys and stop")
     args = ap.parse_args(argv)
+    if args.keys:
+        print(analysis_keys_markdown(), end="")
+        return 0
+    if args.study is None:
+        ap.error("a study name or a run folder is needed")
     dirs = runs.run_dirs(args.study, args.results, args.seed)
     if not dirs:
         print(f"report: no runs of '{args.study}'" + (f" with seed {args.seed}" if args.seed is not None else "")

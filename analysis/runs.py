@@ -214,29 +214,6 @@ def figures_dir(run_dir):
     return d
 
 
-class Run:
-    """One run folder as pandas objects: .meta (dict), .timeseries, .order_parameters
-    (DataFrames; empty when not written yet), .snapshots (paths), .path."""
-
-    def __init__(self, run_dir):
-        if not layout.is_run_dir(run_dir):
-            raise FileNotFoundError(f"{run_dir}: not a run folder (no {layout.META})")
-        self.path = run_dir
-        self.meta = load_meta(run_dir)
-        self.timeseries = load_timeseries(run_dir)
-        self.order_parameters = load_order_parameters(run_dir)
-        self.snapshots = snapshot_paths(run_dir)
-
-    def __repr__(self):
-        return (f"Run({self.path!r}: {self.meta.get('study')} seed {self.meta.get('seed')}, "
-                f"{self.meta.get('state')} at rev {self.meta.get('revolutions_done', 0):.2f})")
-
-
-def load_run(run_dir):
-    """A run's meta, timeseries and order parameters in one call (see Run)."""
-    return Run(run_dir)
-
-
 class RunTables:
     """A run's tables, each read or built once on first use and then handed on: .meta, .params,
     .timeseries, .order_parameters, .dissipation and .power (energy.py), .bed_profiles,
@@ -326,3 +303,64 @@ class RunTables:
             return self.summary["timeline"]
         op = self.order_parameters if self.bidisperse else pd.DataFrame()
         return timeline.run_timeline(op, self.dissipation, self.power, self.finished)
+
+
+class Run(RunTables):
+    """One run folder for a script of one's own (load_run): every table of RunTables as a pandas
+    DataFrame (.meta, .timeseries, .order_parameters, .dissipation, .power, .bed_profiles,
+    .wall_contacts, .repose_profile; empty when not written yet), .analysis (analysis.json as a
+    dict: its keys, docs/analysis_json.md), .snapshots (the files, in order),
+    .snapshot_numbers, .snapshot(k) (snapshot number k's arrays: pos, radius, species, t, rev, ...)
+    and .path. Reads each file once, when first asked for."""
+
+    def __init__(self, run_dir):
+        super().__init__(run_dir)
+        self.summary = self.analysis
+
+    @functools.cached_property
+    def analysis(self):
+        path = os.path.join(self.path, layout.ANALYSIS)
+        if not os.path.exists(path):
+            return {}
+        try:
+            with open(path) as f:
+                data = json.load(f)
+        except ValueError as e:
+            raise RunDataError(f"{path}: not valid JSON ({e})") from None
+        if not isinstance(data, dict):
+            raise RunDataError(f"{path}: not an analysis (a table); run ./run_all.sh analyse")
+        return data
+
+    @functools.cached_property
+    def snapshots(self):
+        return snapshot_paths(self.path)
+
+    @property
+    def snapshot_numbers(self):
+        return [layout.snapshot_index(p) for p in self.snapshots]
+
+    def snapshot(self, k):
+        """Snapshot number k's arrays (load_snapshot: checked); KeyError naming the numbers there."""
+        for p in self.snapshots:
+            if layout.snapshot_index(p) == k:
+                return load_snapshot(p)
+        raise KeyError(f"{self.path}: no snapshot {k} (there are {len(self.snapshots)}: "
+                       f"{self.snapshot_numbers[:5]}{' ...' if len(self.snapshots) > 5 else ''})")
+
+    def __repr__(self):
+        return (f"Run({self.path!r}: {self.meta.get('study')} seed {self.meta.get('seed')}, "
+                f"{self.meta.get('state')} at rev {self.revolutions_done:.2f})")
+
+
+def load_run(study_or_dir, seed=None, results=layout.RESULTS):
+    """A run for a script of one's own (Run): a run folder, or a study's name and a seed (its first
+    run when none is given) under `results`. From any folder, with the project on the path:
+
+        PYTHONPATH=/path/to/drum-segregation /usr/bin/python3 my_script.py
+        (or: ./run_all.sh python my_script.py)
+    """
+    dirs = run_dirs(study_or_dir, results, seed)
+    if not dirs:
+        raise FileNotFoundError(f"{study_or_dir}: not a run folder and no run of such a study"
+                                + (f" with seed {seed}" if seed is not None else "") + f" under {results}")
+    return Run(dirs[0])

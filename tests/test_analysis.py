@@ -2,13 +2,17 @@
 import json
 import math
 import os
+import subprocess
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import energy, figures, oscillations, repose, report
+from analysis import energy, figures, oscillations, repose, report, runs
+from conftest import ROOT
 from synthetic import D, L, R_SMALL, write_run
+
+PY = "/usr/bin/python3"
 
 
 def test_running_mean_over_a_quarter_revolution():
@@ -215,15 +219,49 @@ def test_demo_check_names_the_first_differing_row(tmp_path):
 def test_load_run_gives_pandas_objects(tmp_path):
     from analysis.runs import load_run
 
-    run = tmp_path / "s" / "seed0"
-    run.mkdir(parents=True)
-    (run / "meta.json").write_text('{"study": "s", "seed": 0, "state": "paused", "revolutions_done": 1.5}')
-    (run / "timeseries.csv").write_text("t,rev,diss_total\n0.1,0.5,2.0\n0.2,1.0,3.0\n")
-    r = load_run(str(run))
-    assert r.meta["state"] == "paused" and list(r.timeseries["diss_total"]) == [2.0, 3.0]
-    assert r.order_parameters.empty and r.snapshots == []
+    results = tmp_path / "results"
+    write_run(str(results / "synthetic" / "seed3"), n_snapshots=5, seed=3, finished=False)
+    r = load_run("synthetic", 3, results=str(results))  # by study and seed, or by folder
+    assert r.path == load_run(str(results / "synthetic" / "seed3")).path
+    assert r.meta["state"] == "rotating" and len(r.timeseries) == 20 and "diss_ss" in r.timeseries
+    assert r.order_parameters.empty and r.analysis == {} and r.snapshot_numbers == [0, 1, 2, 3, 4]
+    snap = r.snapshot(2)
+    assert snap["pos"].shape == (2000, 3) and float(snap["rev"]) == 0.25
+    assert len(r.dissipation) == 20 and "diss_total" in r.dissipation
+    with pytest.raises(KeyError, match="no snapshot 9"):
+        r.snapshot(9)
     with pytest.raises(FileNotFoundError, match="not a run folder"):
         load_run(str(tmp_path))
+    (results / "synthetic" / "seed3" / "timeseries.csv").write_text("t,rev,diss_total\n0.1,0.5,2.0\n")
+    with pytest.raises(runs.RunDataError, match="timeseries.csv: no column diss_ss"):
+        load_run("synthetic", 3, results=str(results)).timeseries
+
+
+def test_the_library_works_from_a_script_in_any_folder(tmp_path):
+    """The README's recipe: a script of one's own, in a folder of one's own, imports the package
+    (PYTHONPATH, or ./run_all.sh python) and reads a committed run by study and seed."""
+    script = tmp_path / "mine.py"
+    script.write_text("from analysis.runs import load_run\n"
+                      "r = load_run('demo', 0)\n"
+                      "print(len(r.timeseries), r.snapshot(0)['pos'].shape, r.analysis['study'], "
+                      "round(float(r.order_parameters['phi_o'].iloc[-1]), 3))\n")
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    for cmd, e in (([PY, str(script)], env), ([os.path.join(ROOT, "run_all.sh"), "python", str(script)], None)):
+        proc = subprocess.run(cmd, cwd=tmp_path, env=e, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        n_rows, shape, study = proc.stdout.split()[0], proc.stdout.split("(")[1].split(")")[0], proc.stdout.split()[3]
+        assert int(n_rows) > 0 and shape.startswith("531") and study == "demo"
+
+
+def test_the_analysis_json_reference_is_the_codes(tmp_path):
+    """docs/analysis_json.md is made from report.ANALYSIS_KEYS, and an analysis writes exactly those keys."""
+    import shutil
+
+    assert open(os.path.join(ROOT, "docs", "analysis_json.md")).read() == report.analysis_keys_markdown()
+    run = tmp_path / "demo" / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run)
+    summary = report.analyse_run(str(run), force=True)
+    assert set(summary) == set(report.ANALYSIS_KEYS)
 
 
 def test_status_speed_and_eta_from_the_sessions():
