@@ -95,3 +95,12 @@ def test_studies_lists_every_study_with_its_particles_and_measured_cost(tmp_path
                         {"from_rev": 3, "to_rev": 3.5, "threads": 1}]  # still running: not counted
     (run / "meta.json").write_text(json.dumps(meta))
     assert studies.measured_cost("demo", str(tmp_path)) == (pytest.approx(2.5 / 3), 3)
+
+
+def test_the_version_is_one_and_the_citation_says_it():
+    version = open(os.path.join(ROOT, "VERSION")).read().strip()
+    assert re.fullmatch(r"\d+\.\d+\.\d+", version)
+    cff = open(os.path.join(ROOT, "CITATION.cff")).read()
+    assert f'version: "{version}"' in cff and "license: GPL-2.0-or-later" in cff
+    assert f"## {version}" in open(os.path.join(ROOT, "CHANGELOG.md")).read()
+    assert "GNU GENERAL PUBLIC LICENSE" in open(os.path.join(ROOT, "LICENSE")).read()
