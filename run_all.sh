@@ -16,6 +16,9 @@
 #   ./run_all.sh python SCRIPT [ARGS]    your own script, with the packages importable (analysis.runs.load_run)
 #   ./run_all.sh studies                 the studies: description, particles, revolutions, measured CPU-h per rev
 #   ./run_all.sh status [STUDY...]       state of the runs: settled, revolutions done, finished
+#   ./run_all.sh sweep STUDY --set KEY=V1,V2 [--set ...] [-j N] [--slurm] [--dry-run] [run options]
+#                                        one study file per combination (studies/sweeps/STUDY/, validated
+#                                        first), every seed of each run (N at once), then compare over them
 #   ./run_all.sh report                  every run analysed, REPRODUCTION.md + results/reproduction/
 #   ./run_all.sh thin RUN_DIR            analyse every snapshot, then keep one per revolution and the last,
 #                                        without velocities (a large folder before a commit; README)
@@ -109,7 +112,7 @@ results_dir() {  # the --results folder among run_study.py options (default resu
   echo "$dir"
 }
 
-COMMANDS="setup test run analyse compare status studies python thin report slurm vtk bench help"
+COMMANDS="setup test run analyse compare status studies python thin report sweep slurm vtk bench help"
 
 usage() {  # the header above, every command with its options
   sed -n '2,/^set -euo/{/^set -euo/d;p}' "$0" | sed 's/^# \{0,1\}//'
@@ -134,6 +137,11 @@ command_help() {  # COMMAND --help: its options, without building and without YA
     thin) $PY -m analysis.thin --help ;;
     report) $PY -m analysis.reproduction --help ;;
     vtk) $PY -m analysis.vtk_export --help ;;
+    sweep) $PY -m yade_scripts.sweep --help
+           echo "  -j N                  the seeds of each combination run N at once (one thread each)"
+           echo "  --slurm               submit each combination as an sbatch array (./run_all.sh slurm) instead"
+           echo "  --dry-run             write and print the study files, run nothing"
+           echo "  other options (--revolutions, --max-minutes, --results) go to each run" ;;
     *) usage | sed -n "/^  \.\/run_all\.sh $1\b/,/^  \.\/run_all\.sh [a-z]/p" | sed '$d' | grep . || usage ;;
   esac
 }
@@ -176,6 +184,37 @@ case "$cmd" in
     analysis_ready
     $PY -m analysis.thin "$@" ;;
   report) analysis_ready; $PY -m analysis.reproduction "$@" ;;
+  sweep)
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh sweep STUDY --set KEY=V1,V2 [--set ...] [-j N] [--slurm] [--dry-run]" >&2; exit 2; }
+    analysis_ready
+    base=$1; shift
+    sweep_args=() run_args=() jobs=1 to_slurm=0 dry=0 results=$ROOT/results
+    while [ $# -gt 0 ]; do
+      case "$1" in
+        --set|--folder) sweep_args+=("$1" "${2:?"run_all.sh sweep: $1 needs a value"}"); shift ;;
+        -j|--jobs) jobs=${2:?"run_all.sh sweep: $1 needs a number"}; shift ;;
+        --slurm) to_slurm=1 ;;
+        --dry-run) dry=1 ;;
+        --results) results=${2:?"run_all.sh sweep: --results needs a folder"}; run_args+=("$1" "$2"); shift ;;
+        *) run_args+=("$1") ;;
+      esac
+      shift
+    done
+    files=$($PY -m yade_scripts.sweep "$base" "${sweep_args[@]}") || exit 2
+    printf 'run_all.sh sweep: %s\n' $files
+    [ "$dry" = 1 ] && exit 0
+    if [ "$to_slurm" = 1 ]; then
+      for f in $files; do "$0" slurm "$f" "${run_args[@]}" || exit $?; done
+      exit 0
+    fi
+    setup
+    failed=0 names=()
+    for f in $files; do
+      ( run "$f" --all-seeds -j "$jobs" "${run_args[@]}" ) || failed=1
+      names+=("$(basename "$f" .toml)")
+    done
+    $PY -m analysis.compare "${names[@]}" --results "$results" --name "sweep-$(basename "$base" .toml)" || failed=1
+    exit $failed ;;
   slurm)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [--dry-run]" >&2; exit 2; }
     dry=0; args=()

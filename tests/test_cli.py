@@ -104,3 +104,26 @@ def test_the_version_is_one_and_the_citation_says_it():
     assert f'version: "{version}"' in cff and "license: GPL-2.0-or-later" in cff
     assert f"## {version}" in open(os.path.join(ROOT, "CHANGELOG.md")).read()
     assert "GNU GENERAL PUBLIC LICENSE" in open(os.path.join(ROOT, "LICENSE")).read()
+
+
+def test_a_sweep_writes_validated_study_files_runs_them_and_compares_them(tmp_path):
+    """sweep over mu: one study file per value (extending the base), every run, then compare's table;
+    a bad value is refused before anything is written or run."""
+    base = tmp_path / "tiny.toml"
+    base.write_text(f'extends = "{ROOT}/studies/smoke.toml"\nseeds = [0]\nrevolutions = 0.01\n')
+    run_all = os.path.join(ROOT, "run_all.sh")
+    bad = subprocess.run([run_all, "sweep", str(base), "--set", "mu=0.3,-1", "--folder", str(tmp_path / "sw")],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert bad.returncode == 2 and "mu = -1" in bad.stderr and "nothing written" in bad.stderr
+    assert not (tmp_path / "sw").exists()
+    proc = subprocess.run([run_all, "sweep", str(base), "--set", "mu=0.3,0.5", "--folder", str(tmp_path / "sw"),
+                           "--results", str(tmp_path / "res")], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    files = sorted(os.listdir(tmp_path / "sw"))
+    assert files == ["tiny-mu-0.3.toml", "tiny-mu-0.5.toml"]
+    for f, mu in zip(files, (0.3, 0.5)):
+        meta = json.load(open(tmp_path / "res" / f[:-5] / "seed0" / "meta.json"))
+        assert meta["params"]["mu"] == mu and meta["state"] == "finished"
+    assert "| tiny-mu-0.3/seed0 |" in proc.stdout and "| tiny-mu-0.5/seed0 |" in proc.stdout
+    assert (tmp_path / "res" / "comparisons" / "sweep-tiny.png").exists()

@@ -159,6 +159,16 @@ def _resolve(path, seen):
     return base, chain + [path]
 
 
+def load_with(name_or_path, overrides, where):
+    """The params of a study with some keys set otherwise (a sweep's combination), validated as a
+    study file extending it would be; StudyError naming `where` when they are not valid."""
+    raw, _ = _resolve(study_path(name_or_path), [])
+    raw = dict(raw, **overrides)
+    params = {k: v for k, v in raw.items() if k not in META_KEYS}
+    validate(params, where=where)
+    return params
+
+
 def load(name_or_path):
     """Resolve and validate a study; returns (name, params, chain of files)."""
     path = study_path(name_or_path)
