@@ -13,7 +13,7 @@ polar angle 2 pi k / sides - omega t in the x-z plane), plus `run.pvd`, a collec
 snapshots' times, which ParaView opens as one animation (show spheres with the Glyph filter:
 glyph type Sphere, scale array radius, scale factor 2). Written by VTK's own
 vtkXMLPolyDataWriter: binary, appended, zlib-compressed, each array in the type it has in the
-snapshot (the README gives the bytes per frame, beside the storage rule).
+snapshot (docs/storage.md gives the bytes per frame).
 """
 import argparse
 import math

@@ -323,7 +323,7 @@ def test_vtk_export_reads_back_in_vtk(tmp_path):
 
 
 def test_a_compact_snapshot_is_11_bytes_a_particle(tmp_path):
-    """The storage rule of a large folder (README, "Large folders"): a kept snapshot of a bed in the
+    """The storage rule of a large folder (docs/storage.md): a kept snapshot of a bed in the
     drum, as the run writes it (float32 positions, velocities and angular velocities), is ~34 B a
     particle; compact, ~11 (the float32 positions, 12 B, compress a little, the species and the
     radii to almost nothing; 11.0 on the paper run's bed), with the arrays the analysis reads unchanged."""

@@ -13,7 +13,7 @@ SIGINT, SIGHUP and SIGUSR1 (run_control.PAUSE_SIGNALS; a batch system's warning)
 about a second of wall time, at any phase and scale, with a checkpoint (inside an output
 row if need be; the resumed run is the same to the bit). --checkpoint-minutes adds
 checkpoints on a wall-clock interval.
-Exit codes (EXIT below; the README's Safety section says what each guarantees): 0 done or
+Exit codes (EXIT below; docs/safety.md says what each guarantees): 0 done or
 paused, 2 bad input or a damaged folder (nothing is written), 3 the run folder is being written
 by another run (runlock.py; nothing is written), 4 the state turned NaN or infinite, 5 the run
 folder could not be written (disk full, or another I/O error); 4 and 5 leave state "failed" in
