@@ -10,7 +10,7 @@ import zipfile
 import numpy as np
 import pandas as pd
 
-from yade_scripts import layout, run_meta
+from yade_scripts import layout, run_meta, runlock
 
 
 def run_dirs(study, results=layout.RESULTS, seed=None):
@@ -46,8 +46,6 @@ def not_while_thinning(run_dir):
     """RunDataError when another process's `thin` holds the folder (it deletes snapshots as it goes):
     the analysis, vtk and the report wait for it to end rather than read a folder in change. A
     run's lock (a live run) does not stop them."""
-    from yade_scripts import runlock
-
     holder = runlock.lock_holder(run_dir)
     if holder and holder.get("by") == "thin" and holder.get("pid") != os.getpid():
         raise RunDataError(f"{run_dir}: thin (pid {holder.get('pid', '?')}) is working on it; run this again when it "
