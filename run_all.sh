@@ -24,8 +24,10 @@
 #                                        without velocities (a large folder before a commit; README)
 #   ./run_all.sh vtk STUDY|RUN_DIR [--seed K] [--every K] [--out DIR]   snapshots and the turning drum as
 #                                        VTK (binary, zlib) + run.pvd for ParaView
-#   ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--dry-run]   an sbatch array (one task per seed,
-#                                        checkpoint before the limit, requeue until finished)
+#   ./run_all.sh slurm STUDY [--seeds ...] [--time T] [-j N] [--mem M] [--account A] [--partition P]
+#                      [--container IMAGE] [--target portable] [--dry-run]   an sbatch array (one task per
+#                                        seed, checkpoint before the limit, requeue until finished; the
+#                                        plugin built once, here)
 #   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile] [--start BED | --drop-seconds S]
 #                                        speed, µs per particle-step, from the study's settled bed, a bed
 #                                        file (npz), or a bed placed and let fall S seconds
@@ -216,21 +218,30 @@ case "$cmd" in
     $PY -m analysis.compare "${names[@]}" --results "$results" --name "sweep-$(basename "$base" .toml)" || failed=1
     exit $failed ;;
   slurm)
-    [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [--dry-run]" >&2; exit 2; }
-    dry=0; args=()
-    for a in "$@"; do
-      case "$a" in
-        -h|--help) $PY -m yade_scripts.slurm_array --help; echo "  --dry-run             print the script, submit nothing"; exit 0 ;;
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [-j N] [--mem M] [--account A] [--partition P] [--container IMAGE] [--target portable] [--dry-run]" >&2; exit 2; }
+    dry=0; args=(); target=(); image=
+    while [ $# -gt 0 ]; do
+      case "$1" in
+        -h|--help) $PY -m yade_scripts.slurm_array --help
+                   echo "  --target portable     build the plugin for any x86-64 (nodes unlike the login node)"
+                   echo "  --dry-run             print the script, submit nothing"; exit 0 ;;
         --dry-run) dry=1 ;;
-        *) args+=("$a") ;;
+        --target) target=(--target "${2:?"run_all.sh slurm: --target needs native or portable"}"); shift ;;
+        --container) image=${2:?"run_all.sh slurm: --container needs an image"}; args+=("$1" "$2"); shift ;;
+        *) args+=("$1") ;;
       esac
+      shift
     done
     script=$($PY -m yade_scripts.slurm_array "${args[@]}") || exit 2
     if [ "$dry" = 1 ]; then printf '%s\n' "$script"; exit 0; fi
     command -v sbatch >/dev/null || { echo "run_all.sh slurm: sbatch not found (use --dry-run to see the script)" >&2; exit 2; }
-    setup
-    logs=$(printf '%s\n' "$script" | sed -n 's/^#SBATCH --output=\(.*\)\/[^/]*$/\1/p')
-    mkdir -p "$logs"
+    # the plugin is built here, once, before any task starts (in the image with --container)
+    if [ -n "$image" ]; then
+      "$(command -v apptainer || command -v singularity)" exec --bind "$ROOT" "$image" "$ROOT/run_all.sh" setup "${target[@]}"
+    else
+      setup "${target[@]}"
+    fi
+    mkdir -p "$($PY -m yade_scripts.slurm_array "${args[@]}" --print-logs-folder)"
     printf '%s\n' "$script" | sbatch ;;
   vtk)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh vtk STUDY|RUN_DIR [--seed K] [--every K] [--out DIR]" >&2; exit 2; }

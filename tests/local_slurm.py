@@ -35,7 +35,7 @@ MinJobAge=600
 KillWait=5
 OverTimeLimit=0
 MpiDefault=none
-NodeName={host} NodeAddr=127.0.0.1 CPUs={cpus} State=UNKNOWN
+NodeName={host} NodeAddr=127.0.0.1 CPUs={cpus} RealMemory=2048 State=UNKNOWN
 PartitionName=drum Nodes={host} Default=YES MaxTime=INFINITE State=UP
 """
 

@@ -15,6 +15,26 @@ from yade_scripts import study
 from conftest import ROOT
 
 
+def test_the_cluster_options_reach_the_script_and_a_container_wraps_the_run(tmp_path):
+    """-j, --mem, --account, --partition become #SBATCH lines (threads: --cpus-per-task and the run's
+    -j); --container runs each task's simulation inside the image; bad values are refused (exit 2)."""
+    image = tmp_path / "debian12.sif"
+    image.write_bytes(b"stand-in")
+    out = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", "smoke", "-j", "2", "--mem", "4G", "--account",
+                          "proj_1", "--partition", "long", "--container", str(image), "--dry-run"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    for line in ("#SBATCH --cpus-per-task=2", "#SBATCH --mem=4G", "#SBATCH --account=proj_1",
+                 "#SBATCH --partition=long", f"exec --bind {ROOT} {image} yade_scripts/yade -j 2 "):
+        assert line in out.stdout, line
+    assert "./run_all.sh run" not in out.stdout  # a task never runs setup (the plugin is built at submission)
+    for bad, needle in ((["-j", "0"], "-j = 0"), (["--mem", "lots"], "--mem = 'lots'"),
+                        (["--account", "a b"], "--account = 'a b'"), (["--container", "/nonexistent.sif"], "no such image")):
+        proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", "smoke", *bad, "--dry-run"],
+                              capture_output=True, text=True, cwd=ROOT)
+        assert proc.returncode == 2 and needle in proc.stderr, (bad, proc.stderr)
+
+
 def test_dry_run_prints_the_array_script():
     out = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", "smoke", "--seeds", "3", "5", "--time", "2:00:00",
                           "--grace-seconds", "120", "--dry-run"], capture_output=True, text=True, cwd=ROOT)
@@ -59,7 +79,8 @@ def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_
     results = tmp_path / "results"
     env = dict(slurm.env)
     sub = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", str(study_file), "--time", "1",
-                          "--grace-seconds", "30", "--results", str(results)], capture_output=True, text=True,
+                          "--grace-seconds", "30", "--results", str(results), "-j", "1", "--mem", "512M",
+                          "--account", "drum", "--partition", "drum"], capture_output=True, text=True,
                          cwd=ROOT, env=env, timeout=600)
     assert sub.returncode == 0 and "Submitted batch job" in sub.stdout, sub.stdout + sub.stderr
     job = sub.stdout.split()[-1]

@@ -1,16 +1,21 @@
-"""An sbatch array script for a study: one task per seed, one core each, checkpoint before the
-time limit, requeue until the run is finished.
+"""An sbatch array script for a study: one task per seed, checkpoint before the time limit,
+requeue until the run is finished.
 
     /usr/bin/python3 -m yade_scripts.slurm_array STUDY [--seeds 0 1 ...] [--time 48:00:00]
-           [--grace-seconds 300] [--revolutions R] [--results DIR] [--partition P]
-    (./run_all.sh slurm STUDY [...] [--dry-run] prints it or submits it with sbatch)
+           [--grace-seconds 300] [--revolutions R] [--results DIR] [--partition P] [--account A]
+           [--mem M] [-j THREADS] [--container IMAGE]
+    (./run_all.sh slurm STUDY [...] [--target portable] [--dry-run] prints it or submits it)
 
 SLURM sends SIGTERM to the batch shell `--grace-seconds` before the limit (`--signal=B:TERM@`);
 the shell passes it to the run, which checkpoints within seconds and exits (state "paused");
 the shell then requeues its own array task only if the run paused (exit 0, state "paused" or
 "paused while settling"), and the requeued task resumes from the checkpoint. A run that
 finished, or that cannot go on (bad input or a damaged folder, exit 2; folder locked, 3; failed,
-4 or 5), ends its task with its exit code and a line in the log. Plain Python (study.py only).
+4 or 5), ends its task with its exit code and a line in the log. Each task runs the simulation
+directly (yade_scripts/yade, -j THREADS OpenMP threads on --cpus-per-task=THREADS), inside an
+Apptainer/Singularity image with --container: the plugin is built once, at submission
+(`./run_all.sh slurm` runs setup, in the image with --container; `--target portable` for a
+cluster whose nodes differ), and no task ever builds it. Plain Python (study.py only).
 """
 import argparse
 import os
@@ -24,21 +29,22 @@ from yade_scripts.layout import ROOT
 TEMPLATE = """#!/bin/bash
 #SBATCH --job-name=drum-{name}
 #SBATCH --array=0-{last}
-#SBATCH --cpus-per-task=1
+#SBATCH --cpus-per-task={threads}
 #SBATCH --ntasks=1
 #SBATCH --time={time}
 #SBATCH --signal=B:TERM@{grace}
 #SBATCH --requeue
 #SBATCH --open-mode=append
 #SBATCH --output={logs}/{name}_%A_%a.log
-{partition}# written by yade_scripts/slurm_array.py for study {name}: one task per seed
+{extra}# written by yade_scripts/slurm_array.py for study {name}: one task per seed
 stop=0; pid=
 trap 'stop=1; [ -z "$pid" ] || kill -TERM "$pid" 2>/dev/null' TERM INT   # SLURM's warning, from the first moment
 seeds=({seeds})
 seed=${{seeds[$SLURM_ARRAY_TASK_ID]}}
 cd {root}
 echo "task $SLURM_ARRAY_TASK_ID (seed $seed) on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}"
-./run_all.sh run {study} --seed "$seed" --results {results}{revolutions} &
+# the simulation itself (built at submission; a task never builds), its signals its own
+{container}yade_scripts/yade -j {threads} yade_scripts/run_study.py {study} --seed "$seed" --results {results}{revolutions} &
 pid=$!
 [ "$stop" = 0 ] || kill -TERM "$pid" 2>/dev/null   # a warning that came before the run had started
 rc=0
@@ -66,7 +72,7 @@ def logs_folder(results, logs=None):
 
 
 def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolutions=None, results=None,
-           partition=None, logs=None):
+           partition=None, logs=None, account=None, mem=None, threads=1, container=None):
     name, p, _ = study.load(study_arg)
     seeds = list(p["seeds"] if seeds is None else seeds)
     if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
@@ -75,6 +81,15 @@ def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolution
         raise study.StudyError(f"--time = {time!r}: not a SLURM time (e.g. 48:00:00, 2-00:00:00, 90)")
     if grace_seconds < 10:
         raise study.StudyError(f"--grace-seconds = {grace_seconds!r}: must be >= 10")
+    if not (type(threads) is int and 1 <= threads <= 256):
+        raise study.StudyError(f"-j = {threads!r}: must be a whole number of threads in [1, 256]")
+    if mem is not None and not re.fullmatch(r"\d+[KMGT]?", mem):
+        raise study.StudyError(f"--mem = {mem!r}: not a SLURM memory size (e.g. 4G, 4096M)")
+    for what, value in (("--partition", partition), ("--account", account)):
+        if value is not None and not re.fullmatch(r"[A-Za-z0-9_.,-]+", value):
+            raise study.StudyError(f"{what} = {value!r}: not a SLURM name")
+    if container is not None and not os.path.isfile(container):
+        raise study.StudyError(f"--container = {container!r}: no such image file")
     results = os.path.abspath(results or layout.RESULTS)
     logs = logs_folder(results, logs)
     for what, value in (("the study's name", name), ("the logs folder (--results)", logs)):
@@ -90,8 +105,16 @@ def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolution
         root=shlex.quote(ROOT),
         study=shlex.quote(os.path.abspath(study.study_path(study_arg))), seeds=" ".join(map(str, seeds)),
         results=shlex.quote(results), logs=logs,
-        revolutions=f" --revolutions {revolutions}" if revolutions is not None else "",
-        partition=f"#SBATCH --partition={partition}\n" if partition else "")
+        revolutions=f" --revolutions {revolutions}" if revolutions is not None else "", threads=threads,
+        extra="".join(f"#SBATCH --{k}={v}\n" for k, v in (("partition", partition), ("account", account),
+                                                          ("mem", mem)) if v),
+        container=f"{container_prefix(container)} " if container else "")
+
+
+def container_prefix(image):
+    """The command that runs a task inside an Apptainer (or Singularity) image, the project bound in."""
+    return (f"$(command -v apptainer || command -v singularity) exec --bind {shlex.quote(ROOT)} "
+            f"{shlex.quote(os.path.abspath(image))}")
 
 
 def main(argv):
@@ -102,11 +125,20 @@ def main(argv):
     ap.add_argument("--grace-seconds", type=int, default=300)
     ap.add_argument("--revolutions", type=float, default=None)
     ap.add_argument("--results", default=None)
-    ap.add_argument("--partition", default=None)
+    ap.add_argument("--partition", default=None, help="the SLURM partition (queue)")
+    ap.add_argument("--account", default=None, help="the SLURM account to charge")
+    ap.add_argument("--mem", default=None, help="memory per task, e.g. 4G (a paper-scale run needs ~0.2 GB)")
+    ap.add_argument("-j", "--threads", type=int, default=1, help="OpenMP threads per task (its --cpus-per-task)")
+    ap.add_argument("--container", default=None, help="an Apptainer/Singularity image to run each task in")
+    ap.add_argument("--print-logs-folder", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.print_logs_folder:  # for run_all.sh: where sbatch will write the logs (made before submitting)
+        print(logs_folder(os.path.abspath(args.results or layout.RESULTS)))
+        return 0
     try:
         text = script(args.study, args.seeds, args.time, args.grace_seconds, args.revolutions, args.results,
-                      args.partition)
+                      args.partition, account=args.account, mem=args.mem, threads=args.threads,
+                      container=args.container)
     except study.StudyError as e:
         print(f"slurm_array.py: {e}", file=sys.stderr)
         return 2
