@@ -183,8 +183,7 @@ def snapshot_time(path):
         raise RunDataError(f"{path}: unreadable ({type(e).__name__}: {e})") from None
 
 
-# what the analysis reads of every snapshot (layout.py's contract)
-SNAPSHOT_REQUIRED = ("pos", "radius", "species", "t", "rev")
+SNAPSHOT_REQUIRED = layout.SNAPSHOT_READ  # what the analysis reads of every snapshot (layout.py's contract)
 
 
 def load_snapshot(path):

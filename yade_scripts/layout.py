@@ -76,6 +76,12 @@ def snapshot_name(k):
 # t, rev, the contact statistics); a compact snapshot (analysis.thin) is one without them: ~11 B a
 # particle instead of ~34
 SNAPSHOT_DYNAMICS = ("vel", "ang_vel")
+# a snapshot's arrays: those every snapshot has (what the analysis reads: SNAPSHOT_READ), the
+# dynamics, and the fused engine's contact statistics (contact counts per CONTACT_CLASSES, spheres
+# on the cylinder and on the end walls per species)
+SNAPSHOT_READ = ("pos", "radius", "species", "t", "rev")
+CONTACT_STATISTICS = ("contacts", "spheres_on_cylinder", "spheres_on_end_walls")
+SNAPSHOT_ARRAYS = SNAPSHOT_READ + SNAPSHOT_DYNAMICS + CONTACT_STATISTICS
 
 
 def snapshot_index(path):

@@ -35,8 +35,7 @@ def cumulative_energies():
     return {name: (O.energy[name] if name in keys else 0.0) for name in TRACKED}
 
 
-# a snapshot's contact statistics (contact_statistics)
-CONTACT_STATISTICS = ("contacts", "spheres_on_cylinder", "spheres_on_end_walls")
+CONTACT_STATISTICS = layout.CONTACT_STATISTICS  # a snapshot's contact statistics (contact_statistics)
 
 
 def contact_statistics(p):
