@@ -77,10 +77,15 @@ def read_csv(path, required=(), finite=()):
     import io
 
     try:
+        source = path
         with open(path, "rb") as f:
-            text = f.read()
-        table = pd.read_csv(io.BytesIO(text[:text.rfind(b"\n") + 1] if b"\n" in text else text),
-                            float_precision="round_trip")
+            size = f.seek(0, os.SEEK_END)
+            if size and (f.seek(size - 1) or True) and f.read(1) != b"\n":  # a row being written
+                f.seek(0)
+                text = f.read()
+                if b"\n" in text:  # read the complete lines only
+                    source = io.BytesIO(text[:text.rfind(b"\n") + 1])
+        table = pd.read_csv(source, float_precision="round_trip")
     except pd.errors.EmptyDataError:
         raise RunDataError(f"{path}: empty (not even a header)") from None
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as e:

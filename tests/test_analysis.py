@@ -627,3 +627,15 @@ def test_status_shows_a_run_short_of_the_studys_revolutions_at_target_with_the_t
     assert status.main(["--results", str(tmp_path)]) == 0
     for line in capsys.readouterr().out.splitlines()[1:]:
         assert "at target" in line and "(study 60)" in line and "2.5 d" in line, line  # 59 rev at 1 rev/h
+
+
+def test_a_row_being_written_by_a_live_run_is_not_read_nor_an_error(tmp_path):
+    """timeseries.csv of a live run may end in a row cut short (it is being appended): the loader
+    reads the complete rows, and a cut cell is never taken for a NaN."""
+    run = tmp_path / "synthetic" / "seed0"
+    write_run(str(run), n_snapshots=5, finished=False)
+    path = run / "timeseries.csv"
+    whole = path.read_text()
+    last = whole.splitlines()[-1]
+    path.write_text(whole + last[: len(last) // 2])  # half a row more
+    assert len(runs.load_timeseries(str(run))) == len(whole.splitlines()) - 1

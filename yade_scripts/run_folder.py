@@ -42,6 +42,12 @@ class RunFolder:
             os.replace(self.checkpoint, self.prev_checkpoint)
             layout.fault_point("rotation", self.prev_checkpoint)
 
+    def restore_checkpoint(self):
+        """After a failed write: a checkpoint.npz that was being replaced is put back from
+        checkpoint.prev.npz (keep_previous_checkpoint moved it there)."""
+        if not os.path.exists(self.checkpoint) and os.path.exists(self.prev_checkpoint):
+            os.replace(self.prev_checkpoint, self.checkpoint)
+
     def has_checkpoint(self):
         return os.path.exists(self.checkpoint) or os.path.exists(self.prev_checkpoint)
 

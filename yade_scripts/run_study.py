@@ -13,11 +13,8 @@ SIGINT, SIGHUP and SIGUSR1 (run_control.PAUSE_SIGNALS; a batch system's warning)
 about a second of wall time, at any phase and scale, with a checkpoint (inside an output
 row if need be; the resumed run is the same to the bit). --checkpoint-minutes adds
 checkpoints on a wall-clock interval.
-Exit codes (EXIT below; docs/safety.md says what each guarantees): 0 done or
-paused, 2 bad input or a damaged folder (nothing is written), 3 the run folder is being written
-by another run (runlock.py; nothing is written), 4 the state turned NaN or infinite, 5 the run
-folder could not be written (disk full, or another I/O error); 4 and 5 leave state "failed" in
-meta.json with the reason, and the last good checkpoint and every row before it as they were.
+Exit codes: run_record.EXIT (0 done or paused, 2 bad input, 3 busy, 4 not finite, 5 not
+writable; docs/safety.md says what each guarantees).
 """
 import argparse
 import errno
@@ -35,8 +32,8 @@ from yade_scripts import recorders as rec
 from yade_scripts.layout import ROOT
 from yade_scripts.run_control import Progress, Stopper, quiet_when_closed
 from yade_scripts.run_folder import RunFolder, RunFolderDamaged
-from yade_scripts import run_meta
-from yade_scripts.run_meta import Schedule, changes_since, new_meta, new_session, now
+from yade_scripts import run_meta, run_record
+from yade_scripts.run_meta import Schedule, new_meta, new_session
 
 
 def law_sources_sha256():
@@ -96,8 +93,7 @@ US_PER_PARTICLE_STEP = 0.11
 BYTES_PER_PARTICLE = 2500
 
 
-# exit codes (the module's docstring, README "Safety")
-EXIT = {"done": 0, "bad input": 2, "busy": 3, "not finite": 4, "disk full": 5, "write error": 5}
+EXIT = run_record.EXIT  # the exit codes (the module's docstring, docs/safety.md)
 
 
 def bad_input(msg):
@@ -106,9 +102,11 @@ def bad_input(msg):
 
 
 class Run:
-    """One run of a study: its scene, its settling, its rotation to the target and what it writes
-    into its folder. stopper: run_control.Stopper (the --max-minutes budget and signals);
-    checkpoint_minutes: the wall-clock interval of extra checkpoints."""
+    """One run of a study: its scene, its settling, its rotation to the target and the state it
+    writes into its folder (settled.npz, snapshots, rows, checkpoints); what meta.json says is its
+    Record's (run_record.py), the folder's files its RunFolder's (run_folder.py). stopper:
+    run_control.Stopper (the --max-minutes budget and signals); checkpoint_minutes: the wall-clock
+    interval of extra checkpoints."""
 
     def __init__(self, name, params, chain, seed, run_dir, target_rev, stopper, checkpoint_minutes):
         self.name, self.p, self.seed, self.dir = name, params, seed, run_dir
@@ -116,7 +114,8 @@ class Run:
         self.schedule = Schedule(params, target_rev)
         self.folder = RunFolder(run_dir)
         self.stopper, self.checkpoint_minutes = stopper, checkpoint_minutes
-        self.meta = None  # meta.json's content, once the run has one
+        self.label = f"{name}/seed{seed}"
+        self.record = run_record.Record(self.folder, self.label)  # meta.json
         self.steps = None  # steps since the onset of rotation, once it has begun
         self.ledger = None  # recorders.EnergyLedger, from the onset of rotation
         self.checkpointed_steps = None
@@ -130,9 +129,9 @@ class Run:
         pos, radius, species = packing.place(p, self.seed)
         n_small, n_large = int(np.sum(species == 0)), int(np.sum(species == 1))
         os.makedirs(self.folder.snapshots, exist_ok=True)
-        self.meta = new_meta(self.name, self.chain, p, self.seed, yade.config.version, git_commit(), n_small, n_large,
-                             packing.solid_volume(radius), self.schedule)
-        self.folder.write_meta(self.meta)
+        self.record.meta = new_meta(self.name, self.chain, p, self.seed, yade.config.version, git_commit(), n_small,
+                                    n_large, packing.solid_volume(radius), self.schedule)
+        self.record.write()
         rotation = scene.build(p)
         self.ids = scene.add_spheres(pos, radius, species)
         self.radius, self.species = radius, species
@@ -143,19 +142,18 @@ class Run:
         meta: the folder's meta.json)."""
         from yade_scripts import scene
 
-        self.meta = meta
+        self.record.meta = meta
         try:
             s = dict(np.load(self.folder.settling))
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
             bad_input(f"{self.folder.settling} is damaged ({type(e).__name__}: {e}); nothing was changed. Move it "
                       "aside to settle afresh.")
-        self.meta.update(state=run_meta.SETTLING, updated=now())  # settling again, from where it was kept
-        self.folder.write_meta(self.meta)
+        self.record.write(state=run_meta.SETTLING)  # settling again, from where it was kept
         rotation = scene.build(self.p)
         self.radius, self.species = s["radius"], s["species"].astype(np.int8)
         self.ids = scene.add_spheres(s["pos"], self.radius, self.species, s["vel"], s["ang_vel"])
         scene.restore_engine_state(self.p, s)
-        print(f"{self.name}/seed{self.seed}: settling resumed at t = {int(s['settle_steps']) * self.p['dt']:.4f} s",
+        print(f"{self.label}: settling resumed at t = {int(s['settle_steps']) * self.p['dt']:.4f} s",
               flush=True)
         return self.finish_settling(rotation, settle_steps=int(s["settle_steps"]))
 
@@ -168,11 +166,10 @@ class Run:
         if settled is None:
             return False
         t_settle, speed = settled
-        n_small, n_large = self.meta["n_small"], self.meta["n_large"]
+        n_small, n_large = self.record.meta["n_small"], self.record.meta["n_large"]
         # meta.json says "settled" first: a settled.npz without a checkpoint after it (a kill or a
         # full disk in between) is then the checkpoint of t = 0 (proceed: start_from_settled)
-        self.meta.update(state=run_meta.SETTLED, settle_time_s=t_settle, settle_max_speed=speed, updated=now())
-        self.folder.write_meta(self.meta)
+        self.record.write(state=run_meta.SETTLED, settle_time_s=t_settle, settle_max_speed=speed)
         # onset of rotation: t = 0, revolution 0; the law's cumulative energies start from 0
         # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
         self.steps, self.rows, self.snaps = 0, 0, 0
@@ -184,7 +181,7 @@ class Run:
         self.begin_rotation(arrays, contacts)
         if os.path.exists(self.folder.settling):
             os.remove(self.folder.settling)
-        print(f"{self.name}/seed{self.seed}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
+        print(f"{self.label}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
               flush=True)
         return True
 
@@ -204,8 +201,7 @@ class Run:
         """Settle (settling.drop), keeping the bed in settling.npz every --checkpoint-minutes of wall
         time (a kill loses at most that much settling); on a stop request keep it there and return
         None, else (time settled, largest speed)."""
-        p = self.p
-        label = f"{self.name}/seed{self.seed}"
+        p, label = self.p, self.label
         steps_done, speed, settled = settling.drop(
             p, self.ids, self.stopper, steps_done, keep=lambda steps: self.keep_settling(steps, run_meta.SETTLING),
             keep_every_s=60 * self.checkpoint_minutes,
@@ -214,7 +210,7 @@ class Run:
         if settled:
             return steps_done * p["dt"], speed
         self.keep_settling(steps_done, run_meta.PAUSED_SETTLING)
-        print(f"{self.name}/seed{self.seed}: paused while settling at t = {steps_done * p['dt']:.4f} s", flush=True)
+        print(f"{self.label}: paused while settling at t = {steps_done * p['dt']:.4f} s", flush=True)
         return None
 
     def keep_settling(self, steps_done, state):
@@ -224,17 +220,15 @@ class Run:
         arrays = rec.sphere_arrays(self.ids)
         layout.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
                         species=self.species, settle_steps=steps_done, **scene.engine_state(self.p))
-        self.meta.update(state=state, settle_time_s=steps_done * self.p["dt"], updated=now())
-        self.folder.write_meta(self.meta)
+        self.record.write(state=state, settle_time_s=steps_done * self.p["dt"])
 
     def resume(self, ck, meta):
         """Continue from a checkpoint (RunFolder.load_checkpoint()); meta: the folder's meta.json, whose
         non-physics parameters (engine, revolutions, ...) become the study's as it is now."""
         from yade_scripts import scene
 
-        self.meta = meta
-        self.meta["params"] = self.p
-        self.meta["finished"] = None
+        self.record.meta = meta
+        meta.update(params=self.p, finished=None)
         p = self.p
         self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
         t = self.steps * p["dt"]
@@ -245,7 +239,7 @@ class Run:
         self.ledger = rec.EnergyLedger.from_checkpoint(ck)
         scene.start_rotation(p, rotation, steps_turned=self.steps)
         self.folder.cut_back_to(self.rows, self.snaps)
-        print(f"{self.name}/seed{self.seed}: resumed at t = {t:.4f} s (rev {self.rev():.3f})",
+        print(f"{self.label}: resumed at t = {t:.4f} s (rev {self.rev():.3f})",
               flush=True)
 
     # -- outputs -------------------------------------------------------------------------------
@@ -286,31 +280,17 @@ class Run:
             self.save_state(self.folder.checkpoint, arrays)
             self.checkpointed_steps = self.steps
         mech = mech or rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
-        self.meta.update(revolutions_done=self.rev(), energy_closure=self.ledger.closure(mech),
-                         rows_written=self.rows, snapshots_written=self.snaps, updated=now())
-        if state:
-            self.meta["state"] = state
-        self.folder.write_meta(self.meta)
+        self.record.progress(self.rev(), self.ledger.closure(mech), self.rows, self.snaps, state)
 
     def rotate(self):
         from yade import O
 
         series = rec.Timeseries(self.folder.timeseries)
-        self.meta["state"] = run_meta.ROTATING
-        session = new_session(self.p, self.rev(), self.schedule.target_rev(), git_commit(), law_sources_sha256(),
-                              int(os.environ.get("OMP_NUM_THREADS", "1")), plugin_build())
-        previous = self.meta["sessions"][-1] if self.meta["sessions"] else None
-        changed = changes_since(previous, session)
-        if changed:
-            print(f"{self.name}/seed{self.seed}: NOTE: {', '.join(changed)} changed since the last session "
-                  f"(commit {previous.get('git_commit')} -> {session['git_commit']}); recorded in meta.json's sessions",
-                  flush=True)
-            session["changed"] = changed
-        self.meta["sessions"].append(session)
-        self.meta["updated"] = now()
-        self.folder.write_meta(self.meta)  # the state says "rotating" from the start of the session
+        self.record.begin_session(new_session(self.p, self.rev(), self.schedule.target_rev(), git_commit(),
+                                              law_sources_sha256(), int(os.environ.get("OMP_NUM_THREADS", "1")),
+                                              plugin_build()))
         wall0 = time.time()
-        progress = Progress(f"{self.name}/seed{self.seed}", self.rev(), self.schedule.target_rev(), wall0)
+        progress = Progress(self.label, self.rev(), self.schedule.target_rev(), wall0)
         last_checkpoint = time.time()
         while self.rows < self.schedule.n_rows_target:
             # back here at least every few seconds, for the wall-clock checkpoints
@@ -341,13 +321,10 @@ class Run:
                 self.checkpoint(rec.sphere_arrays(self.ids), run_meta.ROTATING)
                 last_checkpoint = time.time()
         progress.close()
-        self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
-        arrays = rec.sphere_arrays(self.ids)
+        self.record.end_session(to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
         state = self.end_state(self.rows)
-        if state == run_meta.FINISHED:
-            self.meta["finished"] = now()
-        self.checkpoint(arrays, state)
-        print(f"{self.name}/seed{self.seed}: {self.end_words(state)}", flush=True)
+        self.checkpoint(rec.sphere_arrays(self.ids), state)
+        print(f"{self.label}: {self.end_words(state)}", flush=True)
         return 0
 
     def end_state(self, rows):
@@ -366,51 +343,22 @@ class Run:
     def at_target(self, ck, meta):
         """A checkpoint at or past the target: nothing to run; meta.json's state made right if a kill
         came between the last checkpoint and its final meta.json (it would say "rotating")."""
-        self.meta, self.steps, self.rows, self.snaps = meta, int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
+        self.record.meta, self.steps, self.rows, self.snaps = meta, int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
         state = self.end_state(self.rows)
         if meta.get("state") != state or meta.get("rows_written") != self.rows:
-            meta.update(state=state, revolutions_done=self.rev(), rows_written=self.rows, snapshots_written=self.snaps,
-                        updated=now())
-            if state == run_meta.FINISHED and not meta.get("finished"):
-                meta["finished"] = now()
-            if meta["sessions"] and "ended" not in meta["sessions"][-1]:
-                meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), stopped="after its last checkpoint")
-            self.folder.write_meta(meta)
-        print(f"{self.name}/seed{self.seed}: already {self.end_words(state)}, nothing to do", flush=True)
+            self.record.end_session(to_rev=self.rev(), stopped="after its last checkpoint")
+            self.record.progress(self.rev(), meta.get("energy_closure"), self.rows, self.snaps, state)
+        print(f"{self.label}: already {self.end_words(state)}, nothing to do", flush=True)
         return EXIT["done"]
 
     def fail(self, why, kind="not finite"):
-        """Stop as failed: meta.json says when and why (failure, failure_kind: a key of EXIT); the
-        checkpoint and data stay as they were. Returns the exit code."""
-        if self.meta["sessions"] and "ended" not in self.meta["sessions"][-1]:
-            self.meta["sessions"][-1].update(ended=now(), to_rev=self.rev(), failed=why)
-        self.meta.update(state=run_meta.FAILED, failure=why, failure_kind=kind, updated=now())
-        print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
-        self.folder.write_meta(self.meta)
-        return EXIT[kind]
+        """Stop as failed (run_record.Record.fail); returns the exit code."""
+        return self.record.fail(why, kind, self.rev())
 
     def fail_to_write(self, e):
-        """Stop as failed after a write error (a full disk): the partial file is already gone
-        (layout.atomic_write, Timeseries.append); a checkpoint.npz that was being replaced is
-        put back from checkpoint.prev.npz; meta.json says why, if it can still be written."""
-        if not os.path.exists(self.folder.checkpoint) and os.path.exists(self.folder.prev_checkpoint):
-            os.replace(self.folder.prev_checkpoint, self.folder.checkpoint)
-        kind = "disk full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else "write error"
+        """Stop as failed after a write error (run_record.Record.fail_to_write)."""
         where = f" at t = {self.t():.6g} s, rev {self.rev():.4f}" if self.steps is not None else " while settling"
-        why = (f"{kind}: {e.strerror or e} writing {e.filename or 'the run folder'}{where}; the last checkpoint "
-               "and every row and snapshot before it are kept: make room and run again to resume")
-        if self.meta is None:
-            print(f"{self.name}/seed{self.seed}: FAILED: {why}", file=sys.stderr, flush=True)
-            return EXIT["disk full"]
-        try:
-            return self.fail(why, kind)
-        except OSError:  # no room for meta.json's temporary file: overwrite it in its own blocks
-            try:
-                layout.write_json_in_place(self.folder.meta, self.meta)
-            except OSError as e2:
-                print(f"{self.name}/seed{self.seed}: meta.json could not be updated either ({e2.strerror or e2}); "
-                      "its state is stale", file=sys.stderr, flush=True)
-            return EXIT[kind]
+        return self.record.fail_to_write(e, where)
 
 
 def main(argv):
