@@ -23,10 +23,10 @@ def speed_and_eta(meta, target=None):
     s = sessions[-1]
     start = datetime.datetime.fromisoformat(s["started"])
     if "ended" in s:
-        hours, revs = s.get("wall_s", 0) / 3600, s.get("to_rev", 0) - s.get("from_rev", 0)
+        hours, revs = s.get("wall_s", 0) / 3600, (s.get("to_rev") or 0) - (s.get("from_rev") or 0)
     else:
         hours = (datetime.datetime.fromisoformat(meta.get("updated", s["started"])) - start).total_seconds() / 3600
-        revs = meta.get("revolutions_done", 0) - s.get("from_rev", 0)
+        revs = (meta.get("revolutions_done") or 0) - (s.get("from_rev") or 0)
     rate = revs / hours if hours > 0 and revs > 0 else None
     target = target_rev(meta) if target is None else target
     if rate is None or meta.get("state") == run_meta.FINISHED:

@@ -190,16 +190,21 @@ def test_analysis_of_a_young_run(tmp_path, snapshots):
 
 # -- 3. a full disk ---------------------------------------------------------------------------------
 
+def _tmpfs(folder, size):
+    """A tmpfs of that size mounted at folder (made); skips the test where it cannot be mounted.
+    Yields the folder, unmounts after."""
+    folder.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("a tmpfs cannot be mounted here (root and mount needed)")
+    yield folder
+    subprocess.run(["umount", "-l", str(folder)], capture_output=True)
+
+
 @pytest.fixture
 def small_disk(tmp_path):
-    """A tmpfs of 100 KiB (a smoke run needs ~140 KiB); skipped where it cannot be mounted."""
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=100k", "tmpfs", str(mnt)],
-                                           capture_output=True).returncode != 0:
-        pytest.skip("a small tmpfs cannot be mounted here (root and mount needed)")
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+    """A tmpfs of 100 KiB (a smoke run needs ~140 KiB)."""
+    yield from _tmpfs(tmp_path / "disk", "100k")
 
 
 def test_a_full_disk_stops_as_failed_and_resumes_once_there_is_room(small_disk, smoke_run):
@@ -646,14 +651,8 @@ def test_the_analysis_waits_for_thin_and_not_for_a_live_run(tmp_path):
 
 @pytest.fixture
 def read_only(tmp_path):
-    """A folder mounted read-only (a tmpfs remounted ro); skipped where it cannot be mounted."""
-    mnt = tmp_path / "ro"
-    mnt.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=10m", "tmpfs", str(mnt)],
-                                           capture_output=True).returncode != 0:
-        pytest.skip("a tmpfs cannot be mounted here (root and mount needed)")
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+    """A tmpfs the test fills, then remounts read-only."""
+    yield from _tmpfs(tmp_path / "ro", "10m")
 
 
 def test_a_read_only_results_folder_gives_messages_not_tracebacks(read_only, smoke_run, half_run):

@@ -44,7 +44,7 @@ class Record:
     def end_session(self, **what):
         """The running session (if any) ends: when, and what (to_rev, wall_s, failed, ...)."""
         if self.meta["sessions"] and "ended" not in self.meta["sessions"][-1]:
-            self.meta["sessions"][-1].update(ended=now(), **what)
+            self.meta["sessions"][-1].update(ended=now(), **{k: v for k, v in what.items() if v is not None})
 
     def progress(self, rev, closure, rows, snaps, state=None):
         """What a checkpoint records: the revolutions done, the energy closure, the rows and snapshots
@@ -64,8 +64,9 @@ class Record:
         self.write(state=run_meta.FAILED, failure=why, failure_kind=kind)
         return EXIT[kind]
 
-    def fail_to_write(self, e, where):
-        """Stop as failed after a write error e (a full disk) `where` (' at t = ..., rev ...'): the
+    def fail_to_write(self, e, where, rev=None):
+        """Stop as failed after a write error e (a full disk) `where` (' at t = ..., rev ...'; rev: the
+        revolution, once the rotation has begun): the
         partial file is already gone (layout.atomic_write, Timeseries.append); a checkpoint.npz that
         was being replaced is put back from checkpoint.prev.npz; meta.json says why, if it can still
         be written (in its own blocks when there is no room for a temporary file)."""
@@ -77,7 +78,7 @@ class Record:
             print(f"{self.label}: FAILED: {why}", file=sys.stderr, flush=True)
             return EXIT["disk full"]
         try:
-            return self.fail(why, kind)
+            return self.fail(why, kind, rev)
         except OSError:  # no room for meta.json's temporary file: overwrite it in its own blocks
             try:
                 layout.write_json_in_place(self.folder.meta, self.meta)

@@ -357,8 +357,9 @@ class Run:
 
     def fail_to_write(self, e):
         """Stop as failed after a write error (run_record.Record.fail_to_write)."""
-        where = f" at t = {self.t():.6g} s, rev {self.rev():.4f}" if self.steps is not None else " while settling"
-        return self.record.fail_to_write(e, where)
+        if self.steps is None:
+            return self.record.fail_to_write(e, " while settling")
+        return self.record.fail_to_write(e, f" at t = {self.t():.6g} s, rev {self.rev():.4f}", self.rev())
 
 
 def main(argv):
