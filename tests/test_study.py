@@ -126,8 +126,10 @@ def test_schedule_of_rows_snapshots_and_revolutions():
     period = 2 * math.pi / p["omega"]  # 2.3094 s
     assert s.iter_per_row == round(period / (40 * p["dt"])) == 11547
     assert s.rows_per_snap == 5 and s.dt_row == pytest.approx(11547 * 5e-6)
-    assert s.n_rows_target == 1001  # 25 revolutions are 1000.01 rows of 11547 steps: rounded up
-    assert 25.0 <= s.target_rev() < 25.0 + 1 / 40
+    # 25 revolutions are 1000.0005 rows of 11547 steps: past row 1000 by the rounding of the rows to
+    # whole steps only, so the run ends there (not one row later, at 25.025)
+    assert s.n_rows_target == 1000
+    assert abs(s.target_rev() - 25.0) < 0.5 / 40
     assert s.rev(round(period / p["dt"])) == pytest.approx(1.0, abs=1e-6)
     session = run_meta.new_session(p, 0.0, 25.0, "abc", "law1", 1)
     assert run_meta.changes_since(None, session) == []
