@@ -110,18 +110,21 @@ def fig1_order_parameters(op, smooth_rev=0.25, title=None, tl=None):
     return fig
 
 
-# view name -> (horizontal axis, vertical axis, depth axis, depth sign: nearer = larger depth*sign)
+# view name -> (horizontal axis, vertical axis, depth axis, depth sign: nearer = larger depth*sign,
+# vertical axis pointing down, labels, title). Each is the view a camera there has, not its mirror
+# image (screen right x screen up points at the viewer): from above, y to the right puts +x down;
+# the side view is seen from -y, where the drum (turning about +y) turns clockwise.
 VIEWS = {
-    "top": (1, 0, 2, +1, "y [m]", "x [m]"),
-    "bottom": (1, 0, 2, -1, "y [m]", "x [m]"),
-    "side": (0, 2, 1, +1, "x [m]", "z [m]"),
-    "front": (1, 2, 0, +1, "y [m]", "z [m]"),
+    "top": (1, 0, 2, +1, True, "y [m]", "x [m] (down)", "top view (from +z)"),
+    "bottom": (1, 0, 2, -1, False, "y [m]", "x [m]", "bottom view (from -z)"),
+    "side": (0, 2, 1, -1, False, "x [m]", "z [m]", "side view (from -y; the drum turns clockwise)"),
+    "front": (1, 2, 0, +1, False, "y [m]", "z [m]", "front view (from +x)"),
 }
 
 
 def draw_view(ax, pos, radius, species, view):
     """Discs of true radius, coloured by species, nearest drawn last (over farther ones)."""
-    h, v, depth, sign, xl, yl = VIEWS[view]
+    h, v, depth, sign, down, xl, yl, title = VIEWS[view]
     order = np.argsort(sign * pos[:, depth])
     colours = [SPECIES_COLOURS.get(int(s), "grey") for s in species[order]]
     discs = EllipseCollection(2 * radius[order], 2 * radius[order], np.zeros(len(order)), units="xy",
@@ -131,34 +134,46 @@ def draw_view(ax, pos, radius, species, view):
     r = radius.max()
     ax.set_xlim(pos[:, h].min() - r, pos[:, h].max() + r)
     ax.set_ylim(pos[:, v].min() - r, pos[:, v].max() + r)
+    if down:
+        ax.invert_yaxis()
     ax.set_aspect("equal")
     ax.set_xlabel(xl)
     ax.set_ylabel(yl)
-    ax.set_title(f"{view} view")
+    ax.set_title(title, fontsize=9)
 
 
-def fig_bed_views(snapshot, views=("top", "side", "bottom", "front")):
+def species_legend(fig, species):
+    handles = [plt.Line2D([], [], marker="o", ls="", color=SPECIES_COLOURS[s], label=SPECIES_NAMES[s])
+               for s in sorted(set(int(s) for s in np.unique(species)))]
+    fig.legend(handles=handles, loc="upper right")
+
+
+def fig_bed_views(snapshot, views=("top", "side", "bottom", "front"), why=None):
+    """The bed of one snapshot from four sides; why: what the snapshot is (in the title)."""
     pos = np.asarray(snapshot["pos"], dtype=float)
     radius = np.asarray(snapshot["radius"], dtype=float)
     species = np.asarray(snapshot["species"])
     fig, axes = plt.subplots(1, len(views), figsize=(4 * len(views), 4))
     for ax, view in zip(np.atleast_1d(axes), views):
         draw_view(ax, pos, radius, species, view)
-    handles = [plt.Line2D([], [], marker="o", ls="", color=SPECIES_COLOURS[s], label=SPECIES_NAMES[s])
-               for s in sorted(set(int(s) for s in np.unique(species)))]
-    fig.legend(handles=handles, loc="upper right")
-    fig.suptitle(f"Bed at revolution {float(snapshot.get('rev', np.nan)):.2f}")
-    fig.tight_layout()
+    species_legend(fig, species)
+    fig.suptitle(f"Bed at revolution {float(snapshot.get('rev', np.nan)):.2f}" + (f": {why}" if why else ""))
+    fig.tight_layout(rect=(0, 0, 0.93, 1))  # the legend beside the views
     return fig
 
 
-def fig4_front_views(snapshots):
-    fig, axes = plt.subplots(1, len(snapshots), figsize=(4 * len(snapshots), 3.5))
+def fig4_front_views(snapshots, why=None):
+    """Front views of consecutive snapshots (the paper's fig. 4: one fast oscillation); why: how
+    they were chosen (in the title)."""
+    fig, axes = plt.subplots(1, len(snapshots), figsize=(4 * len(snapshots), 3.8))
     for ax, snap in zip(np.atleast_1d(axes), snapshots):
         draw_view(ax, np.asarray(snap["pos"], float), np.asarray(snap["radius"], float), np.asarray(snap["species"]),
                   "front")
-        ax.set_title(f"front view, rev {float(snap['rev']):.2f}")
-    fig.tight_layout()
+        ax.set_title(f"front view (from +x), rev {float(snap['rev']):.2f}", fontsize=9)
+    species_legend(fig, np.concatenate([np.asarray(s["species"]) for s in snapshots]))
+    if why:
+        fig.suptitle(why, fontsize=9)
+    fig.tight_layout(rect=(0, 0, 0.92, 1))  # the legend beside the views
     return fig
 
 

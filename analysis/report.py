@@ -366,14 +366,15 @@ def analyse_run(run_dir, force=False, keep=None):
         made["fig1_order_parameters.png"] = figures.fig1_order_parameters(op, tl=tl)
     shown = {}  # figure -> the snapshot numbers it shows (a thinned folder keeps them)
     if snaps:
-        made["fig2_bed_views.png"] = figures.fig_bed_views(last[-1])
+        made["fig2_bed_views.png"] = figures.fig_bed_views(last[-1], why="the last snapshot")
         shown["fig2_bed_views.png"] = [max(snaps)]
     if bidisperse and len(op) >= 3 and snaps:
         # the paper's fig. 2: the bed at the deepest minimum of phi_o; fig. 4: front views half an
         # oscillation apart around the largest excursion of the detrended phi_a (the nearest
         # snapshot on disk to the row's)
         k_min = nearest_snapshot(snaps, int(op.loc[int(op["phi_o_smooth"].idxmin()), "snapshot"]))
-        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(snaps[k_min])
+        made["fig2_bed_views_min_phi_o.png"] = figures.fig_bed_views(
+            snaps[k_min], why="the deepest minimum of phi_o (quarter-rev mean; the paper's fig. 2)")
         shown["fig2_bed_views_min_phi_o.png"] = [k_min]
         period = (summary["fast_oscillations"] or {}).get("period_rev_a")
         step = float(np.median(np.diff(op["rev"])))
@@ -382,7 +383,11 @@ def analyse_run(run_dir, force=False, keep=None):
         k = min(max(k, half), len(op) - 1 - half) if len(op) > 2 * half else len(op) // 2
         ks = sorted({max(0, k - half), k, min(len(op) - 1, k + half)})
         front = sorted({nearest_snapshot(snaps, int(op.loc[i, "snapshot"])) for i in ks})  # (fewer in a thinned folder)
-        made["fig4_front_views.png"] = figures.fig4_front_views([snaps[j] for j in front])
+        made["fig4_front_views.png"] = figures.fig4_front_views(
+            [snaps[j] for j in front],
+            why=("the largest excursion of the detrended phi_a and half its period ("
+                 + (f"{period:.2f} rev" if period and np.isfinite(period) else "none found: one snapshot")
+                 + ") before and after (the paper's fig. 4: one fast oscillation)"))
         shown["fig4_front_views.png"] = front
     if len(ts):
         for name, table in ((layout.DISSIPATION_SMOOTHED, diss), (layout.POWER_SMOOTHED, power)):

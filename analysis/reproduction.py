@@ -87,9 +87,9 @@ def fig1_seed_band(ops, title):
     for column, color, label in (("phi_o", "C0", r"$\phi_o$"), ("phi_r", "C1", r"$\phi_r$"), ("phi_a", "C2", r"$\phi_a$")):
         draw_seed_band(ax, ops, column, color, label)
     ax.set_xlabel("revolutions after onset of rotation")
-    ax.set_ylabel("order parameter, wall layers merged (quarter-rev mean)")
+    ax.set_ylabel("order parameter\n(1: random mixing; quarter-rev mean)")
     ax.set_ylim(0, 1.05)
-    ax.set_title(title)
+    ax.set_title(title + "\n(each run thin, their mean thick, ± one standard deviation shaded)", fontsize=10)
     ax.legend(loc="lower left")
     fig.tight_layout()
     return fig

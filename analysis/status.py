@@ -110,7 +110,7 @@ def main(argv=None):
     if not rows:
         print("status: no runs" + (f" of {', '.join(args.studies)}" if args.studies else ""), file=sys.stderr)
         return 2
-    head = ("study", "run", "state", "rev done", "rev target", "particles", "energy balance", "rev/h", "ETA",
+    head = ("study", "run", "state", "rev done", "rev target", "particles", "energy closure (rel. error)", "rev/h", "ETA",
             "CPU-h left")
     widths = [max(len(str(r[i])) for r in rows + [head]) for i in range(len(head))]
     for r in [head] + rows:

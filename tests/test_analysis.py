@@ -122,8 +122,14 @@ def test_figures_render_with_their_panels():
     snap = {"pos": np.array([[0, 0, -0.1], [0.01, 0.01, -0.1]]), "radius": np.array([0.002, 0.004]),
             "species": np.array([0, 1]), "rev": 1.0}
     fig = figures.fig_bed_views(snap)
-    assert [ax.get_title() for ax in fig.axes] == ["top view", "side view", "bottom view", "front view"]
+    assert [ax.get_title().split(" (")[0] for ax in fig.axes] == ["top view", "side view", "bottom view",
+                                                                  "front view"]
     assert all(len(ax.collections) == 1 for ax in fig.axes)
+    # each view is what a camera there sees, not its mirror image: screen right x screen up points at it
+    for name, (h, v, depth, sign, down, *_) in figures.VIEWS.items():
+        right, up, toward = np.eye(3)[h], np.eye(3)[v] * (-1 if down else 1), np.eye(3)[depth] * sign
+        np.testing.assert_array_equal(np.cross(right, up), toward, err_msg=name)
+    assert fig.axes[0].yaxis_inverted() and not fig.axes[1].yaxis_inverted()  # top: +x down; side: +z up
     ts = pd.DataFrame({"t": rev, "rev": rev, **{c: 1.0 for c in ["diss_ss", "diss_sl", "diss_ll", "diss_sw",
                        "diss_lw", "power_cyl_small", "power_cyl_large", "power_end_small", "power_end_large"]}})
     assert len(figures.fig5_dissipation(energy.dissipation_table(ts)).axes[0].lines) == 5
