@@ -667,3 +667,27 @@ def test_a_run_to_fewer_revolutions_than_the_study_stops_at_target_not_finished(
     run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
     meta = json.load(open(tmp_path / "smoke" / "seed0" / "meta.json"))
     assert meta["state"] == "finished" and meta["finished"]
+
+
+def test_settling_reports_its_progress_while_it_settles(monkeypatch):
+    """settling.drop calls report(t, largest speed, threshold, longest settling) every report_every_s
+    of wall time (run_study prints it: a paper-scale bed settles for ~30 min); a stub of YADE's steps."""
+    from yade_scripts import settling
+
+    p = dict(study.load("smoke")[1], settle_max_time=0.05)
+    speeds = iter([1.0] * 1000)
+    monkeypatch.setattr(settling.rec, "sphere_arrays",
+                        lambda ids: (None, np.full((3, 3), next(speeds) / np.sqrt(3)), None, None))
+
+    class Steps:  # runs every step asked for at once, and never stops
+        def run(self, n, budget_s=None):
+            return n
+
+        def requested(self):
+            return False
+    reports = []
+    steps, speed, settled = settling.drop(p, [], Steps(), report=lambda *a: reports.append(a), report_every_s=0.0)
+    assert settled and steps * p["dt"] >= p["settle_max_time"]
+    assert len(reports) >= 3
+    t, v, v_max, t_max = reports[-1]
+    assert 0 < t <= t_max == p["settle_max_time"] and v == pytest.approx(1.0) and v_max == p["settle_speed"]
