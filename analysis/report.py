@@ -23,7 +23,6 @@ import argparse
 import datetime
 import errno
 import hashlib
-import json
 import os
 import sys
 
@@ -304,15 +303,11 @@ def analyse_run(run_dir, force=False, keep=None):
     fig_dir = os.path.join(run_dir, layout.FIGURES)
     layout.remove_stale_temporaries(run_dir, fig_dir)  # a killed analysis's
     version = analysis_version()
-    previous = None
-    if os.path.exists(out_json):
-        try:
-            previous = json.load(open(out_json))
-        except ValueError:
-            previous = None
-        if not isinstance(previous, dict):  # the analysis's own output, damaged: made again
-            print(f"{out_json}: not an analysis (garbled or hand-made): the run is analysed afresh", file=sys.stderr)
-            previous = None
+    try:
+        previous = runs.load_analysis(run_dir)
+    except runs.RunDataError:  # the analysis's own output, damaged: made again
+        print(f"{out_json}: not an analysis (garbled or hand-made): the run is analysed afresh", file=sys.stderr)
+        previous = None
     same_code = previous is not None and previous.get("analysis_version") == version
     changed = changed_tables(run_dir, previous, meta)
     if not force and same_code and previous.get("inputs_sha256") == inputs and not changed:

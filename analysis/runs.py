@@ -321,17 +321,7 @@ class Run(RunTables):
 
     @functools.cached_property
     def analysis(self):
-        path = os.path.join(self.path, layout.ANALYSIS)
-        if not os.path.exists(path):
-            return {}
-        try:
-            with open(path) as f:
-                data = json.load(f)
-        except ValueError as e:
-            raise RunDataError(f"{path}: not valid JSON ({e})") from None
-        if not isinstance(data, dict):
-            raise RunDataError(f"{path}: not an analysis (a table); run ./run_all.sh analyse")
-        return data
+        return load_analysis(self.path) or {}
 
     @functools.cached_property
     def snapshots(self):
@@ -352,6 +342,22 @@ class Run(RunTables):
     def __repr__(self):
         return (f"Run({self.path!r}: {self.meta.get('study')} seed {self.meta.get('seed')}, "
                 f"{self.meta.get('state')} at rev {self.revolutions_done:.2f})")
+
+
+def load_analysis(run_dir):
+    """analysis.json of a run, checked (a table), or None when it has none yet; RunDataError naming
+    the file when it is not valid JSON or not a table."""
+    path = os.path.join(run_dir, layout.ANALYSIS)
+    if not os.path.exists(path):
+        return None
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except ValueError as e:
+        raise RunDataError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(data, dict):
+        raise RunDataError(f"{path}: not an analysis (a table); run ./run_all.sh analyse")
+    return data
 
 
 def load_run(study_or_dir, seed=None, results=layout.RESULTS):

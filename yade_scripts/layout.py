@@ -318,13 +318,21 @@ def save_npz(path, **arrays):
 NO_RUN_FOLDER = "no run folder"
 
 
-def folder_state(path):
-    """The "state" in the meta.json of the run folder path, or NO_RUN_FOLDER (unreadable or missing)."""
+def read_meta(path):
+    """The meta.json of the run folder path as a dict, or None (missing, unreadable, not a table):
+    for the lookups that only report (the analysis's checked loader is analysis.runs.load_meta)."""
     try:
         with open(os.path.join(path, META)) as f:
-            return str(json.load(f)["state"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return NO_RUN_FOLDER
+            meta = json.load(f)
+    except (OSError, ValueError):
+        return None
+    return meta if isinstance(meta, dict) else None
+
+
+def folder_state(path):
+    """The "state" in the meta.json of the run folder path, or NO_RUN_FOLDER (unreadable or missing)."""
+    meta = read_meta(path)
+    return str(meta["state"]) if meta and "state" in meta else NO_RUN_FOLDER
 
 
 def run_state(results, study, seed):

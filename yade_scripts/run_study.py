@@ -481,12 +481,9 @@ def start_fresh(run):
 
 def rows_done(run_dir):
     """meta.json's rows_written (0 when there is none to read)."""
-    import json
-
     try:
-        with open(os.path.join(run_dir, layout.META)) as f:
-            return int(json.load(f).get("rows_written") or 0)
-    except (OSError, ValueError, TypeError, AttributeError):
+        return int((layout.read_meta(run_dir) or {}).get("rows_written") or 0)
+    except (ValueError, TypeError):
         return 0
 
 
