@@ -563,6 +563,13 @@ def _set_key(path, key, value):
     np.savez(path, **s)
 
 
+def _without_table_hashes(run_dir):
+    """An analysis.json from before the tables were hashed: a damaged table is then read, not rebuilt."""
+    summary = json.load(open(run_dir / "analysis.json"))
+    summary.pop("tables_sha256", None)
+    (run_dir / "analysis.json").write_text(json.dumps(summary))
+
+
 def _set_meta(run_dir, **values):
     meta = json.load(open(run_dir / "meta.json"))
     meta.update(values)
@@ -578,7 +585,8 @@ DAMAGED_INPUTS = [
     ("timeseries no column", lambda d: (d / "timeseries.csv").write_text("t,rev\n0.1,0.025\n"),
      "timeseries.csv: no column diss_ss"),
     ("order parameters empty", lambda d: (d / "order_parameters.csv").write_text(""), "order_parameters.csv: empty"),
-    ("bed profiles text", lambda d: _edit_csv_cell(d / "bed_profiles.csv", "snapshot", "x"),
+    ("bed profiles text, not hashed",
+     lambda d: (_edit_csv_cell(d / "bed_profiles.csv", "snapshot", "x"), _without_table_hashes(d)),
      "bed_profiles.csv: column snapshot, row 3: 'x' is not a number"),
     ("thinned huge range", lambda d: _set_meta(d, thinned_snapshots=[[0, 3e9]]), "thinned_snapshots holds [0, 3000000000.0]"),
     ("thinned past written", lambda d: _set_meta(d, thinned_snapshots=[[1, 10 ** 9]]), "past the"),
