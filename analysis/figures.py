@@ -15,6 +15,8 @@ save(fig, path) writes any of them (and the comparison and reproduction figures)
 palette PNG.
 """
 import io
+import os
+import sys
 import textwrap
 
 import matplotlib
@@ -35,10 +37,50 @@ DPI = 110
 PALETTE_COLOURS = 256
 
 
+def clipped_texts(fig, dpi=DPI, margin_px=3.0):
+    """The texts of a figure (titles, axis labels, legends, tick labels) that run past its edge or
+    touch it (closer than margin_px) when drawn at dpi, as strings: tight_layout cannot shorten a
+    label longer than its axis."""
+    old_dpi = fig.dpi
+    fig.set_dpi(dpi)  # text positions in pixels are those of this drawing
+    try:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        edge = fig.bbox
+
+        def outside(box):
+            return box is not None and (box.x0 < edge.x0 + margin_px or box.y0 < edge.y0 + margin_px
+                                        or box.x1 > edge.x1 - margin_px or box.y1 > edge.y1 - margin_px)
+
+        ticks, out = set(), []
+        for ax in fig.axes:
+            for axis in (ax.xaxis, ax.yaxis):
+                for tick in axis.get_major_ticks() + axis.get_minor_ticks():
+                    ticks.update((tick.label1, tick.label2))
+                if outside(axis.get_tightbbox(renderer)) and not outside(axis.label.get_window_extent(renderer)):
+                    out.append(f"the {axis.axis_name} tick labels of {ax.get_title() or 'an axes'}")
+        for text in fig.findobj(matplotlib.text.Text):
+            if (text not in ticks and text.get_visible() and text.get_text().strip()
+                    and outside(text.get_window_extent(renderer))):
+                out.append(text.get_text())
+        return out
+    finally:
+        fig.set_dpi(old_dpi)
+
+
+def fitted_title(fig, text, fontsize=9, share=0.92):
+    """text wrapped to lines that fit share of the figure's width (about 0.6 em per character)."""
+    chars = int(share * fig.get_figwidth() * 72 / (0.6 * fontsize))
+    return "\n".join(textwrap.wrap(text, max(chars, 20)))
+
+
 def save(fig, path, dpi=DPI):
     """Write a figure as a PNG of PALETTE_COLOURS colours (median cut: the same bytes for the same
     figure) and close it. A third of the size of matplotlib's RGBA PNG, with no visible change:
-    a long run's figures are redrawn at every commit, and each version stays in the history."""
+    a long run's figures are redrawn at every commit, and each version stays in the history.
+    A text the figure's edge cuts is named on stderr (the figure is still written)."""
+    for text in clipped_texts(fig, dpi):
+        print(f"{os.path.basename(path)}: the text {text!r} runs past the figure's edge", file=sys.stderr)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     plt.close(fig)
@@ -102,7 +144,7 @@ def fig1_order_parameters(op, smooth_rev=0.25, title=None, tl=None):
     if any(f"{c}_random" in op.columns for c in ("phi_o", "phi_r", "phi_a")):
         handles.append(Line2D([], [], color="k", ls="--", lw=0.6, label="random mixing (same cells)"))
     ax.set_xlabel("revolutions after onset of rotation")
-    ax.set_ylabel("order parameter (1: random mixing, 0: fully segregated)")
+    ax.set_ylabel("order parameter\n(1: random mixing, 0: fully segregated)")
     ax.set_ylim(0, 1.05)
     ax.legend(handles=handles, loc="lower left", fontsize=8)
     timeline_title(ax, title or f"Order parameters (running mean over {smooth_rev:g} rev)", tl)
@@ -157,7 +199,8 @@ def fig_bed_views(snapshot, views=("top", "side", "bottom", "front"), why=None):
     for ax, view in zip(np.atleast_1d(axes), views):
         draw_view(ax, pos, radius, species, view)
     species_legend(fig, species)
-    fig.suptitle(f"Bed at revolution {float(snapshot.get('rev', np.nan)):.2f}" + (f": {why}" if why else ""))
+    fig.suptitle(fitted_title(fig, f"Bed at revolution {float(snapshot.get('rev', np.nan)):.2f}" + (f": {why}" if why else ""),
+                              fontsize=12))
     fig.tight_layout(rect=(0, 0, 0.93, 1))  # the legend beside the views
     return fig
 
@@ -172,7 +215,7 @@ def fig4_front_views(snapshots, why=None):
         ax.set_title(f"front view (from +x), rev {float(snap['rev']):.2f}", fontsize=9)
     species_legend(fig, np.concatenate([np.asarray(s["species"]) for s in snapshots]))
     if why:
-        fig.suptitle(why, fontsize=9)
+        fig.suptitle(fitted_title(fig, why), fontsize=9)
     fig.tight_layout(rect=(0, 0, 0.92, 1))  # the legend beside the views
     return fig
 

@@ -377,12 +377,15 @@ def analyse_run(run_dir, force=False, keep=None):
         k = int(np.argmax(np.abs(oscillations.detrend(op["phi_a"].to_numpy(), op["rev"].to_numpy()))))
         k = min(max(k, half), len(op) - 1 - half) if len(op) > 2 * half else len(op) // 2
         ks = sorted({max(0, k - half), k, min(len(op) - 1, k + half)})
-        front = sorted({nearest_snapshot(snaps, int(op.loc[i, "snapshot"])) for i in ks})  # (fewer in a thinned folder)
+        asked = sorted({int(op.loc[i, "snapshot"]) for i in ks})
+        front = sorted({nearest_snapshot(snaps, j) for j in asked})  # (others, or fewer, in a thinned folder)
         made["fig4_front_views.png"] = figures.fig4_front_views(
             [snaps[j] for j in front],
             why=("the largest excursion of the detrended phi_a and half its period ("
                  + (f"{period:.2f} rev" if period and np.isfinite(period) else "none found: one snapshot")
-                 + ") before and after (the paper's fig. 4: one fast oscillation)"))
+                 + ") before and after (the paper's fig. 4: one fast oscillation)"
+                 + ("" if front == asked else "; the folder is thinned: the nearest snapshots it keeps, "
+                    "not half a period apart")))
         shown["fig4_front_views.png"] = front
     if len(ts):
         for name, table in ((layout.DISSIPATION_SMOOTHED, diss), (layout.POWER_SMOOTHED, power)):

@@ -159,7 +159,25 @@ def test_figures_are_saved_as_palette_pngs(tmp_path):
     assert open(paths[0], "rb").read() == open(paths[1], "rb").read()
 
 
-def test_report_on_a_synthetic_run_and_a_growing_one(tmp_path):
+def test_a_text_past_the_figure_edge_is_named():
+    """figures.clipped_texts: an axis label longer than its axis (tight_layout cannot help) is
+    named, a title wrapped by fitted_title is not; save() prints what it names."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.set_ylabel("order parameter (1: random mixing, 0: fully segregated) and the window it is averaged over")
+    long_title = "the largest excursion of the detrended phi_a " * 4
+    fig.suptitle(long_title)
+    fig.tight_layout()
+    assert figures.clipped_texts(fig) == [ax.get_ylabel(), long_title]
+    ax.set_ylabel("order parameter\n(1: random mixing)")
+    fig.suptitle(figures.fitted_title(fig, long_title, fontsize=12))
+    fig.tight_layout()
+    assert figures.clipped_texts(fig) == []
+    plt.close(fig)
+
+
+def test_report_on_a_synthetic_run_and_a_growing_one(tmp_path, capsys):
     run = str(tmp_path / "synthetic" / "seed0")
     # phi_a oscillates: large particles move between the end walls and everywhere with period 2 rev
     def species_fn(pos, rev):
@@ -177,6 +195,7 @@ def test_report_on_a_synthetic_run_and_a_growing_one(tmp_path):
     assert summary["fast_oscillations"]["period_rev_a"] == pytest.approx(2.0, rel=0.05)
     for f in report.FIGURES:
         assert os.path.getsize(os.path.join(run, "figures", f)) > 1000
+    assert "runs past the figure's edge" not in capsys.readouterr().err  # every text inside its figure
     # up to date: nothing is rewritten
     stamp = os.path.getmtime(os.path.join(run, "analysis.json"))
     report.analyse_run(run)
