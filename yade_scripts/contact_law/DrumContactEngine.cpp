@@ -55,14 +55,6 @@ namespace {
 	}
 }
 
-py::list DrumContactEngine::energyNamesPy() const
-{
-	py::list ret;
-	for (const auto& n : schaefer::energyNames())
-		ret.append(n);
-	return ret;
-}
-
 void DrumContactEngine::scanBodies()
 {
 	ids.clear();
@@ -220,69 +212,128 @@ void DrumContactEngine::syncBodies()
 		putState(i);
 }
 
+// 2. the list build, in three steps: the spheres binned in cells (binSpheres), each sphere's
+// partners from its cell and the 26 around it (listPartners), the spheres within reach of the
+// shell and the end walls (listNearWalls)
 void DrumContactEngine::rebuild()
 {
-	const int  n        = (int)ids.size();
-	const bool periodic = scene->isPeriodic;
-	const Real period   = periodic ? scene->cell->hSize(1, 1) : 0;
-	const Real cs       = 2 * rMax + skin;
-	// bounding box of the finite positions
-	Vector3r lo = Vector3r::Constant(std::numeric_limits<Real>::infinity()), hi = -lo;
+	const CellGrid grid = binSpheres();
+	listPartners(grid);
+	listNearWalls();
+	for (size_t i = 0; i < ids.size(); i++)
+		refPos[i] = sph[i].x;
+	rebuilds++;
+	listStale = false;
+}
+
+int DrumContactEngine::CellGrid::cellOf(const Vector3r& p) const
+{
+	const int ix = std::min(nc[0] - 1, std::max(0, (int)std::floor((p[0] - lo[0]) / edge)));
+	const int iz = std::min(nc[2] - 1, std::max(0, (int)std::floor((p[2] - lo[2]) / edge)));
+	int       iy;
+	if (periodic) {
+		const Real y = p[1] - period * std::floor(p[1] / period);
+		iy           = std::min(nc[1] - 1, std::max(0, (int)std::floor(y / edgeY)));
+	} else {
+		iy = std::min(nc[1] - 1, std::max(0, (int)std::floor((p[1] - lo[1]) / edge)));
+	}
+	return (ix * nc[1] + iy) * nc[2] + iz;
+}
+
+// cells of edge 2 r_max + skin over the bounding box of the finite positions (at most 1024 along
+// each axis; periodic: bins that tile the period exactly along y); every finite sphere's cell
+// (cellOf, -1 for a non-finite one, counted in nonFinite), and the spheres sorted by cell, in
+// index order within a cell (cellNext[cellStart[c] ..])
+DrumContactEngine::CellGrid DrumContactEngine::binSpheres()
+{
+	const int n = (int)ids.size();
+	CellGrid  g;
+	g.periodic = scene->isPeriodic;
+	g.period   = g.periodic ? scene->cell->hSize(1, 1) : 0;
+	g.edge     = 2 * rMax + skin;
+	g.edgeY    = g.edge;
+	Vector3r hi = -Vector3r::Constant(std::numeric_limits<Real>::infinity());
+	g.lo        = -hi;
 	nonFinite   = 0;
 	for (int i = 0; i < n; i++) {
 		if (!sph[i].x.allFinite()) {
 			nonFinite++;
 			continue;
 		}
-		lo = lo.cwiseMin(sph[i].x);
-		hi = hi.cwiseMax(sph[i].x);
+		g.lo = g.lo.cwiseMin(sph[i].x);
+		hi   = hi.cwiseMax(sph[i].x);
 	}
-	int nc[3] = { 1, 1, 1 };
 	for (int a = 0; a < 3; a++) {
-		if (hi[a] >= lo[a]) nc[a] = std::max(1, std::min(1024, (int)std::floor((hi[a] - lo[a]) / cs) + 1));
+		if (hi[a] >= g.lo[a]) g.nc[a] = std::max(1, std::min(1024, (int)std::floor((hi[a] - g.lo[a]) / g.edge) + 1));
 	}
-	Real cellLenY = cs;
-	if (periodic) { // bins tile the period exactly; fewer than 3 would visit a bin twice
-		nc[1]    = (int)std::floor(period / cs);
-		if (nc[1] < 3) nc[1] = 1;
-		cellLenY = period / nc[1];
-		lo[1]    = 0;
+	if (g.periodic) { // bins tile the period exactly; fewer than 3 would visit a bin twice
+		g.nc[1] = (int)std::floor(g.period / g.edge);
+		if (g.nc[1] < 3) g.nc[1] = 1;
+		g.edgeY = g.period / g.nc[1];
+		g.lo[1] = 0;
 	}
-	auto binOf = [&](const Vector3r& p) -> int {
-		int ix = std::min(nc[0] - 1, std::max(0, (int)std::floor((p[0] - lo[0]) / cs)));
-		int iz = std::min(nc[2] - 1, std::max(0, (int)std::floor((p[2] - lo[2]) / cs)));
-		int iy;
-		if (periodic) {
-			Real y = p[1] - period * std::floor(p[1] / period);
-			iy     = std::min(nc[1] - 1, std::max(0, (int)std::floor(y / cellLenY)));
-		} else {
-			iy = std::min(nc[1] - 1, std::max(0, (int)std::floor((p[1] - lo[1]) / cs)));
-		}
-		return (ix * nc[1] + iy) * nc[2] + iz;
-	};
-	const int nCells = nc[0] * nc[1] * nc[2];
+	const int nCells = g.cells();
 	cellStart.assign(nCells + 1, 0);
 	cellOf.assign(n, -1);
 	for (int i = 0; i < n; i++) {
 		if (!sph[i].x.allFinite()) continue;
-		cellOf[i] = binOf(sph[i].x);
+		cellOf[i] = g.cellOf(sph[i].x);
 		cellStart[cellOf[i] + 1]++;
 	}
 	for (int c = 0; c < nCells; c++)
 		cellStart[c + 1] += cellStart[c];
-	cellNext.assign(std::max(1, cellStart[nCells]), 0); // spheres sorted by cell, in index order within a cell
-	{
-		std::vector<int> fill(cellStart.begin(), cellStart.end() - 1);
-		for (int i = 0; i < n; i++)
-			if (cellOf[i] >= 0) cellNext[fill[cellOf[i]]++] = i;
+	cellNext.assign(std::max(1, cellStart[nCells]), 0);
+	std::vector<int> fill(cellStart.begin(), cellStart.end() - 1);
+	for (int i = 0; i < n; i++)
+		if (cellOf[i] >= 0) cellNext[fill[cellOf[i]]++] = i;
+	return g;
+}
+
+// sphere i's partners (the spheres j it owns closer than r_i + r_j + skin, sorted by j), appended to L
+void DrumContactEngine::partnersOf(const CellGrid& g, int i, std::vector<int>& L) const
+{
+	const int  c    = cellOf[i];
+	const int  ix   = c / (g.nc[1] * g.nc[2]), iy = (c / g.nc[2]) % g.nc[1], iz = c % g.nc[2];
+	const int  dyLo = g.nc[1] == 1 ? 0 : -1, dyHi = g.nc[1] == 1 ? 0 : 1;
+	const auto from = L.size();
+	for (int dx = -1; dx <= 1; dx++) {
+		const int jx = ix + dx;
+		if (jx < 0 || jx >= g.nc[0]) continue;
+		for (int dy = dyLo; dy <= dyHi; dy++) {
+			int jy = iy + dy;
+			if (g.periodic) jy = (jy + g.nc[1]) % g.nc[1];
+			else if (jy < 0 || jy >= g.nc[1]) continue;
+			for (int dz = -1; dz <= 1; dz++) {
+				const int jz = iz + dz;
+				if (jz < 0 || jz >= g.nc[2]) continue;
+				const int cell = (jx * g.nc[1] + jy) * g.nc[2] + jz;
+				for (int e = cellStart[cell]; e < cellStart[cell + 1]; e++) {
+					const int j = cellNext[e];
+					// each pair is listed once, under its owner: the lower index when i + j is
+					// even, the higher when odd, so every sphere owns about half its
+					// neighbours and a static split of the spheres balances the threads
+					if (j == i || ((i + j) % 2 == 0) != (i < j)) continue;
+					Vector3r d = sph[j].x - sph[i].x;
+					if (g.periodic) d[1] -= g.period * std::round(d[1] / g.period);
+					const Real cut = rad[i] + rad[j] + skin;
+					if (d.squaredNorm() < cut * cut) L.push_back(j);
+				}
+			}
+		}
 	}
-	// the lists, each thread those of a contiguous range of spheres into its own partners'
-	// array, then laid end to end in thread order: the serial build's list, at any thread count
+	std::sort(L.begin() + from, L.end());
+}
+
+// the lists, each thread those of a contiguous range of spheres into its own partners' array,
+// then laid end to end in thread order as packed entries: the serial build's list, at any
+// thread count
+void DrumContactEngine::listPartners(const CellGrid& g)
+{
+	const int n = (int)ids.size();
 	nbrStart.assign(n + 1, 0);
 	const int nt = threadCount();
 	if ((int)partners.size() < nt) partners.resize(nt);
 	std::vector<long> base(nt + 1, 0); // entries of the threads before
-	const int dyLo = nc[1] == 1 ? 0 : -1, dyHi = nc[1] == 1 ? 0 : 1;
 #pragma omp parallel num_threads(nt)
 	{
 		const int         t  = threadId();
@@ -291,35 +342,7 @@ void DrumContactEngine::rebuild()
 		L.clear();
 		for (int i = i0; i < i1; i++) {
 			nbrStart[i] = (int)L.size(); // (within L until the offsets are known)
-			if (cellOf[i] < 0) continue;
-			const int c  = cellOf[i];
-			const int ix = c / (nc[1] * nc[2]), iy = (c / nc[2]) % nc[1], iz = c % nc[2];
-			for (int dx = -1; dx <= 1; dx++) {
-				const int jx = ix + dx;
-				if (jx < 0 || jx >= nc[0]) continue;
-				for (int dy = dyLo; dy <= dyHi; dy++) {
-					int jy = iy + dy;
-					if (periodic) jy = (jy + nc[1]) % nc[1];
-					else if (jy < 0 || jy >= nc[1]) continue;
-					for (int dz = -1; dz <= 1; dz++) {
-						const int jz = iz + dz;
-						if (jz < 0 || jz >= nc[2]) continue;
-						const int cell = (jx * nc[1] + jy) * nc[2] + jz;
-						for (int e = cellStart[cell]; e < cellStart[cell + 1]; e++) {
-							const int j = cellNext[e];
-							// each pair is listed once, under its owner: the lower index when i + j is
-							// even, the higher when odd, so every sphere owns about half its
-							// neighbours and a static split of the spheres balances the threads
-							if (j == i || ((i + j) % 2 == 0) != (i < j)) continue;
-							Vector3r d = sph[j].x - sph[i].x;
-							if (periodic) d[1] -= period * std::round(d[1] / period);
-							const Real cut = rad[i] + rad[j] + skin;
-							if (d.squaredNorm() < cut * cut) L.push_back(j);
-						}
-					}
-				}
-			}
-			std::sort(L.begin() + nbrStart[i], L.end());
+			if (cellOf[i] >= 0) partnersOf(g, i, L);
 		}
 		base[t + 1] = (long)L.size();
 #pragma omp barrier
@@ -341,21 +364,21 @@ void DrumContactEngine::rebuild()
 	}
 	nbrStart[n] = (int)base[nt];
 	listEntries = (int)base[nt];
-	// spheres that may reach the shell or an end wall before the next rebuild
+}
+
+// the spheres that may reach the shell or an end wall before the next build
+void DrumContactEngine::listNearWalls()
+{
 	nearShell.clear();
 	nearEnd.clear();
 	const Real inradius = inradiusOfShell();
-	for (int i = 0; i < n; i++) {
+	for (int i = 0; i < (int)ids.size(); i++) {
 		if (!sph[i].x.allFinite()) continue;
 		const Vector3r& p = sph[i].x;
 		if (sides > 0 && std::hypot(p[0], p[2]) > inradius - rad[i] - skin) nearShell.push_back(i);
 		if (endWalls && std::abs(p[1]) > halfLength - rad[i] - skin) nearEnd.push_back(i);
 	}
 	shellSector.assign(nearShell.size(), -1);
-	for (int i = 0; i < n; i++)
-		refPos[i] = sph[i].x;
-	rebuilds++;
-	listStale = false;
 }
 
 void DrumContactEngine::PairBatch::reserve(size_t entries)
@@ -446,25 +469,67 @@ template <bool Periodic, bool UniformMass>
 __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi, Real period, std::vector<ForceTorque>& FTv,
                                                                Accumulator& E, PairBatch& P) const
 {
-	// the law's constants as locals: the stores could otherwise alias them, and they would be read
-	// again from the engine after each one
-	const Real kn = this->kn, etaT = this->etaT, mu = this->mu, restitution = this->restitution;
-	const Real etaNss = this->etaNPair[0], etaNsl = this->etaNPair[1], etaNll = this->etaNPair[2];
-	const Real* const  mass  = this->mass.data();
-	const std::uint64_t* const entry = this->entry.data();
-	ForceTorque* const         FT    = FTv.data();
+	// the law's constants as locals (PairConstants, by value): the stores could otherwise alias
+	// them, and they would be read again from the engine after each one
+	const PairConstants law { kn, etaT, mu, restitution, { etaNPair[0], etaNPair[1], etaNPair[2] }, mass.data(), entry.data(), period };
 	// the spheres' state as plain doubles: x (0-2), r (3), v (4-6), w (7-9) of sphere k at 10 k
 	static_assert(sizeof(SphereState) == 10 * sizeof(Real) && sizeof(Vector3r) == 3 * sizeof(Real), "SphereState layout");
 	const Real* const S = sph[0].x.data();
-	// energies and counts per class, indexed by the class: the classes are mixed at random, and
-	// a selection per class ("c == 0 ? en : 0", or a 0/1 weight) becomes jumps that gcc takes
-	// at random; the sums of each class are still in the list's order
-	Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, eEl = 0;
-	int  cnt[3] = { 0, 0, 0 };
+	PairSums          sums;
 	P.reserve(kBatchEntries);
-	std::uint64_t* const pair = P.pair.data();
-	Real* const shY = P.shiftY.data();
-	Real* const eta = P.etaN.data();
+	const int eEnd = nbrStart[iHi];
+	for (int e0 = nbrStart[iLo]; e0 < eEnd; e0 += kBatchEntries) {
+		const int k = touchingPairs<Periodic, UniformMass>(law, S, e0, std::min(eEnd, e0 + kBatchEntries), P);
+		pairLaw<Periodic, UniformMass>(law, S, k, P);
+		addPairs(P, k, FTv.data(), sums);
+	}
+	for (int c = 0; c < 3; c++) {
+		E[schaefer::dissIndex(c)] += sums.eN[c];
+		E[schaefer::dissIndex(c) + 1] += sums.eT[c];
+		E[Slots::pairCount(c)] += sums.count[c];
+	}
+	E[schaefer::idElastic] += 0.5 * kn * sums.overlap2;
+}
+
+// pass 1: the touching pairs of the list entries e0..e1-1, in list order, into P (returns how many)
+template <bool Periodic, bool UniformMass>
+[[gnu::always_inline]] inline int DrumContactEngine::touchingPairs(const PairConstants& law, const Real* S, int e0, int e1,
+                                                                   PairBatch& P) const
+{
+	std::uint64_t* const       pair  = P.pair.data();
+	Real* const                shY   = P.shiftY.data();
+	Real* const                eta   = P.etaN.data();
+	const std::uint64_t* const entry = law.entry;
+	const Real* const          mass  = law.mass;
+	const Real                 kn = law.kn, restitution = law.restitution, period = law.period;
+	int                        k  = 0;
+	for (int e = e0; e < e1; e++) {
+		const std::uint64_t pe = entry[e];
+		const int    i = pairOwner(pe), j = pairPartner(pe);
+		const Branch b  = branchOf(S, i, j);
+		const Real   ex = b.x, ez = b.z;
+		Real         ey = b.y;
+		if (Periodic) {
+			shY[k] = period * std::round(ey / period);
+			ey -= shY[k];
+		}
+		const Real s  = S[10 * i + 3] + S[10 * j + 3];
+		const Real dd = sum3(ex * ex, ey * ey, ez * ez);
+		pair[k]       = pe;
+		if (!UniformMass)
+			eta[k] = schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
+		k += (dd < s * s) ? 1 : 0; // (a NaN distance does not touch)
+	}
+	return k;
+}
+
+// pass 2: the law over the k touching pairs of P, pair by pair, vectorised
+template <bool Periodic, bool UniformMass>
+[[gnu::always_inline]] inline void DrumContactEngine::pairLaw(const PairConstants& law, const Real* S, int k, PairBatch& P) const
+{
+	const std::uint64_t* const pair = P.pair.data();
+	const Real* const          shY  = P.shiftY.data();
+	const Real* const          eta  = P.etaN.data();
 	Real* const F0  = P.F0.data();
 	Real* const F1  = P.F1.data();
 	Real* const F2  = P.F2.data();
@@ -476,107 +541,107 @@ __attribute__((noinline)) void DrumContactEngine::pairForcesOf(int iLo, int iHi,
 	Real* const pEN = P.eN.data();
 	Real* const pPT = P.pT.data();
 	Real* const pOV = P.ov2.data();
-	const int   eEnd  = nbrStart[iHi];
-	for (int e0 = nbrStart[iLo]; e0 < eEnd; e0 += kBatchEntries) {
-		const int e1 = std::min(eEnd, e0 + kBatchEntries);
-		// pass 1: the touching pairs of the batch, in list order
-		int k = 0;
-		for (int e = e0; e < e1; e++) {
-			const std::uint64_t pe = entry[e];
-			const int    i = pairOwner(pe), j = pairPartner(pe);
-			const Branch b  = branchOf(S, i, j);
-			const Real   ex = b.x, ez = b.z;
-			Real         ey = b.y;
-			if (Periodic) {
-				shY[k] = period * std::round(ey / period);
-				ey -= shY[k];
-			}
-			const Real s  = S[10 * i + 3] + S[10 * j + 3];
-			const Real dd = sum3(ex * ex, ey * ey, ez * ez);
-			pair[k]       = pe;
-			if (!UniformMass) eta[k] = schaefer::normalDamping(kn, restitution, mass[i] * mass[j] / (mass[i] + mass[j]));
-			k += (dd < s * s) ? 1 : 0; // (a NaN distance does not touch)
-		}
-		// pass 2: the law, pair by pair, vectorised
+	const Real  kn = law.kn, etaT = law.etaT, mu = law.mu;
+	const Real  etaNss = law.etaNPair[0], etaNsl = law.etaNPair[1], etaNll = law.etaNPair[2];
 #pragma omp simd
-		for (int q = 0; q < k; q++) {
-			const std::uint64_t pq = pair[q];
-			const int  i = pairOwner(pq), j = pairPartner(pq), cls = pairClass(pq);
-			const Branch b  = branchOf(S, i, j);
-			const Real   ex = b.x, ez = b.z;
-			const Real   ey = Periodic ? b.y - shY[q] : b.y;
-			const Real dist    = std::sqrt(sum3(ex * ex, ey * ey, ez * ez));
-			const Real inv     = 1 / dist;
-			const Real n0 = ex * inv, n1 = ey * inv, n2 = ez * inv;
-			const Real overlap = (S[10 * i + 3] + S[10 * j + 3]) - dist;
-			const Real a1      = S[10 * i + 3] - 0.5 * overlap;
-			const Real a2      = dist - a1;
-			const Real etaN    = !UniformMass ? eta[q] : cls == 0 ? etaNss : cls == 1 ? etaNsl : etaNll;
-			// u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n
-			const Real s0 = a1 * S[10 * i + 7] + a2 * S[10 * j + 7];
-			const Real s1 = a1 * S[10 * i + 8] + a2 * S[10 * j + 8];
-			const Real s2 = a1 * S[10 * i + 9] + a2 * S[10 * j + 9];
-			const Real u0 = (S[10 * j + 4] - S[10 * i + 4]) - (s1 * n2 - s2 * n1);
-			const Real u1 = (S[10 * j + 5] - S[10 * i + 5]) - (s2 * n0 - s0 * n2);
-			const Real u2 = (S[10 * j + 6] - S[10 * i + 6]) - (s0 * n1 - s1 * n0);
-			const ScalarLaw L  = scalarLaw(kn, etaN, etaT, mu, overlap, n0, n1, n2, u0, u1, u2);
-			const Real      fn = L.fn, un = L.un;
-			const Real Ft0 = L.g * L.ut0, Ft1 = L.g * L.ut1, Ft2 = L.g * L.ut2;
-			pPT[q] = L.pT;
-			F0[q]  = fn * n0 + Ft0;
-			F1[q]  = fn * n1 + Ft1;
-			F2[q]  = fn * n2 + Ft2;
-			// n x F_t
-			C0[q]  = n1 * Ft2 - n2 * Ft1;
-			C1[q]  = n2 * Ft0 - n0 * Ft2;
-			C2[q]  = n0 * Ft1 - n1 * Ft0;
-			A1[q]  = a1;
-			A2[q]  = a2;
-			pEN[q] = schaefer::normalDissipation(etaN, un);
-			pOV[q] = overlap * overlap;
-		}
-		// pass 3: into both spheres and the pair's class, in the list's order. The owner's force and
-		// torque are held in registers while its pairs follow one another (the list is sorted by
-		// owner, and no pair has its owner as partner): the same operations in the same order as
-		// on its buffer, without a store and a load of it per pair
-		int  owner = -1;
-		Real o0 = 0, o1 = 0, o2 = 0, o3 = 0, o4 = 0, o5 = 0;
-		for (int q = 0; q < k; q++) {
-			const std::uint64_t pq = pair[q];
-			const int           i  = pairOwner(pq);
-			if (i != owner) {
-				if (owner >= 0) FT[owner] = { Vector3r(o0, o1, o2), Vector3r(o3, o4, o5) };
-				owner = i;
-				o0 = FT[i].f[0], o1 = FT[i].f[1], o2 = FT[i].f[2], o3 = FT[i].t[0], o4 = FT[i].t[1], o5 = FT[i].t[2];
-			}
-			ForceTorque& B  = FT[pairPartner(pq)];
-			const Real   a1 = A1[q], a2 = A2[q], c0 = C0[q], c1 = C1[q], c2 = C2[q];
-			o0 -= F0[q];
-			o1 -= F1[q];
-			o2 -= F2[q];
-			B.f[0] += F0[q];
-			B.f[1] += F1[q];
-			B.f[2] += F2[q];
-			o3 -= a1 * c0;
-			o4 -= a1 * c1;
-			o5 -= a1 * c2;
-			B.t[0] -= a2 * c0;
-			B.t[1] -= a2 * c1;
-			B.t[2] -= a2 * c2;
-			const int c = pairClass(pq);
-			eN[c] += pEN[q];
-			eT[c] += pPT[q];
-			cnt[c]++;
-			eEl += pOV[q];
-		}
-		if (owner >= 0) FT[owner] = { Vector3r(o0, o1, o2), Vector3r(o3, o4, o5) };
+	for (int q = 0; q < k; q++) {
+		const std::uint64_t pq = pair[q];
+		const int  i = pairOwner(pq), j = pairPartner(pq), cls = pairClass(pq);
+		const Branch b  = branchOf(S, i, j);
+		const Real   ex = b.x, ez = b.z;
+		const Real   ey = Periodic ? b.y - shY[q] : b.y;
+		const Real dist    = std::sqrt(sum3(ex * ex, ey * ey, ez * ez));
+		const Real inv     = 1 / dist;
+		const Real n0 = ex * inv, n1 = ey * inv, n2 = ez * inv;
+		const Real overlap = (S[10 * i + 3] + S[10 * j + 3]) - dist;
+		const Real a1      = S[10 * i + 3] - 0.5 * overlap;
+		const Real a2      = dist - a1;
+		const Real etaN    = !UniformMass ? eta[q] : cls == 0 ? etaNss : cls == 1 ? etaNsl : etaNll;
+		// u = v_2 - v_1 - (a_1 w_1 + a_2 w_2) x n
+		const Real s0 = a1 * S[10 * i + 7] + a2 * S[10 * j + 7];
+		const Real s1 = a1 * S[10 * i + 8] + a2 * S[10 * j + 8];
+		const Real s2 = a1 * S[10 * i + 9] + a2 * S[10 * j + 9];
+		const Real u0 = (S[10 * j + 4] - S[10 * i + 4]) - (s1 * n2 - s2 * n1);
+		const Real u1 = (S[10 * j + 5] - S[10 * i + 5]) - (s2 * n0 - s0 * n2);
+		const Real u2 = (S[10 * j + 6] - S[10 * i + 6]) - (s0 * n1 - s1 * n0);
+		const ScalarLaw L  = scalarLaw(kn, etaN, etaT, mu, overlap, n0, n1, n2, u0, u1, u2);
+		const Real      fn = L.fn, un = L.un;
+		const Real Ft0 = L.g * L.ut0, Ft1 = L.g * L.ut1, Ft2 = L.g * L.ut2;
+		pPT[q] = L.pT;
+		F0[q]  = fn * n0 + Ft0;
+		F1[q]  = fn * n1 + Ft1;
+		F2[q]  = fn * n2 + Ft2;
+		// n x F_t
+		C0[q]  = n1 * Ft2 - n2 * Ft1;
+		C1[q]  = n2 * Ft0 - n0 * Ft2;
+		C2[q]  = n0 * Ft1 - n1 * Ft0;
+		A1[q]  = a1;
+		A2[q]  = a2;
+		pEN[q] = schaefer::normalDissipation(etaN, un);
+		pOV[q] = overlap * overlap;
 	}
+}
+
+// pass 3: the k pairs of P into both spheres and the pair's class, in the list's order. The
+// owner's force and torque are held in registers while its pairs follow one another (the list is
+// sorted by owner, and no pair has its owner as partner): the same operations in the same order
+// as on its buffer, without a store and a load of it per pair. Energies and counts per class are
+// indexed by the class: the classes are mixed at random, and a selection per class
+// ("c == 0 ? en : 0", or a 0/1 weight) becomes jumps that gcc takes at random; the sums of each
+// class are still in the list's order
+[[gnu::always_inline]] inline void DrumContactEngine::addPairs(const PairBatch& P, int k, ForceTorque* FT, PairSums& sums) const
+{
+	const std::uint64_t* const pair = P.pair.data();
+	const Real* const F0 = P.F0.data();
+	const Real* const F1 = P.F1.data();
+	const Real* const F2 = P.F2.data();
+	const Real* const C0 = P.C0.data();
+	const Real* const C1 = P.C1.data();
+	const Real* const C2 = P.C2.data();
+	const Real* const A1 = P.a1.data();
+	const Real* const A2 = P.a2.data();
+	const Real* const pEN = P.eN.data();
+	const Real* const pPT = P.pT.data();
+	const Real* const pOV = P.ov2.data();
+	Real eN[3] = { sums.eN[0], sums.eN[1], sums.eN[2] }, eT[3] = { sums.eT[0], sums.eT[1], sums.eT[2] }, eEl = sums.overlap2;
+	int  cnt[3] = { sums.count[0], sums.count[1], sums.count[2] };
+	int  owner = -1;
+	Real o0 = 0, o1 = 0, o2 = 0, o3 = 0, o4 = 0, o5 = 0;
+	for (int q = 0; q < k; q++) {
+		const std::uint64_t pq = pair[q];
+		const int           i  = pairOwner(pq);
+		if (i != owner) {
+			if (owner >= 0) FT[owner] = { Vector3r(o0, o1, o2), Vector3r(o3, o4, o5) };
+			owner = i;
+			o0 = FT[i].f[0], o1 = FT[i].f[1], o2 = FT[i].f[2], o3 = FT[i].t[0], o4 = FT[i].t[1], o5 = FT[i].t[2];
+		}
+		ForceTorque& B  = FT[pairPartner(pq)];
+		const Real   a1 = A1[q], a2 = A2[q], c0 = C0[q], c1 = C1[q], c2 = C2[q];
+		o0 -= F0[q];
+		o1 -= F1[q];
+		o2 -= F2[q];
+		B.f[0] += F0[q];
+		B.f[1] += F1[q];
+		B.f[2] += F2[q];
+		o3 -= a1 * c0;
+		o4 -= a1 * c1;
+		o5 -= a1 * c2;
+		B.t[0] -= a2 * c0;
+		B.t[1] -= a2 * c1;
+		B.t[2] -= a2 * c2;
+		const int c = pairClass(pq);
+		eN[c] += pEN[q];
+		eT[c] += pPT[q];
+		cnt[c]++;
+		eEl += pOV[q];
+	}
+	if (owner >= 0) FT[owner] = { Vector3r(o0, o1, o2), Vector3r(o3, o4, o5) };
 	for (int c = 0; c < 3; c++) {
-		E[schaefer::dissIndex(c)] += eN[c];
-		E[schaefer::dissIndex(c) + 1] += eT[c];
-		E[Slots::pairCount(c)] += cnt[c];
+		sums.eN[c]    = eN[c];
+		sums.eT[c]    = eT[c];
+		sums.count[c] = cnt[c];
 	}
-	E[schaefer::idElastic] += 0.5 * kn * eEl;
+	sums.overlap2 = eEl;
 }
 
 void DrumContactEngine::action()

@@ -106,17 +106,13 @@ public:
 	enum Section { kGather, kListBuilds, kPairs, kShell, kEndWalls, kForcesAndIntegration, kEnergies, nSections };
 
 	void     action() override;
-	py::list energyNamesPy() const;
+	py::list energyNamesPy() const { return schaefer::energyNamesPy(); }
 	void     requestRebuild() { rescan = true; }
 	void     syncBodies();
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(DrumContactEngine, GlobalEngine,
 		"Fused contact engine of the drum: sphere pairs, the polygonal shell and the end walls with the Arntz et al. law (SchaeferLaw.hpp), a sorted Verlet list, per-thread buffers, energies per class. See DrumContactEngine.hpp.",
-		((Real, kn, NaN, , "Normal spring constant k_n [N/m]."))
-		((Real, restitution, NaN, , "Normal restitution coefficient e."))
-		((Real, etaT, NaN, , "Tangential viscous coefficient eta_t [kg/s]."))
-		((Real, mu, NaN, , "Coulomb friction coefficient."))
-		((int, largeMask, 0, , "A sphere whose groupMask has any of these bits is large; otherwise small."))
+		DRUM_SEGREGATION_LAW_ATTRS
 		((Real, drumRadius, 0, , "Radius of the circle through the polygon's vertices [m]."))
 		((int, sides, 0, , "Sides of the polygon (0: no shell)."))
 		((Real, phase, 0, , "Polar angle of vertex 0 when rotationSteps = 0 [rad]."))
@@ -156,7 +152,20 @@ private:
 	bool listStale = true;
 	// distance from the axis to the middle of each strip (0 without a shell)
 	Real inradiusOfShell() const { return sides > 0 ? drumRadius * std::cos(M_PI / sides) : 0; }
-	void rebuild();
+	void rebuild(); // 2.: binSpheres, listPartners, listNearWalls
+	struct CellGrid { // the cells of a list build: edge 2 r_max + skin from lo, nc of them along x, y, z
+		Vector3r lo = Vector3r::Zero();
+		int      nc[3]    = { 1, 1, 1 };
+		Real     edge     = 0, edgeY = 0; // edgeY: the period / nc[1] when periodic
+		bool     periodic = false;
+		Real     period   = 0;
+		int      cells() const { return nc[0] * nc[1] * nc[2]; }
+		int      cellOf(const Vector3r& p) const; // (clamped to the grid)
+	};
+	CellGrid binSpheres();
+	void     partnersOf(const CellGrid& g, int i, std::vector<int>& L) const;
+	void     listPartners(const CellGrid& g);
+	void     listNearWalls();
 	void turnBodies();
 	std::vector<Vector3r>    turnedPos;
 	std::vector<Quaternionr> turnedOri;
@@ -216,6 +225,22 @@ private:
 	                PairBatch& P) const; // 3.
 	template <bool Periodic, bool UniformMass>
 	void pairForcesOf(int iLo, int iHi, Real period, std::vector<ForceTorque>& FT, Accumulator& E, PairBatch& P) const;
+	// pairForcesOf's three passes over a batch of list entries, and what they need
+	struct PairConstants {
+		Real                 kn, etaT, mu, restitution, etaNPair[3]; // etaNPair: eta_n of the classes ss, sl, ll
+		const Real*          mass;
+		const std::uint64_t* entry;
+		Real                 period;
+	};
+	struct PairSums { // a thread's sums over its pairs, per class (ss, sl, ll)
+		Real eN[3] = { 0, 0, 0 }, eT[3] = { 0, 0, 0 }, overlap2 = 0;
+		int  count[3] = { 0, 0, 0 };
+	};
+	template <bool Periodic, bool UniformMass>
+	int touchingPairs(const PairConstants& law, const Real* S, int e0, int e1, PairBatch& P) const; // pass 1
+	template <bool Periodic, bool UniformMass>
+	void pairLaw(const PairConstants& law, const Real* S, int k, PairBatch& P) const;               // pass 2
+	void addPairs(const PairBatch& P, int k, ForceTorque* FT, PairSums& sums) const;                // pass 3
 	// the steps of action()
 	void resizeThreadBuffers(int nt);
 	void gatherState(Real& maxDisp2, int& bad); // 1.

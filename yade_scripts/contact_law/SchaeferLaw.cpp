@@ -76,7 +76,7 @@ void schaefer::EnergyIds::refresh(EnergyTracker& t)
 	size    = t.names.size();
 }
 
-py::list Law2_ScGeom_SchaeferPhys_Basic::energyNamesPy() const
+py::list schaefer::energyNamesPy()
 {
 	py::list ret;
 	for (const auto& n : schaefer::energyNames())

@@ -115,6 +115,7 @@ namespace schaefer {
 	enum { nClasses = 5, nWork = 4, idWork = 2 * nClasses, idElastic = idWork + nWork, idEndDiss = idElastic + 1,
 	       nEnergies = idEndDiss + 4 };
 	const std::array<std::string, nEnergies>& energyNames();
+	py::list                                  energyNamesPy(); // the same, as a Python list (both plugins' energyNames)
 	// index of the work of a wall on a sphere: wallKind 1 cylinder / 2 end wall, species 0 small / 1 large
 	inline int workIndex(int wallKind, int species) { return idWork + 2 * (wallKind - 1) + species; }
 	// index of the end-wall part of a wall class's normal dissipation (+1: tangential), species 0 / 1
@@ -134,6 +135,16 @@ namespace schaefer {
 		void                       refresh(EnergyTracker& t);
 	};
 }
+
+// The law's parameters, one definition for both plugins (Ip2_FrictMat_FrictMat_SchaeferPhys and
+// DrumContactEngine, each followed by its own attributes). NaN by default: a scene that forgets
+// one produces NaN forces, which the tests catch.
+#define DRUM_SEGREGATION_LAW_ATTRS                                                                                  \
+	((Real, kn, NaN, , "Normal spring constant k_n [N/m]."))                                                        \
+	((Real, restitution, NaN, , "Normal restitution coefficient e, 0 < e <= 1."))                                   \
+	((Real, etaT, NaN, , "Tangential viscous coefficient eta_t [kg/s]."))                                           \
+	((Real, mu, NaN, , "Coulomb friction coefficient."))                                                            \
+	((int, largeMask, 0, , "A sphere whose groupMask has any of these bits is large; otherwise small."))
 
 class SchaeferPhys : public NormShearPhys {
 public:
@@ -161,11 +172,7 @@ public:
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS(Ip2_FrictMat_FrictMat_SchaeferPhys, IPhysFunctor,
 		"Creates SchaeferPhys for sphere-sphere and sphere-wall (facet, Wall) contacts. All parameters are set by the study (NaN by default: a scene that forgets one produces NaN forces, which the tests catch). The materials are only used for dispatch and density.",
-		((Real, kn, NaN, , "Normal spring constant k_n [N/m]."))
-		((Real, restitution, NaN, , "Normal restitution coefficient e, 0 < e <= 1."))
-		((Real, etaT, NaN, , "Tangential viscous coefficient eta_t [kg/s]."))
-		((Real, mu, NaN, , "Coulomb friction coefficient."))
-		((int, largeMask, 0, , "A sphere whose groupMask has any of these bits is large; otherwise small."))
+		DRUM_SEGREGATION_LAW_ATTRS
 		((int, endWallMask, 0, , "A wall body whose groupMask has any of these bits is an end wall; otherwise cylinder."))
 	);
 	// clang-format on
@@ -176,7 +183,7 @@ REGISTER_SERIALIZABLE(Ip2_FrictMat_FrictMat_SchaeferPhys);
 class Law2_ScGeom_SchaeferPhys_Basic : public LawFunctor {
 public:
 	bool     go(shared_ptr<IGeom>& ig, shared_ptr<IPhys>& ip, Interaction* I) override;
-	py::list energyNamesPy() const;
+	py::list energyNamesPy() const { return schaefer::energyNamesPy(); }
 	FUNCTOR2D(ScGeom, SchaeferPhys);
 	// clang-format off
 	YADE_CLASS_BASE_DOC_ATTRS_CTOR_PY(Law2_ScGeom_SchaeferPhys_Basic, LawFunctor,
