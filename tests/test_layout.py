@@ -108,3 +108,39 @@ def test_the_launcher_sets_the_only_import_path():
     offenders = [p for p in code_files() if p != os.path.join("yade_scripts", "launch.py")
                  and "sys.path.insert" in open(os.path.join(ROOT, p)).read()]
     assert not offenders
+
+
+def _keywords_of_calls(path, method):
+    """The keyword names of every call of .method(...) in a source file."""
+    tree = ast.parse(open(path).read())
+    return {k.arg for node in ast.walk(tree) if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+            and node.func.attr == method for k in node.keywords if k.arg}
+
+
+def test_the_meta_json_reference_is_the_codes():
+    """docs/meta_json.md is made from run_meta.META_KEYS and SESSION_KEYS; every key a run writes
+    (new_meta, new_session, Record.write / progress / end_session, thin's) and every key of the
+    committed runs' meta.json is one of them."""
+    from yade_scripts import run_meta, study
+
+    assert open(os.path.join(ROOT, "docs", "meta_json.md")).read() == run_meta.meta_keys_markdown()
+    name, p, chain = study.load("demo")
+    meta = run_meta.new_meta(name, chain, p, 0, "2023.02a", "abc", 8, 1, 1e-6, run_meta.Schedule(p, 1.0))
+    assert set(meta) <= set(run_meta.META_KEYS)
+    assert set(run_meta.new_session(p, 0.0, 1.0, "abc", "law", 1)) <= set(run_meta.SESSION_KEYS)
+    sources = [os.path.join(ROOT, "yade_scripts", f) for f in ("run_record.py", "run_study.py")]
+    written = set().union(*(_keywords_of_calls(f, "write") | _keywords_of_calls(f, "progress") for f in sources))
+    assert written and written - {"rev", "closure", "rows", "snaps"} <= set(run_meta.META_KEYS)
+    # progress's own arguments are named as meta.json keys inside it: those must be listed too
+    assert {"revolutions_done", "energy_closure", "rows_written", "snapshots_written", "finished"} <= set(run_meta.META_KEYS)
+    ended = set().union(*(_keywords_of_calls(f, "end_session") for f in sources))
+    assert ended and ended <= set(run_meta.SESSION_KEYS)
+    thin = ast.parse(open(os.path.join(ROOT, "analysis", "thin.py")).read())
+    assigned = {n.slice.value for n in ast.walk(thin) if isinstance(n, ast.Subscript) and isinstance(n.ctx, ast.Store)
+                and isinstance(n.value, ast.Name) and n.value.id == "meta" and isinstance(n.slice, ast.Constant)}
+    assert assigned and assigned <= set(run_meta.META_KEYS)
+    for path in sorted(__import__("glob").glob(os.path.join(layout.RESULTS, "*", "seed*", layout.META))):
+        m = layout.read_meta(os.path.dirname(path))
+        assert set(m) <= set(run_meta.META_KEYS), (path, set(m) - set(run_meta.META_KEYS))
+        for s in m["sessions"]:
+            assert set(s) <= set(run_meta.SESSION_KEYS), (path, set(s) - set(run_meta.SESSION_KEYS))

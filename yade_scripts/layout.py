@@ -5,6 +5,7 @@ spells a file name or an energy name (tests/test_layout.py holds the plugins' na
 
     results/<study>/seed<k>/                    run_dir(results, study, seed)
       meta.json            resolved study, seed, versions, counts, state, revolutions, energy closure
+                           (its keys: run_meta.META_KEYS and SESSION_KEYS, docs/meta_json.md)
       timeseries.csv       one row per output interval (COLUMNS): powers [W] averaged over the
                            interval, energies [J] at its end
       snapshots/snap_NNNNNN.npz   pos, vel, ang_vel, radius, species (0 small, 1 large), t, rev,

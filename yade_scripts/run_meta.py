@@ -74,6 +74,70 @@ def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, s
     }
 
 
+# meta.json, key by key: docs/meta_json.md is made from these tables (python3 -m yade_scripts.run_meta --keys),
+# and a test holds them against what a run writes (new_meta, new_session, run_record.Record, analysis.thin)
+META_KEYS = {
+    "study": "the study's name",
+    "study_files": "the study files read: the one it extends (at the root of its extends chain) first, its own last",
+    "params": "the resolved study: every key of study.SCHEMA with the value the run used",
+    "seed": "the seed of the random placement",
+    "yade_version": "the YADE version that ran it",
+    "git_commit": "the commit of the package when the run began (each session's own: sessions)",
+    "n_small": "small spheres", "n_large": "large spheres",
+    "solid_volume_m3": "the spheres' volume [m^3]",
+    "fill_fraction_dense": "the fill: the spheres' volume over the dense packing fraction, over the drum's volume",
+    "started": "when the run began (UTC)",
+    "finished": "when it reached the study's revolutions (UTC), or null",
+    "state": "what the run is doing or where it stopped: settling, paused while settling, settled, rotating, paused, "
+             "at target, finished, failed (docs/safety.md)",
+    "revolutions_done": "revolutions of the drum at the last checkpoint",
+    "target_rev": "the revolution the run was last started towards (--revolutions, else the study's), to its whole "
+                  "output rows",
+    "energy_closure": "the relative error of the energy balance at the last checkpoint (work against dissipation "
+                      "and the change of mechanical energy), or null",
+    "output": "the schedule: rows_per_rev, dt_row_s (a row's interval [s]), rows_per_snapshot",
+    "produced_by": "the script that wrote the folder",
+    "sessions": "one record per segment of the run (SESSION_KEYS)",
+    "settle_time_s": "the simulated time the bed settled for [s]",
+    "settle_max_speed": "the largest sphere speed when the settling ended [m/s] (null while it goes on)",
+    "rows_written": "timeseries.csv's rows at the last checkpoint",
+    "snapshots_written": "snapshots written at the last checkpoint",
+    "updated": "when meta.json was last written (UTC)",
+    "failure": "why the run failed (state failed)",
+    "failure_kind": "the kind of failure, a key of run_record.EXIT: not finite, disk full, write error",
+    "thinned_snapshots": "the snapshots `thin` removed, as [first, last] ranges (the rows of the analysis keep them)",
+}
+SESSION_KEYS = {
+    "started": "when the segment began (UTC)",
+    "from_rev": "the revolution it resumed at",
+    "target_rev": "the revolution it was run to",
+    "contact_engine": "fused or interaction_loop (study key contact_engine)",
+    "git_commit": "the package's commit ('-dirty': yade_scripts/ or studies/ had uncommitted changes)",
+    "law_sha256": "the hash of the contact law's C++ sources (a change is noted: changed)",
+    "threads": "OpenMP threads",
+    "build": "the plugin's build: target, compiler flags, CPU",
+    "changed": "the keys of NOTED_CHANGES that differ from the segment before",
+    "ended": "when it ended (UTC)",
+    "to_rev": "the revolution it ended at",
+    "wall_s": "its wall time [s]",
+    "failed": "why it failed, if it did",
+    "stopped": "how it stopped when not at its own end (after its last checkpoint)",
+}
+
+
+def meta_keys_markdown():
+    """docs/meta_json.md: the reference of meta.json's keys, from META_KEYS and SESSION_KEYS."""
+    lines = ["# meta.json", "", "What a run writes into its folder's meta.json, key by key (made from "
+             "`yade_scripts/run_meta.py`'s META_KEYS and SESSION_KEYS by `python3 -m yade_scripts.run_meta --keys`; a "
+             "test holds it against what a run writes). Read it with `analysis.runs.load_run(...).meta`.", "",
+             "| key | what it holds |", "|---|---|"]
+    lines += [f"| `{k}` | {v.replace('|', '/')} |" for k, v in META_KEYS.items()]
+    lines += ["", "## sessions", "", "Each segment of the run (from a start or a resume to a pause, a target, the end or a "
+              "failure) appends one record:", "", "| key | what it holds |", "|---|---|"]
+    lines += [f"| `{k}` | {v.replace('|', '/')} |" for k, v in SESSION_KEYS.items()]
+    return "\n".join(lines) + "\n"
+
+
 # keys of a session that may change from one segment of a run to the next, and are noted when they do
 NOTED_CHANGES = ("contact_engine", "law_sha256")
 
@@ -110,3 +174,11 @@ def thinned_snapshots(meta):
     """The snapshot numbers analysis.thin removed from the folder (meta.json "thinned_snapshots":
     [first, last] ranges, checked by thinned_problem first)."""
     return {k for first, last in meta.get("thinned_snapshots") or () for k in range(first, last + 1)}
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] != ["--keys"]:
+        sys.exit("usage: python3 -m yade_scripts.run_meta --keys   (the reference of meta.json's keys, docs/meta_json.md)")
+    print(meta_keys_markdown(), end="")
