@@ -23,17 +23,18 @@ import os
 import subprocess
 import sys
 import time
-import zipfile
 
 import numpy as np
 
-from yade_scripts import layout, packing, runlock, settling, study
+from yade_scripts import layout, packing, runlock, study
 from yade_scripts import recorders as rec
 from yade_scripts.layout import ROOT
 from yade_scripts.run_control import Progress, Stopper, quiet_when_closed
 from yade_scripts.run_folder import RunFolder, RunFolderDamaged
 from yade_scripts import run_meta, run_record
 from yade_scripts.run_meta import Schedule, new_meta, new_session
+from yade_scripts.run_settling import Bed, Settling, into_scene
+from yade_scripts.run_trajectory import Trajectory
 
 
 def law_sources_sha256():
@@ -102,11 +103,13 @@ def bad_input(msg):
 
 
 class Run:
-    """One run of a study: its scene, its settling, its rotation to the target and the state it
-    writes into its folder (settled.npz, snapshots, rows, checkpoints); what meta.json says is its
-    Record's (run_record.py), the folder's files its RunFolder's (run_folder.py). stopper:
+    """One run of a study: from its folder's state to the target, in three rooms: its settling
+    (run_settling.Settling: the bed placed or taken from settling.npz, let fall, kept), the onset of
+    rotation here (settled.npz, snapshot 0, the checkpoint of t = 0), and its rotation (rotate: the
+    rows, with the snapshots and checkpoints of its run_trajectory.Trajectory). What meta.json says
+    is its Record's (run_record.py), the folder's files its RunFolder's (run_folder.py). stopper:
     run_control.Stopper (the --max-minutes budget and signals); checkpoint_minutes: the wall-clock
-    interval of extra checkpoints."""
+    interval of extra checkpoints (and of settling.npz)."""
 
     def __init__(self, name, params, chain, seed, run_dir, target_rev, stopper, checkpoint_minutes):
         self.name, self.p, self.seed, self.dir = name, params, seed, run_dir
@@ -116,13 +119,12 @@ class Run:
         self.stopper, self.checkpoint_minutes = stopper, checkpoint_minutes
         self.label = f"{name}/seed{seed}"
         self.record = run_record.Record(self.folder, self.label)  # meta.json
-        self.steps = None  # steps since the onset of rotation, once it has begun
-        self.ledger = None  # recorders.EnergyLedger, from the onset of rotation
-        self.checkpointed_steps = None
+        self.settling = Settling(params, self.folder, self.record, stopper, 60 * checkpoint_minutes, self.label)
+        self.track = None  # run_trajectory.Trajectory, from the onset of rotation
 
-    # -- state ---------------------------------------------------------------------------------
+    # -- from the folder's state to the rotation -------------------------------------------------
     def fresh(self):
-        from yade_scripts import scene
+        """Place the bed, settle it and begin the rotation; False when paused while settling."""
         import yade.config
 
         p = self.p
@@ -132,95 +134,55 @@ class Run:
         self.record.meta = new_meta(self.name, self.chain, p, self.seed, yade.config.version, git_commit(), n_small,
                                     n_large, packing.solid_volume(radius), self.schedule)
         self.record.write()
-        rotation = scene.build(p)
-        self.ids = scene.add_spheres(pos, radius, species)
-        self.radius, self.species = radius, species
-        return self.finish_settling(rotation, settle_steps=0)
+        rotation, bed = into_scene(p, pos, radius, species)
+        return self.settle_and_begin(rotation, bed, settle_steps=0)
 
     def resume_settling(self, meta):
-        """Continue a settling that was paused (settling.npz: the bed and the steps settled so far;
-        meta: the folder's meta.json)."""
-        from yade_scripts import scene
-
+        """Continue a settling that was paused (settling.npz; meta: the folder's meta.json)."""
         self.record.meta = meta
         try:
-            s = dict(np.load(self.folder.settling))
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-            bad_input(f"{self.folder.settling} is damaged ({type(e).__name__}: {e}); nothing was changed. Move it "
-                      "aside to settle afresh.")
-        self.record.write(state=run_meta.SETTLING)  # settling again, from where it was kept
-        rotation = scene.build(self.p)
-        self.radius, self.species = s["radius"], s["species"].astype(np.int8)
-        self.ids = scene.add_spheres(s["pos"], self.radius, self.species, s["vel"], s["ang_vel"])
-        scene.restore_engine_state(self.p, s)
-        print(f"{self.label}: settling resumed at t = {int(s['settle_steps']) * self.p['dt']:.4f} s",
-              flush=True)
-        return self.finish_settling(rotation, settle_steps=int(s["settle_steps"]))
+            rotation, bed, steps = self.settling.resume()
+        except RunFolderDamaged as e:
+            bad_input(str(e))
+        return self.settle_and_begin(rotation, bed, settle_steps=steps)
 
-    def finish_settling(self, rotation, settle_steps):
-        """Settle (pausable), then start the rotation: t = 0. Returns False when paused."""
+    def settle_and_begin(self, rotation, bed, settle_steps):
+        """Settle (pausable), then the onset of rotation: t = 0. Returns False when paused."""
         from yade_scripts import scene
 
         p = self.p
-        settled = self.settle(settle_steps)
+        settled = self.settling.settle(bed, settle_steps)
         if settled is None:
             return False
         t_settle, speed = settled
-        n_small, n_large = self.record.meta["n_small"], self.record.meta["n_large"]
         # meta.json says "settled" first: a settled.npz without a checkpoint after it (a kill or a
         # full disk in between) is then the checkpoint of t = 0 (proceed: start_from_settled)
         self.record.write(state=run_meta.SETTLED, settle_time_s=t_settle, settle_max_speed=speed)
         # onset of rotation: t = 0, revolution 0; the law's cumulative energies start from 0
         # (a resumed run sets them to the checkpoint's values, so both add the same numbers)
-        self.steps, self.rows, self.snaps = 0, 0, 0
-        arrays = rec.sphere_arrays(self.ids)
-        self.ledger = rec.EnergyLedger.at_onset(arrays, self.radius, p["gravity"])
+        arrays = bed.arrays()
+        self.track = Trajectory(p, self.schedule, self.folder, self.record, bed,
+                                rec.EnergyLedger.at_onset(arrays, bed.radius, p["gravity"]))
         scene.start_rotation(p, rotation)
         contacts = rec.contact_statistics(p)  # of the settled bed: kept in settled.npz for snapshot 0
-        self.save_state(self.folder.settled, arrays, **contacts)
+        self.track.save_state(self.folder.settled, arrays, **contacts)
         self.begin_rotation(arrays, contacts)
-        if os.path.exists(self.folder.settling):
-            os.remove(self.folder.settling)
-        print(f"{self.label}: {n_small} small + {n_large} large, settled in {t_settle:.3f} s",
-              flush=True)
+        self.settling.done()
+        print(f"{self.label}: {self.record.meta['n_small']} small + {self.record.meta['n_large']} large, settled in "
+              f"{t_settle:.3f} s", flush=True)
         return True
 
     def begin_rotation(self, arrays, contacts):
         """Snapshot 0 and the checkpoint of t = 0 (after settled.npz)."""
-        self.snapshot(arrays, contacts)
-        self.checkpoint(arrays)
+        self.track.snapshot(arrays, contacts)
+        self.track.checkpoint(arrays)
 
     def start_from_settled(self, settled, meta):
         """The run was stopped after settled.npz and before the checkpoint of t = 0: rotate from
         settled.npz, writing snapshot 0 and that checkpoint again (the same bytes)."""
         self.resume(settled, meta)
         contacts = {k: settled[k] for k in rec.CONTACT_STATISTICS if k in settled}
-        self.begin_rotation(rec.sphere_arrays(self.ids), contacts)
-
-    def settle(self, steps_done=0):
-        """Settle (settling.drop), keeping the bed in settling.npz every --checkpoint-minutes of wall
-        time (a kill loses at most that much settling); on a stop request keep it there and return
-        None, else (time settled, largest speed)."""
-        p, label = self.p, self.label
-        steps_done, speed, settled = settling.drop(
-            p, self.ids, self.stopper, steps_done, keep=lambda steps: self.keep_settling(steps, run_meta.SETTLING),
-            keep_every_s=60 * self.checkpoint_minutes,
-            report=lambda t, v, v_max, t_max: print(f"{label}: settling, t = {t:.3f} s of at most {t_max:g} s, largest "
-                                                    f"speed {v:.3g} m/s (settled below {v_max:g})", flush=True))
-        if settled:
-            return steps_done * p["dt"], speed
-        self.keep_settling(steps_done, run_meta.PAUSED_SETTLING)
-        print(f"{self.label}: paused while settling at t = {steps_done * p['dt']:.4f} s", flush=True)
-        return None
-
-    def keep_settling(self, steps_done, state):
-        """settling.npz: the bed and the steps settled so far (resume_settling continues from it)."""
-        from yade_scripts import scene
-
-        arrays = rec.sphere_arrays(self.ids)
-        layout.save_npz(self.folder.settling, pos=arrays[0], vel=arrays[1], ang_vel=arrays[2], radius=self.radius,
-                        species=self.species, settle_steps=steps_done, **scene.engine_state(self.p))
-        self.record.write(state=state, settle_time_s=steps_done * self.p["dt"])
+        self.begin_rotation(self.track.bed.arrays(), contacts)
 
     def resume(self, ck, meta):
         """Continue from a checkpoint (RunFolder.load_checkpoint()); meta: the folder's meta.json, whose
@@ -230,136 +192,88 @@ class Run:
         self.record.meta = meta
         meta.update(params=self.p, finished=None)
         p = self.p
-        self.steps, self.rows, self.snaps = int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
-        t = self.steps * p["dt"]
-        rotation = scene.build(p, steps_turned=self.steps)
-        self.radius, self.species = ck["radius"], ck["species"].astype(np.int8)
-        self.ids = scene.add_spheres(ck["pos"], self.radius, self.species, ck["vel"], ck["ang_vel"])
+        steps = int(ck["steps"])
+        rotation = scene.build(p, steps_turned=steps)
+        species = ck["species"].astype(np.int8)
+        bed = Bed(scene.add_spheres(ck["pos"], ck["radius"], species, ck["vel"], ck["ang_vel"]), ck["radius"], species)
         scene.restore_engine_state(p, ck)
-        self.ledger = rec.EnergyLedger.from_checkpoint(ck)
-        scene.start_rotation(p, rotation, steps_turned=self.steps)
-        self.folder.cut_back_to(self.rows, self.snaps)
-        print(f"{self.label}: resumed at t = {t:.4f} s (rev {self.rev():.3f})",
-              flush=True)
+        self.track = Trajectory(p, self.schedule, self.folder, self.record, bed, rec.EnergyLedger.from_checkpoint(ck),
+                                steps, int(ck["rows"]), int(ck["snaps"]))
+        scene.start_rotation(p, rotation, steps_turned=steps)
+        self.folder.cut_back_to(self.track.rows, self.track.snaps)
+        print(f"{self.label}: resumed at t = {self.track.t():.4f} s (rev {self.track.rev():.3f})", flush=True)
 
-    # -- outputs -------------------------------------------------------------------------------
-    def t(self):
-        return self.schedule.t(self.steps)
-
-    def rev(self):
-        return self.schedule.rev(self.steps)
-
-    def save_state(self, path, arrays, **extra):
-        from yade_scripts import scene
-
-        pos, vel, ang_vel, _ = arrays
-        layout.save_npz(path, pos=pos, vel=vel, ang_vel=ang_vel, radius=self.radius, species=self.species,
-                        steps=self.steps, rows=self.rows, snaps=self.snaps, t=self.t(), rev=self.rev(),
-                        drum_angle=self.p["omega"] * self.t(), **self.ledger.checkpoint_arrays(),
-                        **scene.engine_state(self.p), **extra)
-
-    def snapshot(self, arrays, contacts=None):
-        """The next snapshot; contacts: the contact statistics, when not those of the last step."""
-        pos, vel, ang_vel, _ = arrays
-        if self.p["boundary"] == "periodic":  # report positions in the drum's span y in [-L/2, L/2)
-            pos = pos.copy()
-            pos[:, 1] = (pos[:, 1] + self.p["L"] / 2) % self.p["L"] - self.p["L"] / 2
-        layout.save_npz(self.folder.snapshot(self.snaps), pos=pos.astype(np.float32),
-                        vel=vel.astype(np.float32), ang_vel=ang_vel.astype(np.float32),
-                        radius=self.radius.astype(np.float32), species=self.species, t=self.t(), rev=self.rev(),
-                        **(rec.contact_statistics(self.p) if contacts is None else contacts))
-        self.snaps += 1
-
-    def checkpoint(self, arrays, state=None, mech=None):
-        """Save the state, and in meta.json the progress and the energy balance since t = 0. At the
-        step of the last checkpoint (a pause or the end right after a snapshot row) only meta.json
-        is written: checkpoint.prev.npz stays the one before, so a damaged last row or snapshot can
-        still be written again from it."""
-        if self.steps != self.checkpointed_steps:
-            self.folder.keep_previous_checkpoint()
-            self.save_state(self.folder.checkpoint, arrays)
-            self.checkpointed_steps = self.steps
-        mech = mech or rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
-        self.record.progress(self.rev(), self.ledger.closure(mech), self.rows, self.snaps, state)
-
+    # -- the rotation ----------------------------------------------------------------------------
     def rotate(self):
-        from yade import O
-
+        """Rotate to the target: a row every iter_per_row steps, a snapshot and checkpoint every
+        rows_per_snap rows, a checkpoint also every checkpoint_minutes of wall time; stop on a
+        request (paused) or at the target. Returns the exit code."""
+        track, schedule, p = self.track, self.schedule, self.p
         series = rec.Timeseries(self.folder.timeseries)
-        self.record.begin_session(new_session(self.p, self.rev(), self.schedule.target_rev(), git_commit(),
+        self.record.begin_session(new_session(p, track.rev(), schedule.target_rev(), git_commit(),
                                               law_sources_sha256(), int(os.environ.get("OMP_NUM_THREADS", "1")),
                                               plugin_build()))
         wall0 = time.time()
-        progress = Progress(self.label, self.rev(), self.schedule.target_rev(), wall0)
+        progress = Progress(self.label, track.rev(), schedule.target_rev(), wall0)
         last_checkpoint = time.time()
-        while self.rows < self.schedule.n_rows_target:
+        while track.rows < schedule.n_rows_target:
             # back here at least every few seconds, for the wall-clock checkpoints
-            done = self.stopper.run(self.schedule.iter_per_row - self.steps % self.schedule.iter_per_row,
+            done = self.stopper.run(schedule.iter_per_row - track.steps % schedule.iter_per_row,
                                     budget_s=min(5.0, 60 * self.checkpoint_minutes))
-            self.steps += done
-            if done and self.steps % self.schedule.iter_per_row == 0:  # a row is complete (not one already counted)
-                self.rows += 1
-                cum = self.ledger.now()
-                arrays = rec.sphere_arrays(self.ids)  # one read of the particles per row
+            track.steps += done
+            if done and track.steps % schedule.iter_per_row == 0:  # a row is complete (not one already counted)
+                track.rows += 1
+                cum = track.ledger.now()
+                arrays = track.bed.arrays()  # one read of the particles per row
                 if not all(np.isfinite(a).all() for a in arrays):
-                    return self.fail(f"the state is not finite (NaN or inf) at t = {self.t():.6g} s, rev "
-                                     f"{self.rev():.4f} (row {self.rows}); the last good checkpoint is kept")
-                mech = rec.mechanical_energies(arrays, self.radius, self.p["gravity"])
+                    return self.fail(f"the state is not finite (NaN or inf) at t = {track.t():.6g} s, rev "
+                                     f"{track.rev():.4f} (row {track.rows}); the last good checkpoint is kept")
+                mech = rec.mechanical_energies(arrays, track.bed.radius, p["gravity"])
                 if not (np.isfinite(mech).all() and np.isfinite(list(cum.values())).all()):
-                    return self.fail(f"the energies are not finite at t = {self.t():.6g} s, rev {self.rev():.4f} "
-                                     f"(row {self.rows}: kinetic, potential, elastic = {mech}); the last good "
+                    return self.fail(f"the energies are not finite at t = {track.t():.6g} s, rev {track.rev():.4f} "
+                                     f"(row {track.rows}: kinetic, potential, elastic = {mech}); the last good "
                                      "checkpoint is kept")
-                series.append(self.ledger.close_row(self.t(), self.p["omega"], self.schedule.dt_row, cum, mech))
-                if self.rows % self.schedule.rows_per_snap == 0:
-                    self.snapshot(arrays)
-                    self.checkpoint(arrays, run_meta.ROTATING, mech)
+                series.append(track.ledger.close_row(track.t(), p["omega"], schedule.dt_row, cum, mech))
+                if track.rows % schedule.rows_per_snap == 0:
+                    track.snapshot(arrays)
+                    track.checkpoint(arrays, run_meta.ROTATING, mech)
                     last_checkpoint = time.time()
-                progress.row(self.rev(), self.ledger.closure(mech)["relative_error"])
+                progress.row(track.rev(), track.ledger.closure(mech)["relative_error"])
             if self.stopper.requested():
                 break
             if time.time() - last_checkpoint > 60 * self.checkpoint_minutes:  # also inside a row
-                self.checkpoint(rec.sphere_arrays(self.ids), run_meta.ROTATING)
+                track.checkpoint(track.bed.arrays(), run_meta.ROTATING)
                 last_checkpoint = time.time()
         progress.close()
-        self.record.end_session(to_rev=self.rev(), wall_s=round(time.time() - wall0, 1))
-        state = self.end_state(self.rows)
-        self.checkpoint(rec.sphere_arrays(self.ids), state)
-        print(f"{self.label}: {self.end_words(state)}", flush=True)
+        self.record.end_session(to_rev=track.rev(), wall_s=round(time.time() - wall0, 1))
+        state = track.end_state()
+        track.checkpoint(track.bed.arrays(), state)
+        print(f"{self.label}: {track.end_words(state)}", flush=True)
         return 0
-
-    def end_state(self, rows):
-        """The state of a run stopped after `rows` rows: finished at the study's revolutions, at the
-        target of --revolutions short of them, else paused."""
-        if rows >= Schedule(self.p, self.p["revolutions"]).n_rows_target:
-            return run_meta.FINISHED
-        return run_meta.AT_TARGET if rows >= self.schedule.n_rows_target else run_meta.PAUSED
-
-    def end_words(self, state):
-        words = f"{state} at rev {self.rev():.3f}"
-        if state == run_meta.AT_TARGET:
-            words += f" (--revolutions; the study's revolutions: {self.p['revolutions']:g})"
-        return words
 
     def at_target(self, ck, meta):
         """A checkpoint at or past the target: nothing to run; meta.json's state made right if a kill
         came between the last checkpoint and its final meta.json (it would say "rotating")."""
-        self.record.meta, self.steps, self.rows, self.snaps = meta, int(ck["steps"]), int(ck["rows"]), int(ck["snaps"])
-        state = self.end_state(self.rows)
-        if meta.get("state") != state or meta.get("rows_written") != self.rows:
-            self.record.end_session(to_rev=self.rev(), stopped="after its last checkpoint")
-            self.record.progress(self.rev(), meta.get("energy_closure"), self.rows, self.snaps, state)
-        print(f"{self.label}: already {self.end_words(state)}, nothing to do", flush=True)
+        self.record.meta = meta
+        self.track = track = Trajectory(self.p, self.schedule, self.folder, self.record, None, None,
+                                        int(ck["steps"]), int(ck["rows"]), int(ck["snaps"]))
+        state = track.end_state()
+        if meta.get("state") != state or meta.get("rows_written") != track.rows:
+            self.record.end_session(to_rev=track.rev(), stopped="after its last checkpoint")
+            self.record.progress(track.rev(), meta.get("energy_closure"), track.rows, track.snaps, state)
+        print(f"{self.label}: already {track.end_words(state)}, nothing to do", flush=True)
         return EXIT["done"]
 
     def fail(self, why, kind="not finite"):
         """Stop as failed (run_record.Record.fail); returns the exit code."""
-        return self.record.fail(why, kind, self.rev())
+        return self.record.fail(why, kind, self.track.rev())
 
     def fail_to_write(self, e):
         """Stop as failed after a write error (run_record.Record.fail_to_write)."""
-        if self.steps is None:
+        if self.track is None:
             return self.record.fail_to_write(e, " while settling")
-        return self.record.fail_to_write(e, f" at t = {self.t():.6g} s, rev {self.rev():.4f}", self.rev())
+        return self.record.fail_to_write(e, f" at t = {self.track.t():.6g} s, rev {self.track.rev():.4f}",
+                                         self.track.rev())
 
 
 def main(argv):
