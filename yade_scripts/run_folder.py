@@ -63,14 +63,8 @@ class RunFolder:
                 problems.append(f"{os.path.basename(path)} missing")
                 continue
             try:
-                with np.load(path) as f:
-                    ck = {k: f[k] for k in f.files}
-                missing = [k for k in self.CHECKPOINT_KEYS if k not in ck]
-                if missing:
-                    raise ValueError(f"no {', '.join(missing)}")
-                if not all(np.isfinite(ck[k]).all() for k in ("pos", "vel", "ang_vel")):
-                    raise ValueError("non-finite state")
-            except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+                ck = self.read_state(path)
+            except self.UNREADABLE as e:
                 problems.append(f"{os.path.basename(path)} unreadable ({type(e).__name__}: {e})")
                 continue
             misfits = self.misfits(int(ck["rows"]), int(ck["snaps"]), thinned)
@@ -96,12 +90,25 @@ class RunFolder:
         if any(layout.snapshot_index(f) not in (None, 0) for f in snaps):
             return None
         try:
-            with np.load(self.settled) as f:
-                ck = {k: f[k] for k in f.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+            ck = self.read_state(self.settled)
+        except self.UNREADABLE:
             return None
-        fits = all(k in ck for k in self.CHECKPOINT_KEYS) and int(ck["rows"]) == 0 and int(ck["snaps"]) == 0
-        return ck if fits else None
+        return ck if int(ck["rows"]) == 0 and int(ck["snaps"]) == 0 else None
+
+    UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile)
+
+    def read_state(self, path):
+        """A state the run can resume from (checkpoint.npz, checkpoint.prev.npz, settled.npz) as a
+        dict of arrays: every one of CHECKPOINT_KEYS, the spheres' state finite. Raises one of
+        UNREADABLE saying what is wrong."""
+        with np.load(path) as f:
+            ck = {k: f[k] for k in f.files}
+        missing = [k for k in self.CHECKPOINT_KEYS if k not in ck]
+        if missing:
+            raise ValueError(f"no {', '.join(missing)}")
+        if not all(np.isfinite(ck[k]).all() for k in ("pos", "vel", "ang_vel")):
+            raise ValueError("non-finite state")
+        return ck
 
     def misfits(self, rows, snaps, thinned=()):
         """What keeps the folder from continuing a checkpoint of `rows` rows and `snaps` snapshots:
