@@ -46,8 +46,16 @@ def study_rev(meta):
     return float(meta["params"].get("revolutions") or 0.0)
 
 
-def half_row(meta):
-    return 0.5 / float(meta["params"].get("timeseries_per_rev", 1))
+def short_of_study(meta):
+    """meta.json says finished with fewer rows than the study's revolutions (older code said so at
+    its --revolutions): by the rule the run itself ends by (run_meta.end_state), it is at target."""
+    p = meta["params"]
+    if meta.get("state") != run_meta.FINISHED or "revolutions" not in p:
+        return False
+    rows = meta.get("rows_written")
+    if rows is None:  # (older meta.json)
+        rows = round(float(meta.get("revolutions_done") or 0) * float(p["timeseries_per_rev"]))
+    return int(rows) < run_meta.study_rows(p)
 
 
 LIVE_STATES = run_meta.LIVE_STATES  # what meta.json says while a process writes the folder
@@ -72,8 +80,7 @@ def status_row(run_dir):
         sessions = m.get("sessions") or [{}]
         target = target_rev(m)
         shown = f"{target:.4g}"
-        short = m.get("state") == run_meta.FINISHED and m.get("revolutions_done", 0) < study_rev(m) - half_row(m)
-        if short:  # a run of older code said "finished" at its --revolutions: it is at target
+        if short_of_study(m):  # a run of older code said "finished" at its --revolutions: it is at target
             state, m = run_meta.AT_TARGET, dict(m, state=run_meta.AT_TARGET)
         if m.get("state") == run_meta.AT_TARGET:  # stopped at its --revolutions: the study's, and the time to them
             target = float(m["params"].get("revolutions", target))

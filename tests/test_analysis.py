@@ -654,6 +654,26 @@ def test_status_shows_a_run_short_of_the_studys_revolutions_at_target_with_the_t
         assert "at target" in line and "(study 60)" in line and "2.5 d" in line, line  # 59 rev at 1 rev/h
 
 
+def test_status_says_finished_by_the_rule_the_run_ends_by(tmp_path, capsys):
+    """"finished" with the study's rows (run_meta.study_rows, the row the run itself ends at, whatever
+    its revolution says after rounding to whole steps) stays finished; one row fewer is at target."""
+    from analysis import status
+    from yade_scripts import run_meta
+    for seed, fewer in ((0, 0), (1, 1)):
+        run = tmp_path / "synthetic" / f"seed{seed}"
+        p = write_run(str(run), n_snapshots=9, seed=seed)
+        meta = json.load(open(run / "meta.json"))
+        meta["params"]["revolutions"] = 1.01  # 40.4 rows: the study ends at row 41 (rev 1.025)
+        rows = run_meta.study_rows(meta["params"]) - fewer
+        assert rows == 41 - fewer
+        meta.update(rows_written=rows, revolutions_done=rows / p["timeseries_per_rev"])  # 40 rows: rev 1.0, within
+        # half a row of 1.01, which a rule of its own in status took for finished
+        json.dump(meta, open(run / "meta.json", "w"))
+    assert status.main(["--results", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()[1:]
+    assert lines[0].split()[2] == "finished" and lines[1].split()[2:4] == ["at", "target"], lines
+
+
 def test_a_row_being_written_by_a_live_run_is_not_read_nor_an_error(tmp_path):
     """timeseries.csv of a live run may end in a row cut short (it is being appended): the loader
     reads the complete rows, and a cut cell is never taken for a NaN."""

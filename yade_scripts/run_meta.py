@@ -58,6 +58,19 @@ class Schedule:
         return study.revolutions(self.omega, self.n_rows_target * self.dt_row)
 
 
+def study_rows(p):
+    """The rows of the study's own revolutions (p["revolutions"]): a run that has them is finished."""
+    return Schedule(p, p["revolutions"]).n_rows_target
+
+
+def end_state(p, rows, schedule):
+    """The state of a run stopped after `rows` rows, run to schedule's target: finished at the
+    study's revolutions, at target at the schedule's (--revolutions) short of them, else paused."""
+    if rows >= study_rows(p):
+        return FINISHED
+    return AT_TARGET if rows >= schedule.n_rows_target else PAUSED
+
+
 def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, solid_volume, schedule):
     """meta.json of a run that starts now: settling, nothing written yet."""
     return {

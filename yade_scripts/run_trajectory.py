@@ -8,7 +8,6 @@ import numpy as np
 
 from yade_scripts import layout, run_meta
 from yade_scripts import recorders as rec
-from yade_scripts.run_meta import Schedule
 
 
 class Trajectory:
@@ -63,11 +62,8 @@ class Trajectory:
         self.record.progress(self.rev(), self.ledger.closure(mech), self.rows, self.snaps, state)
 
     def end_state(self):
-        """The state of the run stopped here: finished at the study's revolutions, at the target
-        of --revolutions short of them, else paused."""
-        if self.rows >= Schedule(self.p, self.p["revolutions"]).n_rows_target:
-            return run_meta.FINISHED
-        return run_meta.AT_TARGET if self.rows >= self.schedule.n_rows_target else run_meta.PAUSED
+        """The state of the run stopped here (run_meta.end_state)."""
+        return run_meta.end_state(self.p, self.rows, self.schedule)
 
     def end_words(self, state):
         words = f"{state} at rev {self.rev():.3f}"
