@@ -49,15 +49,26 @@ def one_rev_mean(rev, values, window_rev=None):
     return energy.running_mean(df, ["v"], window_rev or T("minimum_window_rev"))["v"].to_numpy()
 
 
-def noise(rev, values, window_rev=None):
+def noise(rev, values, window_rev=None, smooth=None):
     """The uncertainty of a window_rev running mean of the series: the standard deviation of the
-    BLOCK_REV block means of (series - its running mean), over the blocks in one window."""
+    BLOCK_REV block means of (series - its running mean), over the blocks in one window. smooth:
+    that running mean, when already at hand."""
     window_rev = window_rev or T("minimum_window_rev")
-    resid = values - one_rev_mean(rev, values, window_rev)
+    resid = values - (one_rev_mean(rev, values, window_rev) if smooth is None else smooth)
     blocks = pd.Series(resid).groupby(np.floor(rev / BLOCK_REV)).mean()
     if len(blocks) < 3:
         return float("nan")
     return float(blocks.std(ddof=1) / math.sqrt(max(1.0, window_rev / BLOCK_REV)))
+
+
+class Series:
+    """A series with its one-revolution running mean (smooth) and that mean's noise (u), each
+    computed once and handed to whatever looks at the series (minima_of, lowest_of, rise_after)."""
+
+    def __init__(self, rev, values):
+        self.rev, self.values = np.asarray(rev, dtype=float), np.asarray(values, dtype=float)
+        self.smooth = one_rev_mean(self.rev, self.values)
+        self.u = noise(self.rev, self.values, smooth=self.smooth)
 
 
 def trough_width(rev, smooth, k, u):
@@ -76,11 +87,14 @@ def trough_width(rev, smooth, k, u):
 def minima(rev, values, after_rev=0.0):
     """The minima of a series (module docstring): [{"rev", "value", "uncertainty", "prominence",
     "standing_out"}] in order, only those at or after after_rev; and the noise u."""
-    rev, values = np.asarray(rev, dtype=float), np.asarray(values, dtype=float)
-    if len(rev) < 8:
+    return minima_of(Series(rev, values), after_rev)
+
+
+def minima_of(s, after_rev=0.0):
+    """minima() of a Series."""
+    if len(s.rev) < 8:
         return [], float("nan")
-    smooth = one_rev_mean(rev, values)
-    u = noise(rev, values)
+    rev, smooth, u = s.rev, s.smooth, s.u
     threshold = T("sigmas") * math.sqrt(2) * (u if np.isfinite(u) else 0.0)
     found = stages.prominent_minima(smooth, threshold)
     prom = stages.prominences(smooth, found)
@@ -95,12 +109,15 @@ def minima(rev, values, after_rev=0.0):
 def lowest(rev, values, lo=-np.inf, hi=np.inf):
     """The lowest one-revolution mean in [lo, hi]: {"rev", "value", "uncertainty"} (uncertainty
     the trough's half-width), or None."""
-    rev, values = np.asarray(rev, dtype=float), np.asarray(values, dtype=float)
+    return lowest_of(Series(rev, values), lo, hi)
+
+
+def lowest_of(s, lo=-np.inf, hi=np.inf):
+    """lowest() of a Series."""
+    rev, smooth, u = s.rev, s.smooth, s.u
     sel = np.flatnonzero((rev >= lo) & (rev <= hi))
     if len(sel) == 0:
         return None
-    smooth = one_rev_mean(rev, values)
-    u = noise(rev, values)
     k = sel[np.argmin(smooth[sel])]
     return {"rev": float(rev[k]), "value": float(smooth[k]),
             "uncertainty": trough_width(rev, smooth, k, u if np.isfinite(u) else 0.0)}
@@ -154,13 +171,14 @@ def common_minima(mo, ma):
     return pairs
 
 
-def rise_after(rev, op, at_rev, until_rev):
-    """The fast rise after a common minimum at at_rev: {"from_rev", "to_rev", "ended" (a
-    quasi-plateau began before until_rev), "rise_o", "rise_a" (one-revolution means, to_rev less
-    at_rev), "plateau": {"from_rev", "to_rev"} or None}."""
+def rise_after(series, at_rev, until_rev):
+    """The fast rise after a common minimum at at_rev (series: {"phi_o": Series, "phi_a": Series}):
+    {"from_rev", "to_rev", "ended" (a quasi-plateau began before until_rev), "rise_o", "rise_a"
+    (one-revolution means, to_rev less at_rev), "plateau": {"from_rev", "to_rev"} or None}."""
     span = T("plateau_span_rev")
-    smooth = {c: one_rev_mean(rev, op[c].to_numpy(dtype=float)) for c in ("phi_o", "phi_a")}
-    raw = {c: op[c].to_numpy(dtype=float) for c in ("phi_o", "phi_a")}
+    rev = series["phi_o"].rev
+    smooth = {c: series[c].smooth for c in ("phi_o", "phi_a")}
+    raw = {c: series[c].values for c in ("phi_o", "phi_a")}
     end, ended = min(until_rev, float(rev[-1])), False
     for r in rev[(rev > at_rev + 0.5) & (rev <= until_rev - span)]:
         if all(slope(rev, raw[c], r, r + span) < T("plateau_slope") for c in raw):
@@ -183,8 +201,9 @@ def relaxation(diss, after_rev):
     if rev[-1] < after_rev + w or first.sum() < 4:
         return None
     level, u_level = stages.window_mean(total, rev, first, BLOCK_REV)
-    smooth, u = one_rev_mean(rev, total), noise(rev, total)
-    u = math.hypot(u if np.isfinite(u) else 0.0, u_level if np.isfinite(u_level) else 0.0)
+    series = Series(rev, total)
+    smooth = series.smooth
+    u = math.hypot(series.u if np.isfinite(series.u) else 0.0, u_level if np.isfinite(u_level) else 0.0)
     below = smooth < level - max(T("relaxation_drop") * level, T("sigmas") * u)
     out = {"early_level": level, "early_uncertainty": u_level, "rev": None}
     step = float(np.median(np.diff(rev)))
@@ -194,19 +213,20 @@ def relaxation(diss, after_rev):
             left = np.flatnonzero((smooth[:i] >= level) & (rev[:i] >= after_rev))  # last at the early level
             j = left[-1] if len(left) else i
             out.update(rev=float(0.5 * (rev[j] + rev[i])), uncertainty=float(0.5 * (rev[i] - rev[j])) + step / 2)
-            out["minimum"] = relaxed_minimum(rev, total, smooth, u, rev[i])
+            out["minimum"] = relaxed_minimum(series, u, rev[i])
             break
     return out
 
 
-def relaxed_minimum(rev, total, smooth, u, after_rev):
+def relaxed_minimum(series, u, after_rev):
     """The quasi-stationary minimum the dissipation relaxes to after after_rev: its first minimum
     there (confirmed by a rise, minima()), else its lowest point so far, confirmed when the
     one-revolution mean changes by less than 'sigmas' noises of a difference over the
     plateau_span_rev after it (flat). {"rev": where the mean first comes within 'sigmas' noise of
     that value (+- half a minimum_window_rev), "lowest_rev", "value", "uncertainty", "confirmed"}."""
-    m, _ = minima(rev, total, after_rev=after_rev)
-    low = m[0] if m else lowest(rev, total, after_rev)
+    rev, smooth = series.rev, series.smooth
+    m, _ = minima_of(series, after_rev=after_rev)
+    low = m[0] if m else lowest_of(series, after_rev)
     confirmed = bool(m)
     k = int(np.argmin(np.abs(rev - low["rev"])))
     span = T("plateau_span_rev")
@@ -239,21 +259,23 @@ def run_timeline(op, diss, power=None, finished=False):
     if len(op) >= 16 and op["phi_o"].notna().all():
         rev = op["rev"].to_numpy(dtype=float)
         early = op[op["rev"] <= T("radial_search_rev")]
-        mr, _ = minima(early["rev"], early["phi_r"], after_rev=start)
+        radial = Series(early["rev"], early["phi_r"])
+        mr, _ = minima_of(radial, after_rev=start)
         out["radial"] = ({k: mr[0][k] for k in ("rev", "value", "uncertainty")} if mr
-                         else lowest(early["rev"], early["phi_r"], start))
+                         else lowest_of(radial, start))
         if out["radial"] is not None:
             out["radial"]["confirmed"] = bool(mr)
-        mo, _ = minima(rev, op["phi_o"], after_rev=start)
-        ma, _ = minima(rev, op["phi_a"], after_rev=start)
+        series = {c: Series(rev, op[c]) for c in ("phi_o", "phi_a")}
+        mo, _ = minima_of(series["phi_o"], after_rev=start)
+        ma, _ = minima_of(series["phi_a"], after_rev=start)
         cycles = common_minima(mo, ma)
         for k, c in enumerate(cycles):
             until = cycles[k + 1]["rev"] if k + 1 < len(cycles) else float(rev[-1])
-            c["rise"] = rise_after(rev, op, c["rev"], until)
+            c["rise"] = rise_after(series, c["rev"], until)
             for m in (c["phi_o"], c["phi_a"]):
                 m.pop("index", None)
         out["cycles"] = cycles
-        out["lowest"] = {c: lowest(rev, op[c], start) for c in ("phi_o", "phi_a")}
+        out["lowest"] = {c: lowest_of(series[c], start) for c in ("phi_o", "phi_a")}
     cycles = out["cycles"] or []
     second_plateau = len(cycles) >= 2 and cycles[1]["rise"]["ended"]
     reached = bool(finished or second_plateau)
