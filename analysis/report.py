@@ -249,10 +249,8 @@ def analysis_keys_markdown():
     """docs/analysis_json.md: the reference of analysis.json's keys, from ANALYSIS_KEYS."""
     lines = ["# analysis.json", "", "What `./run_all.sh analyse` writes into each run folder's analysis.json, key by "
              "key (made from `analysis/report.py`'s ANALYSIS_KEYS by `python3 -m analysis.report --keys`; a test "
-             "holds it against the code). Read it with `analysis.runs.load_run(...).analysis`.", "",
-             "| key | what it holds |", "|---|---|"]
-    lines += [f"| `{k}` | {v.replace('|', '/')} |" for k, v in ANALYSIS_KEYS.items()]
-    return "\n".join(lines) + "\n"
+             "holds it against the code). Read it with `analysis.runs.load_run(...).analysis`.", ""]
+    return "\n".join(lines + layout.keys_table(ANALYSIS_KEYS)) + "\n"
 
 
 # the tables whose rows outlive the snapshots they were made from (a thinned folder keeps them): their

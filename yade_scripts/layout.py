@@ -319,6 +319,12 @@ def save_npz(path, **arrays):
 NO_RUN_FOLDER = "no run folder"
 
 
+def keys_table(keys):
+    """Markdown lines of a reference of a file's keys ({key: what it holds}): docs/meta_json.md,
+    docs/analysis_json.md."""
+    return ["| key | what it holds |", "|---|---|"] + [f"| `{k}` | {v.replace('|', '/')} |" for k, v in keys.items()]
+
+
 def read_meta(path):
     """The meta.json of the run folder path as a dict, or None (missing, unreadable, not a table):
     for the lookups that only report (the analysis's checked loader is analysis.runs.load_meta)."""

@@ -9,7 +9,7 @@
 import datetime
 import math
 
-from yade_scripts import study
+from yade_scripts import layout, study
 
 
 # meta.json's "state": what the run is doing, or where it stopped (README "Safety")
@@ -142,12 +142,11 @@ def meta_keys_markdown():
     """docs/meta_json.md: the reference of meta.json's keys, from META_KEYS and SESSION_KEYS."""
     lines = ["# meta.json", "", "What a run writes into its folder's meta.json, key by key (made from "
              "`yade_scripts/run_meta.py`'s META_KEYS and SESSION_KEYS by `python3 -m yade_scripts.run_meta --keys`; a "
-             "test holds it against what a run writes). Read it with `analysis.runs.load_run(...).meta`.", "",
-             "| key | what it holds |", "|---|---|"]
-    lines += [f"| `{k}` | {v.replace('|', '/')} |" for k, v in META_KEYS.items()]
+             "test holds it against what a run writes). Read it with `analysis.runs.load_run(...).meta`.", ""]
+    lines += layout.keys_table(META_KEYS)
     lines += ["", "## sessions", "", "Each segment of the run (from a start or a resume to a pause, a target, the end or a "
-              "failure) appends one record:", "", "| key | what it holds |", "|---|---|"]
-    lines += [f"| `{k}` | {v.replace('|', '/')} |" for k, v in SESSION_KEYS.items()]
+              "failure) appends one record:", ""]
+    lines += layout.keys_table(SESSION_KEYS)
     return "\n".join(lines) + "\n"
 
 
