@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from yade_scripts import layout, packing
+from yade_scripts import layout, packing, run_meta
 from yade_scripts import study
 from conftest import ROOT, YADE, run_yade
 
@@ -60,6 +60,8 @@ def test_meta_follows_the_contract(smoke_run):
     assert (meta["n_small"], meta["n_large"]) == packing.particle_counts(p)
     assert meta["finished"] is not None and meta["state"] == "finished"
     assert meta["revolutions_done"] == pytest.approx(p["revolutions"], abs=1 / p["timeseries_per_rev"])
+    assert set(meta) <= set(run_meta.META_KEYS)  # every key documented (docs/meta_json.md)
+    assert all(set(s) <= set(run_meta.SESSION_KEYS) for s in meta["sessions"]) and meta["sessions"]
 
 
 def test_energy_balance_closes(smoke_run):
@@ -95,6 +97,9 @@ def test_snapshots_follow_the_contract(smoke_run):
     assert snaps[0] == "snap_000000.npz"
     assert len(snaps) == round(p["revolutions"] * p["snapshots_per_rev"]) + 1
     s = np.load(os.path.join(smoke_run, "snapshots", snaps[-1]))
+    assert set(s.files) == set(layout.SNAPSHOT_ARRAYS)  # the contract's arrays, no more, no fewer
+    assert set(layout.CHECKPOINT_KEYS) <= set(np.load(os.path.join(smoke_run, layout.CHECKPOINT)).files)
+    assert set(layout.CHECKPOINT_KEYS) <= set(np.load(os.path.join(smoke_run, layout.SETTLED)).files)
     n_small, n_large = packing.particle_counts(p)
     assert s["pos"].shape == (n_small + n_large, 3) and s["vel"].shape == s["pos"].shape
     assert set(np.unique(s["species"])) == {0, 1} and (s["species"] == 1).sum() == n_large

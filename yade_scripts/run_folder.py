@@ -17,8 +17,7 @@ class RunFolderDamaged(RuntimeError):
 
 
 class RunFolder:
-    CHECKPOINT_KEYS = ("pos", "vel", "ang_vel", "radius", "species", "steps", "rows", "snaps", "energy_names",
-                       "energy_values", "mech_start")
+    CHECKPOINT_KEYS = layout.CHECKPOINT_KEYS
 
     def __init__(self, run_dir):
         self.dir = run_dir
