@@ -41,11 +41,6 @@ def target_rev(meta):
     return meta.get("target_rev", sessions[-1].get("target_rev", meta["params"].get("revolutions", float("nan"))))
 
 
-def study_rev(meta):
-    """The study's revolutions (0 where meta.json's params do not say)."""
-    return float(meta["params"].get("revolutions") or 0.0)
-
-
 def short_of_study(meta):
     """meta.json says finished with fewer rows than the study's revolutions (older code said so at
     its --revolutions): by the rule the run itself ends by (run_meta.end_state), it is at target."""

@@ -17,7 +17,8 @@ class RunFolderDamaged(RuntimeError):
 
 
 class RunFolder:
-    CHECKPOINT_KEYS = layout.CHECKPOINT_KEYS
+    # what reading a state file (read_state) may raise
+    UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile)
 
     def __init__(self, run_dir):
         self.dir = run_dir
@@ -94,15 +95,13 @@ class RunFolder:
             return None
         return ck if int(ck["rows"]) == 0 and int(ck["snaps"]) == 0 else None
 
-    UNREADABLE = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile)
-
     def read_state(self, path):
         """A state the run can resume from (checkpoint.npz, checkpoint.prev.npz, settled.npz) as a
-        dict of arrays: every one of CHECKPOINT_KEYS, the spheres' state finite. Raises one of
+        dict of arrays: every one of layout.CHECKPOINT_KEYS, the spheres' state finite. Raises one of
         UNREADABLE saying what is wrong."""
         with np.load(path) as f:
             ck = {k: f[k] for k in f.files}
-        missing = [k for k in self.CHECKPOINT_KEYS if k not in ck]
+        missing = [k for k in layout.CHECKPOINT_KEYS if k not in ck]
         if missing:
             raise ValueError(f"no {', '.join(missing)}")
         if not all(np.isfinite(ck[k]).all() for k in ("pos", "vel", "ang_vel")):

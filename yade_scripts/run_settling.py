@@ -24,11 +24,12 @@ class Bed:
         return rec.sphere_arrays(self.ids)
 
 
-def into_scene(p, pos, radius, species, vel=None, ang_vel=None):
-    """The drum and these spheres as a fresh scene: (the drum's rotation engines, the Bed)."""
+def into_scene(p, pos, radius, species, vel=None, ang_vel=None, steps_turned=0):
+    """The drum (turned by steps_turned steps) and these spheres as a fresh scene: (the drum's
+    rotation engines, the Bed)."""
     from yade_scripts import scene
 
-    rotation = scene.build(p)
+    rotation = scene.build(p, steps_turned=steps_turned)
     species = np.asarray(species).astype(np.int8)
     return rotation, Bed(scene.add_spheres(pos, radius, species, vel, ang_vel), radius, species)
 

@@ -33,7 +33,7 @@ from yade_scripts.run_control import Progress, Stopper, quiet_when_closed
 from yade_scripts.run_folder import RunFolder, RunFolderDamaged
 from yade_scripts import run_meta, run_record
 from yade_scripts.run_meta import Schedule, new_meta, new_session
-from yade_scripts.run_settling import Bed, Settling, into_scene
+from yade_scripts.run_settling import Settling, into_scene
 from yade_scripts.run_trajectory import Trajectory
 
 
@@ -193,9 +193,7 @@ class Run:
         meta.update(params=self.p, finished=None)
         p = self.p
         steps = int(ck["steps"])
-        rotation = scene.build(p, steps_turned=steps)
-        species = ck["species"].astype(np.int8)
-        bed = Bed(scene.add_spheres(ck["pos"], ck["radius"], species, ck["vel"], ck["ang_vel"]), ck["radius"], species)
+        rotation, bed = into_scene(p, ck["pos"], ck["radius"], ck["species"], ck["vel"], ck["ang_vel"], steps)
         scene.restore_engine_state(p, ck)
         self.track = Trajectory(p, self.schedule, self.folder, self.record, bed, rec.EnergyLedger.from_checkpoint(ck),
                                 steps, int(ck["rows"]), int(ck["snaps"]))
