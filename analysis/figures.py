@@ -91,8 +91,9 @@ def save(fig, path, dpi=DPI):
 
 
 TIMELINE_KEY = ("dotted: end of the spin-up (grey), phi_r's first minimum (orange); solid: a common minimum of "
-                "phi_o and phi_a (+- shaded), hatched: its rise; dashed: the dissipation leaves its early level; "
-                "grey band: the final state")
+                "phi_o and phi_a (+- shaded), hatched: its rise; dash-dot black: the quasi-plateau ends (phi_o and "
+                "phi_a fall again); dashed purple: the dissipation leaves its early level, dash-dot purple: it "
+                "rises again; grey band: the final state")
 
 
 def timeline_title(ax, title, tl):
@@ -103,9 +104,10 @@ def timeline_title(ax, title, tl):
 
 def mark_timeline(axes, tl):
     """On each of axes (against revolutions): the end of the spin-up (grey), phi_r's first minimum
-    (orange), each common minimum of phi_o and phi_a (solid black, +- its uncertainty shaded) and
-    the rise after it (hatched to its end), the start of the dissipation's relaxation (dashed
-    purple), the final state (grey band). tl: a timeline dict, or None (nothing marked)."""
+    (orange), each common minimum of phi_o and phi_a (solid black, +- its uncertainty shaded), the
+    rise after it (hatched to its end) and the end of its quasi-plateau (dash-dot black), the start
+    of the dissipation's relaxation (dashed purple) and its rise again (dash-dot purple), the final
+    state (grey band). tl: a timeline dict, or None (nothing marked)."""
     if not tl:
         return
     for ax in np.atleast_1d(axes):
@@ -117,9 +119,13 @@ def mark_timeline(axes, tl):
             ax.axvline(c["rev"], color="k", lw=1.0)
             ax.axvspan(c["rev"] - c["uncertainty"], c["rev"] + c["uncertainty"], color="k", alpha=0.08, lw=0)
             ax.axvspan(c["rise"]["from_rev"], c["rise"]["to_rev"], fill=False, hatch="//", ec="0.7", lw=0)
+            if (c["rise"].get("plateau") or {}).get("ended"):
+                ax.axvline(c["rise"]["plateau"]["to_rev"], color="k", lw=0.8, ls="-.")
         rel = tl.get("relaxation") or {}
         if rel.get("rev") is not None:
             ax.axvline(rel["rev"], color="C4", lw=0.8, ls="--")
+            if (rel.get("rise") or {}).get("reached"):
+                ax.axvline(rel["rise"]["rev"], color="C4", lw=0.8, ls="-.")
         fin = tl.get("final") or {}
         if fin.get("reached"):
             ax.axvspan(fin["from_rev"], fin["to_rev"], color="0.5", alpha=0.15, lw=0)

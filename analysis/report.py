@@ -234,8 +234,9 @@ ANALYSIS_KEYS = {
     "analysis_version": "hash of the analysis code (code_of_analysis): another hash redoes the analysis",
     "inputs_sha256": "hash of meta.json, timeseries.csv and every snapshot: another hash redoes it",
     "updated": "when (UTC)",
-    "timeline": "the run's own timeline (timeline.run_timeline): end_rev, spin_up, relaxation, radial, "
-                "cycles, lowest, final; each stage a revolution and an uncertainty, or what it waits for",
+    "timeline": "the run's own timeline (timeline.run_timeline): end_rev, spin_up, relaxation (with its minimum "
+                "and the rise again from it), radial, cycles (each with its rise and the quasi-plateau after it, to "
+                "where phi_o and phi_a fall again), lowest, final; each stage a revolution and an uncertainty, or what it waits for",
     "wall_contacts": "fraction of each species on the cylinder and coordination, over the mixed start and the "
                      "last 2 rev (fused engine runs)",
     "figures": "the figures made (figures/)",

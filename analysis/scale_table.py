@@ -90,10 +90,13 @@ def timeline_lines(runs_by_study, studies=SCALE_STUDIES):
                f"{T('paper_relaxation_rev'):g}"),
               ("first common minimum of phi_o and phi_a", lambda tl: cycle_at(tl, 0), f"{T('paper_first_rev'):g}"),
               ("quasi-plateau after it", lambda tl: plateau_at(tl, 0), f"~{T('paper_plateau_rev'):g}"),
+              ("the quasi-plateau ends: phi_o and phi_a fall again", lambda tl: plateau_end_at(tl, 0),
+               f"~{T('paper_second_start_rev'):g}"),
               ("relaxed dissipation minimum", lambda tl: (
                   at((tl.get("relaxation") or {}).get("minimum"))
                   + ("" if ((tl.get("relaxation") or {}).get("minimum") or {}).get("confirmed") else " (not confirmed)")
                   if (tl.get("relaxation") or {}).get("minimum") else "not reached"), f"~{T('paper_relaxed_rev'):g}"),
+              ("the dissipation rises again", rise_again_at, f"~{T('paper_relaxed_rev'):g}"),
               ("second common minimum", lambda tl: cycle_at(tl, 1), f"{T('paper_second_rev'):g}"),
               ("final state", lambda tl: (f"rev {tl['final']['from_rev']:.1f}-{tl['final']['to_rev']:.1f} "
                                           f"({tl['final']['by']})" if tl["final"].get("reached") else "not reached"),
@@ -115,4 +118,22 @@ def plateau_at(tl, k):
     if len(cycles) <= k:
         return "not reached"
     rise = cycles[k]["rise"]
-    return f"from rev {rise['to_rev']:.1f}" if rise["ended"] else f"not yet (rising at rev {rise['to_rev']:.1f})"
+    if not rise["ended"]:
+        return f"not yet (rising at rev {rise['to_rev']:.1f})"
+    p = rise["plateau"]
+    return f"rev {p['from_rev']:.1f}-{p['to_rev']:.1f}" if p["ended"] else f"from rev {p['from_rev']:.1f}"
+
+
+def plateau_end_at(tl, k):
+    cycles = tl.get("cycles") or []
+    p = cycles[k]["rise"]["plateau"] if len(cycles) > k else None
+    return f"rev {p['to_rev']:.1f} +- {p['uncertainty']:.1f}" if p and p["ended"] else "not reached"
+
+
+def rise_again_at(tl):
+    rel = tl.get("relaxation") or {}
+    rise = rel.get("rise") or {} if rel.get("rev") is not None else {}
+    if not rise.get("reached"):
+        return "not reached"
+    return (f"rev {rise['rev']:.1f} +- {rise['uncertainty']:.1f} (highest since {rise['peak']['value']:.3g} W at rev "
+            f"{rise['peak']['rev']:.1f}: {100 * rise['recovered']:.0f} % of the drop back)")

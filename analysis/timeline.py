@@ -11,14 +11,22 @@ The stages, in the paper's order (fig. 1, 5, 6):
 - cycles: each common minimum of phi_o and phi_a (a minimum of each that stands out of the
   series' dips, the two within minima_within_rev), with the fast rise after it (to where the
   slope of both over the next plateau_span_rev falls below plateau_slope: the quasi-plateau
-  begins) and the quasi-plateau (to the start of the next cycle's fall, or the run's end).
-  cycles[0] is the first cycle, cycles[1] the second.
+  begins) and the quasi-plateau: to where phi_o and phi_a fall again (the middle of the first
+  plateau_span_rev over which the slope of both is below -plateau_slope: the next cycle begins;
+  +- half that span), else to the next common minimum or the run's end. cycles[0] is the first cycle, cycles[1] the second.
 - relaxation: where the total dissipation leaves its early level (the mean over the first
   last_rev revolutions after the spin-up) for good: midway between the last revolution at which
   its one-revolution mean was at that level and the first from which it stays below it, by more
   than relaxation_drop and 'sigmas' noise, for a revolution (+- half the span between the two);
   and the quasi-stationary minimum it relaxes to (the first minimum of the one-revolution mean
-  after it, confirmed by a rise; else the lowest point so far, not confirmed).
+  after it, confirmed by a rise; else the lowest point so far, not confirmed); and where it rises
+  again from that minimum (the paper's "near revolution number 30 the dissipation rises again"):
+  the mirror of leaving the early level: its quasi-stationary level is the mean over last_rev
+  around the minimum's lowest point; the rise is midway between the last revolution at which the
+  one-revolution mean was at that level and the first from which it stays above it, by more than
+  relaxation_drop of the early level and 'sigmas' noise, for a revolution; with the highest
+  one-revolution mean since and the share of the drop (early level -> quasi-stationary level) it
+  brings back.
 - final: the last last_rev revolutions, once the run is finished or has a quasi-plateau after its
   second cycle; else not reached.
 
@@ -63,12 +71,15 @@ def noise(rev, values, window_rev=None, smooth=None):
 
 class Series:
     """A series with its one-revolution running mean (smooth) and that mean's noise (u), each
-    computed once and handed to whatever looks at the series (minima_of, lowest_of, rise_after)."""
+    computed once and handed to whatever looks at the series (minima_of, lowest_of, rise_after).
+    noise_from: the noise from the rows at or after this revolution only (the dissipation's: after
+    the spin-up, whose ramp is no noise)."""
 
-    def __init__(self, rev, values):
+    def __init__(self, rev, values, noise_from=None):
         self.rev, self.values = np.asarray(rev, dtype=float), np.asarray(values, dtype=float)
         self.smooth = one_rev_mean(self.rev, self.values)
-        self.u = noise(self.rev, self.values, smooth=self.smooth)
+        keep = slice(None) if noise_from is None else self.rev >= noise_from
+        self.u = noise(self.rev[keep], self.values[keep], smooth=self.smooth[keep])
 
 
 def trough_width(rev, smooth, k, u):
@@ -174,7 +185,8 @@ def common_minima(mo, ma):
 def rise_after(series, at_rev, until_rev):
     """The fast rise after a common minimum at at_rev (series: {"phi_o": Series, "phi_a": Series}):
     {"from_rev", "to_rev", "ended" (a quasi-plateau began before until_rev), "rise_o", "rise_a"
-    (one-revolution means, to_rev less at_rev), "plateau": {"from_rev", "to_rev"} or None}."""
+    (one-revolution means, to_rev less at_rev), "plateau": {"from_rev", "to_rev", "ended" (phi_o and
+    phi_a fall again at to_rev: plateau_end), "uncertainty"} or None}."""
     span = T("plateau_span_rev")
     rev = series["phi_o"].rev
     smooth = {c: series[c].smooth for c in ("phi_o", "phi_a")}
@@ -188,20 +200,34 @@ def rise_after(series, at_rev, until_rev):
     to = {c: float(np.interp(end, rev, smooth[c])) for c in smooth}
     return {"from_rev": at_rev, "to_rev": end, "ended": ended, "rise_o": to["phi_o"] - at["phi_o"],
             "rise_a": to["phi_a"] - at["phi_a"],
-            "plateau": {"from_rev": end, "to_rev": min(until_rev, float(rev[-1]))} if ended else None}
+            "plateau": plateau_end(rev, raw, end, min(until_rev, float(rev[-1]))) if ended else None}
+
+
+def plateau_end(rev, raw, from_rev, until_rev):
+    """The quasi-plateau from from_rev: it ends in the first span of plateau_span_rev over which
+    phi_o and phi_a (raw: their values) both fall, their slopes below -plateau_slope (the mirror of
+    its start): at that span's middle, +- half the span (a steep fall is seen when it has covered a
+    fifth of the span, a slow one later). {"from_rev", "to_rev", "ended", "uncertainty"}; not
+    ended: to until_rev."""
+    span = T("plateau_span_rev")
+    for r in rev[(rev >= from_rev) & (rev <= until_rev - span)]:
+        if all(slope(rev, raw[c], r, r + span) < -T("plateau_slope") for c in raw):
+            return {"from_rev": from_rev, "to_rev": float(r + span / 2), "ended": True, "uncertainty": span / 2}
+    return {"from_rev": from_rev, "to_rev": until_rev, "ended": False, "uncertainty": span / 2}
 
 
 def relaxation(diss, after_rev):
-    """Where the total dissipation leaves its early level for good and the minimum it relaxes to
-    (module docstring): {"early_level", "early_uncertainty", "rev", "uncertainty", "minimum":
-    {"rev", "value", "uncertainty", "confirmed"}} or {"early_level", ..., "rev": None}."""
+    """Where the total dissipation leaves its early level for good, the minimum it relaxes to and
+    where it rises again (module docstring): {"early_level", "early_uncertainty", "rev",
+    "uncertainty", "minimum": {"rev", "value", "uncertainty", "confirmed"}, "rise": rise_again()}
+    or {"early_level", ..., "rev": None}."""
     rev, total = diss["rev"].to_numpy(dtype=float), diss["diss_total"].to_numpy(dtype=float)
     w = T("last_rev")
     first = (rev >= after_rev) & (rev <= after_rev + w)
     if rev[-1] < after_rev + w or first.sum() < 4:
         return None
     level, u_level = stages.window_mean(total, rev, first, BLOCK_REV)
-    series = Series(rev, total)
+    series = Series(rev, total, noise_from=after_rev)
     smooth = series.smooth
     u = math.hypot(series.u if np.isfinite(series.u) else 0.0, u_level if np.isfinite(u_level) else 0.0)
     below = smooth < level - max(T("relaxation_drop") * level, T("sigmas") * u)
@@ -214,8 +240,36 @@ def relaxation(diss, after_rev):
             j = left[-1] if len(left) else i
             out.update(rev=float(0.5 * (rev[j] + rev[i])), uncertainty=float(0.5 * (rev[i] - rev[j])) + step / 2)
             out["minimum"] = relaxed_minimum(series, u, rev[i])
+            out["rise"] = rise_again(series, u, level, out["minimum"])
             break
     return out
+
+
+def rise_again(series, u, level, minimum):
+    """Where the dissipation rises again from its confirmed quasi-stationary minimum (module
+    docstring): {"reached": True, "rev", "uncertainty", "level" (the quasi-stationary level),
+    "peak": {"rev", "value"}, "recovered" (the peak's share of the drop early level -> that level),
+    "noise"}, or {"reached": False, "waits_for"}."""
+    if not minimum["confirmed"]:
+        return {"reached": False, "waits_for": "the quasi-stationary minimum"}
+    rev, smooth = series.rev, series.smooth
+    after, w = minimum["lowest_rev"], T("last_rev")
+    around = (rev >= after - w / 2) & (rev <= after + w / 2)
+    low = stages.window_mean(series.values, rev, around, BLOCK_REV)[0]  # the quasi-stationary level
+    above = smooth > low + max(T("relaxation_drop") * level, T("sigmas") * u)
+    step = float(np.median(np.diff(rev)))
+    need = int(round(1.0 / step))  # a revolution or more above
+    for i in np.flatnonzero(above & (rev > after)):
+        if i + need <= len(rev) and above[i:i + need].all():
+            near = np.flatnonzero((smooth[:i] <= low) & (rev[:i] >= after))  # last at the quasi-stationary level
+            j = near[-1] if len(near) else i
+            k = i + int(np.argmax(smooth[i:]))
+            return {"reached": True, "rev": float(0.5 * (rev[j] + rev[i])),
+                    "uncertainty": float(0.5 * (rev[i] - rev[j])) + step / 2, "level": float(low),
+                    "peak": {"rev": float(rev[k]), "value": float(smooth[k])},
+                    "recovered": float((smooth[k] - low) / (level - low)) if level > low else float("nan"),
+                    "noise": float(u)}
+    return {"reached": False, "waits_for": "the dissipation to rise again from its minimum"}
 
 
 def relaxed_minimum(series, u, after_rev):

@@ -45,11 +45,13 @@ THRESHOLDS = {
     "radial_search_rev": (5.0, "timeline", "phi_r's first minimum is looked for up to this revolution"),
     "plateau_slope": (0.005, "timeline", "the fast rise after a minimum ends (the quasi-plateau begins) where the "
                                          "slope of phi_o and of phi_a over the next plateau_span_rev is below this "
-                                         "[per revolution]"),
+                                         "[per revolution]; the quasi-plateau ends (both fall again) where both "
+                                         "slopes are below minus this"),
     "plateau_span_rev": (2.0, "timeline", "the span over which the slope of the quasi-plateau is fitted"),
     "relaxation_drop": (0.02, "timeline", "the dissipation has left its early level when its one-revolution mean "
                                           "lies below it by more than this fraction and 'sigmas' noise, for a "
-                                          "revolution or more"),
+                                          "revolution or more; it rises again when it lies above its "
+                                          "quasi-stationary minimum by as much (this fraction of the early level)"),
     # the claims (analysis/claims.py)
     "radial_by_rev": (2.5, "radial first", "the paper's first minimum of phi_r (~2.5 rev)"),
     "paper_first_rev": (11.0, "first cycle", "the paper's first common minimum of phi_o and phi_a"),
@@ -57,8 +59,14 @@ THRESHOLDS = {
     "paper_relaxation_rev": (8.0, "relaxation", "where the paper's total dissipation starts to relax (rev 8-30)"),
     "paper_plateau_rev": (15.0, "timeline table", "where the paper's fast rise after its first minimum ends in the "
                                                   "quasi-plateau (about)"),
-    "paper_relaxed_rev": (30.0, "timeline table", "where the paper's dissipation reaches its quasi-stationary "
-                                                  "minimum and rises again (about)"),
+    "paper_relaxed_rev": (30.0, "dissipation rise", "where the paper's dissipation reaches its quasi-stationary "
+                                                    "minimum and rises again (fig. 5: 'near revolution number 30')"),
+    "paper_second_start_rev": (30.0, "second cycle", "where the paper's quasi-plateau ends and its second cycle "
+                                                     "begins (fig. 3: 'starts after about 30 revolutions')"),
+    "rise_recovery": (0.5, "dissipation rise", "the dissipation's rise comes 'almost as high as during the initial "
+                                               "state' when its highest one-revolution mean since brings back more "
+                                               "than this share of the relaxation's drop (nearer the early level "
+                                               "than the minimum)"),
     "paper_final_rev": ((80.0, 100.0), "timeline table", "the paper's final state (its runs' last revolutions)"),
     "on_time_rev": (1.5, "timing rows", "a stage within this (and 'sigmas' uncertainties) of the paper's "
                                         "revolution comes on time; later: late, earlier: early"),

@@ -56,15 +56,17 @@ def write_run(run_dir, n_snapshots=40, n=2000, snapshots_per_rev=8, rows_per_rev
 
 def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.5, spin_up_rev=0.3,
                     relax_lead_rev=3.0, rise_rev=4.0, period_rev=1.5, osc_amplitude=0.02, osc_phase_r_deg=180.0,
-                    noise=0.002, seed=0, snapshots_per_rev=8, rows_per_rev=40):
+                    noise=0.002, seed=0, snapshots_per_rev=8, rows_per_rev=40, diss_rise_rev=None,
+                    diss_rise_share=0.8, rise_carried_by="power_cyl_large"):
     """Order parameters and a timeseries with the paper's sequence placed where asked (known
     answers for analysis/timeline.py): phi_r's minimum at radial_rev; common minima of phi_o and
     phi_a at first_rev and second_rev (None: the series only falls after the first), each followed by
     a rise of rise_rev revolutions to a quasi-plateau, with oscillations of period_rev in phi_a and
     phi_r (phase of phi_r against phi_a: osc_phase_r_deg) during each rise and none in phi_o; the
     dissipation ramping up over spin_up_rev, flat, relaxing from relax_lead_rev before the first
-    minimum by 15 % to a flat minimum 3 rev after it, and the power equal to it. first_rev None:
-    phi_o and phi_a only fall. Returns (op, ts)."""
+    minimum by 15 % to a flat minimum 3 rev after it, and the power equal to it; from diss_rise_rev
+    (None: never) rising again over 2 rev by diss_rise_share of that drop, the extra power all
+    delivered as rise_carried_by. first_rev None: phi_o and phi_a only fall. Returns (op, ts)."""
     rng = np.random.default_rng(seed)
     rev = np.arange(0, int(end_rev * snapshots_per_rev) + 1) / snapshots_per_rev
 
@@ -101,13 +103,16 @@ def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.
     if first_rev is not None:
         start = first_rev - relax_lead_rev
         level = level * (1 - 0.15 * np.clip((r - start) / (relax_lead_rev + 3.0), 0, 1))
+    extra = np.zeros(len(r))
+    if diss_rise_rev is not None:
+        extra = 4.5 * 0.15 * diss_rise_share * np.clip((r - diss_rise_rev) / 2.0, 0, 1)
     level = level * (1 + rng.normal(0, 0.003, len(r)))
     ts = pd.DataFrame({"t": r * 4.0, "rev": r})
     for c, share in (("diss_ss", 0.4), ("diss_sl", 0.3), ("diss_ll", 0.1), ("diss_sw", 0.15), ("diss_lw", 0.05)):
-        ts[c] = share * level
+        ts[c] = share * (level + extra)
     for c, share in (("power_cyl_small", 0.6), ("power_cyl_large", 0.3), ("power_end_small", 0.07),
                      ("power_end_large", 0.03)):
-        ts[c] = share * level
+        ts[c] = share * level + (extra if c == rise_carried_by else 0.0)
     ts["e_kin"], ts["e_pot"], ts["e_elastic"] = 0.01, -1.0, 0.001
     return op, ts
 

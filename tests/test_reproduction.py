@@ -191,6 +191,91 @@ def test_a_run_that_stops_mid_rise():
     assert not run.timeline["final"]["reached"]
 
 
+@pytest.mark.parametrize("first, on_time", [(11.0, True), (16.0, False)])
+def test_the_quasi_plateau_ends_where_phi_o_and_phi_a_fall_into_the_second_cycle(first, on_time):
+    """The second cycle's fall begins 6 rev before its minimum (synthetic.sequence_tables): the first
+    quasi-plateau runs from the rise's end (4 rev after the first minimum) to that fall, found within
+    half the slope's span; the last quasi-plateau has not ended at the run's end. First minimum at
+    11 (second 38): the fall from rev 32, on time against the paper's ~30; at 16 (second 43): from
+    37, late."""
+    second = first + 27
+    run = sequence_run(first_rev=first, second_rev=second, end_rev=second + 7)
+    one, two = (c["rise"]["plateau"] for c in run.timeline["cycles"])
+    assert one["ended"] and one["from_rev"] == pytest.approx(first + 4.0, abs=1.0)
+    assert one["to_rev"] == pytest.approx(second - 6.0, abs=one["uncertainty"])
+    assert not two["ended"] and two["to_rev"] == pytest.approx(second + 7.0, abs=0.1)
+    v = claims.second_cycle_start(run)
+    assert v.word == ("reproduced" if on_time else "not"), v.text
+    assert v.numbers["fall_rev"][0] == one["to_rev"]
+    assert "late" in v.why or on_time
+    assert scale_table.plateau_at(run.timeline, 0) == f"rev {one['from_rev']:.1f}-{one['to_rev']:.1f}"
+
+
+def test_a_quasi_plateau_that_never_ends_is_not_a_second_cycle():
+    """No second cycle: the first quasi-plateau lasts to the run's end; waiting while the run goes
+    on, 'not' once it is finished."""
+    running = sequence_run(first_rev=11.0, second_rev=None, end_rev=30.0, finished=False)
+    assert not running.timeline["cycles"][0]["rise"]["plateau"]["ended"]
+    assert claims.second_cycle_start(running).word == "not yet"
+    assert claims.second_cycle_start(running).waits_for == "phi_o and phi_a to fall again"
+    finished = sequence_run(first_rev=11.0, second_rev=None, end_rev=30.0, finished=True)
+    assert claims.second_cycle_start(finished).word == "not"
+
+
+@pytest.mark.parametrize("share, carried_by, expected", [(0.8, "power_cyl_large", "reproduced"),
+                                                          (0.3, "power_cyl_large", "partly"),
+                                                          (0.8, "power_cyl_small", "partly")])
+def test_the_dissipation_rises_again_where_it_is_placed(share, carried_by, expected):
+    """The dissipation relaxes by 15 % to a flat minimum from 3 rev after the first common minimum
+    (rev 11) and rises again from rev 30 over 2 rev by `share` of that drop, the extra power
+    delivered to `carried_by`: the rise found at rev 30 (within its uncertainty and the half
+    revolution of the running mean), the share brought back, the rise on time against the paper's
+    ~30; nearly to the early level only with more than half the drop back, and the large particles
+    at the cylinder carrying it."""
+    run = sequence_run(first_rev=11.0, second_rev=38.0, diss_rise_rev=30.0, diss_rise_share=share,
+                       rise_carried_by=carried_by)
+    rise = run.timeline["relaxation"]["rise"]
+    assert rise["reached"] and rise["rev"] == pytest.approx(30.0, abs=rise["uncertainty"] + 0.5)
+    assert rise["uncertainty"] < 1.5  # the last time the noisy flat minimum crossed its level, to the rise
+    assert rise["level"] == pytest.approx(4.5 * 0.85, rel=0.005)
+    assert rise["recovered"] == pytest.approx(share, abs=0.05)
+    v = claims.dissipation_rise(run)
+    assert v.word == expected, v.text
+    assert [h for _, h in v.parts] == [True, share > 0.5, carried_by == "power_cyl_large"]
+    assert claims.dissipation_rise_timing(run).word == "reproduced"
+
+
+def test_a_dissipation_that_stays_at_its_minimum_has_not_risen():
+    """A flat minimum from rev 14 to the run's end at 36, no rise: waiting while the run goes on,
+    'not' once it is finished; before its minimum is confirmed it waits for that."""
+    running = sequence_run(first_rev=11.0, second_rev=None, end_rev=36.0, finished=False)
+    assert running.timeline["relaxation"]["minimum"]["confirmed"]
+    assert not running.timeline["relaxation"]["rise"]["reached"]
+    for judge in (claims.dissipation_rise, claims.dissipation_rise_timing):
+        assert judge(running).word == "not yet"
+        assert judge(running).waits_for == "the dissipation to rise again from its minimum"
+    finished = sequence_run(first_rev=11.0, second_rev=None, end_rev=36.0, finished=True)
+    assert claims.dissipation_rise(finished).word == "not"
+    assert claims.dissipation_rise_timing(finished).word == "not"
+    falling = sequence_run(first_rev=11.0, second_rev=None, end_rev=13.0, finished=False)
+    assert not falling.timeline["relaxation"]["minimum"]["confirmed"]
+    assert claims.dissipation_rise(falling).waits_for == "the quasi-stationary minimum"
+
+
+def test_the_spin_up_ramp_is_not_the_dissipations_noise():
+    """A ramp from 10 % to the plateau over the first 0.3 rev, then 0.3 % noise: the noise of a
+    one-revolution mean counted from the end of the spin-up is the plateau's own (the standard
+    error of 0.3 % white noise over a revolution of 40 rows); counted from the start it is several
+    times larger."""
+    _, ts = synthetic.sequence_tables(first_rev=None, second_rev=None, end_rev=12.0)
+    rev, total = ts["rev"].to_numpy(), (ts["diss_ss"] + ts["diss_sl"] + ts["diss_ll"] + ts["diss_sw"]
+                                        + ts["diss_lw"]).to_numpy()
+    after = timeline.Series(rev, total, noise_from=1.0).u
+    expected = 0.003 * 4.5 / np.sqrt(40)
+    assert after == pytest.approx(expected, rel=0.5)
+    assert timeline.Series(rev, total).u > 3 * after
+
+
 # --- the rules of item 8 ------------------------------------------------------------------------------
 
 def test_one_definition_of_a_minimum_and_its_uncertainty_is_the_trough_width():

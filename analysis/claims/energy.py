@@ -1,7 +1,10 @@
 """The claims on the energy (fig. 5, 6): the early stage's flat total despite changes by class, the
-relaxation to a quasi-stationary minimum and when it started, the power delivered at the walls,
+relaxation to a quasi-stationary minimum and when it started, the rise again from that minimum
+and when it came, the power delivered at the walls,
 and the final state (the least dissipation of all, ~25 % below the mixed start, the drop by
 class). Each judge takes a runs.RunTables and returns a verdicts.Verdict."""
+import dataclasses
+
 import numpy as np
 
 from analysis import energy, timeline
@@ -58,8 +61,8 @@ def relaxation(run):
                        shows=f"early level {1e3 * level:.1f} mW, not left yet")
     m = rel["minimum"]
     d = run.dissipation
-    u = float(np.hypot(rel["early_uncertainty"], timeline.noise(d["rev"].to_numpy(dtype=float),
-                                                                 d["diss_total"].to_numpy(dtype=float))))
+    u = float(np.hypot(rel["early_uncertainty"],  # the noise after the spin-up (its ramp is no noise)
+                       timeline.Series(d["rev"], d["diss_total"], noise_from=spun_up(run)).u))
     drop = (level - m["value"]) / level
     parts = [(f"leaves the early level at rev {rel['rev']:.1f} +- {rel['uncertainty']:.1f}", True),
              (f"drops {100 * drop:.1f} % (beyond {T('sigmas'):g} x {100 * u / level:.1f} %)",
@@ -88,6 +91,68 @@ def relaxation_timing(run):
     word, why = timing(rel["rev"], rel["uncertainty"], T("paper_relaxation_rev"))
     return Verdict(**base(run, claim, word=word, why=why, shows=f"rev {rel['rev']:.1f} +- {rel['uncertainty']:.1f}",
                             numbers={"start_rev": (rel["rev"], rel["uncertainty"])}))
+
+
+def dissipation_rise(run):
+    """'Near revolution number 30 the dissipation rises again', through 'structures with
+    dissipations almost as high as during the initial state' (fig. 5), with the power to the large
+    particles at the cylinder back up (fig. 6: the final state is reached 'via two cycles of
+    similar evolution', the dissipation lowered by lowering that power): the rise from the
+    quasi-stationary minimum (timeline.rise_again), the share of the drop it brings back against
+    rise_recovery, and the power to the large at the cylinder from the relaxed minimum's window to
+    the last_rev window up to half a window past the highest one-revolution mean."""
+    claim = ("the dissipation rises again from its quasi-stationary minimum, nearly to its early level, with more "
+             "power to the large particles at the cylinder")
+    rel = run.timeline.get("relaxation") or {}
+    rise = rel.get("rise") if rel.get("rev") is not None else None
+    if rise is None:  # no relaxation (yet)
+        v = relaxation(run)
+        if v.word == "not":
+            return Verdict(**base(run, claim, word="not", why="no relaxation to rise from", shows=v.shows))
+        return not_yet(claim, "the relaxation to a quasi-stationary minimum", runs=[run.name])
+    m = rel["minimum"]
+    if not rise["reached"]:
+        if run.finished and m["confirmed"]:
+            return Verdict(**base(run, claim, word="not", why="the dissipation stays at its minimum to the run's end",
+                                  shows=f"minimum {1e3 * m['value']:.1f} mW at rev {m['lowest_rev']:.1f}"))
+        return not_yet(claim, rise["waits_for"], runs=[run.name],
+                       shows=f"minimum {1e3 * m['value']:.1f} mW at rev {m['lowest_rev']:.1f}; not risen yet")
+    peak, w, end = rise["peak"], T("last_rev"), run.timeline["end_rev"]
+    before, _ = relaxed_window(run)
+    hi = min(peak["rev"] + w / 2, end)
+    after = (hi - w, hi)
+    large, u_large = change(run.power, "power_cyl_large", before, after)[:2] if len(run.power) else (np.nan, np.nan)
+    parts = [(f"it rises from rev {rise['rev']:.1f} +- {rise['uncertainty']:.1f}", True),
+             (f"nearly to its early level ({100 * rise['recovered']:.0f} % of the drop back; more than "
+              f"{100 * T('rise_recovery'):.0f} %)", finite(rise["recovered"]) and rise["recovered"] > T("rise_recovery")),
+             (f"more power to the large at the cylinder ({span(before)} -> {span(after)}: {pct(large, u_large)})",
+              finite(large) and large > T("sigmas") * u_large)]
+    word, why = of_parts(parts)
+    shows = (f"minimum {1e3 * m['value']:.1f} mW at rev {m['lowest_rev']:.1f} -> highest since {1e3 * peak['value']:.1f} "
+             f"mW at rev {peak['rev']:.1f}{'' if run.finished else ' (so far)'}; early level "
+             f"{1e3 * rel['early_level']:.1f} mW; power to the large at the cylinder {pct(large, u_large)}")
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, shows=shows,
+                            windows={"minimum": before, "peak": after},
+                            numbers={"rise_rev": (rise["rev"], rise["uncertainty"]),
+                                     "recovered": (rise["recovered"], None),
+                                     "power_cyl_large": (large, u_large)}))
+
+
+def risen(run):
+    """The timeline's rise of the dissipation again (timeline.rise_again) once reached, else None."""
+    rel = run.timeline.get("relaxation") or {}
+    rise = rel.get("rise") if rel.get("rev") is not None else None
+    return rise if rise and rise["reached"] else None
+
+
+def dissipation_rise_timing(run):
+    claim = f"when: the dissipation rises again (paper: near rev {T('paper_relaxed_rev'):g})"
+    rise = risen(run)
+    if rise is None:  # no rise: the phenomenon's own verdict (not yet, or not), under this claim
+        return dataclasses.replace(dissipation_rise(run), claim=claim)
+    word, why = timing(rise["rev"], rise["uncertainty"], T("paper_relaxed_rev"))
+    return Verdict(**base(run, claim, word=word, why=why, shows=f"rev {rise['rev']:.1f} +- {rise['uncertainty']:.1f}",
+                            numbers={"rise_rev": (rise["rev"], rise["uncertainty"])}))
 
 
 def power(run):

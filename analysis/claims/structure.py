@@ -1,5 +1,6 @@
 """The claims on the structure of the bed (fig. 1): radial segregation first, each cycle (a common
-minimum of phi_o and phi_a, a fast rise, a quasi-plateau) and when it came, the fast oscillations
+minimum of phi_o and phi_a, a fast rise, a quasi-plateau) and when it came, when the quasi-plateau
+ends in the second cycle's fall, the fast oscillations
 in the rise after a minimum and their period. Each judge takes a runs.RunTables and returns a
 verdicts.Verdict."""
 import numpy as np
@@ -69,6 +70,9 @@ def no_cycle(run, claim, k, waits):
     finished (with the dips it has)."""
     lowest = run.timeline.get("lowest") or {}
     dips = "; ".join(f"{c} lowest at rev {m['rev']:.1f} ({m['value']:.3f})" for c, m in lowest.items() if m)
+    if k:
+        falling = plateau_words(run)
+        dips += f"; {falling}" if falling else ""
     if not run.finished:
         return not_yet(claim, waits, runs=[run.name], shows=f"no {'second ' if k else ''}common minimum standing "
                                                               f"out yet; {dips}")
@@ -121,6 +125,49 @@ def first_cycle_timing(run):
 
 def second_cycle_timing(run):
     return cycle_timing(run, 1)
+
+
+def first_plateau(run):
+    """The quasi-plateau after the first cycle (timeline.plateau_end), or None."""
+    cycles = run.timeline.get("cycles") or []
+    return cycles[0]["rise"]["plateau"] if cycles else None
+
+
+def plateau_words(run):
+    """The first quasi-plateau in words ('' before it): its span, and whether phi_o and phi_a fall again."""
+    p = first_plateau(run)
+    if not p:
+        return ""
+    if p["ended"]:
+        return (f"the quasi-plateau rev {p['from_rev']:.1f}-{p['to_rev']:.1f}, phi_o and phi_a falling again from "
+                f"rev {p['to_rev']:.1f}")
+    return f"the quasi-plateau from rev {p['from_rev']:.1f}, not left at rev {p['to_rev']:.1f}"
+
+
+def second_cycle_start(run):
+    """'This state is apparently rather unstable, since from here on the whole process more or less
+    repeats itself' (the second cycle 'starts after about 30 revolutions', fig. 3): the first
+    quasi-plateau ends, phi_o and phi_a falling again (timeline.plateau_end), against the paper's
+    revolution."""
+    claim = (f"when: the quasi-plateau ends and phi_o, phi_a fall again into the second cycle (paper: ~rev "
+             f"{T('paper_second_start_rev'):g})")
+    if not run.timeline.get("cycles"):
+        return no_cycle(run, claim, 0, "a first common minimum")
+    p = first_plateau(run)
+    if p is None:
+        if run.finished:
+            return Verdict(**base(run, claim, word="not", why="no quasi-plateau after the first cycle",
+                                  shows="the rise after the first common minimum goes on to the run's end"))
+        return not_yet(claim, "the first quasi-plateau", runs=[run.name])
+    if not p["ended"]:
+        if run.finished:
+            return Verdict(**base(run, claim, word="not", why="the quasi-plateau lasts to the run's end",
+                                  shows=plateau_words(run)))
+        return not_yet(claim, "phi_o and phi_a to fall again", runs=[run.name], shows=plateau_words(run))
+    word, why = timing(p["to_rev"], p["uncertainty"], T("paper_second_start_rev"))
+    return Verdict(**base(run, claim, word=word, why=why, shows=plateau_words(run) + f" (+- {p['uncertainty']:.1f})",
+                            windows={"plateau": (p["from_rev"], p["to_rev"])},
+                            numbers={"fall_rev": (p["to_rev"], p["uncertainty"])}))
 
 
 def rise_window(cycle):
