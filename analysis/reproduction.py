@@ -142,7 +142,7 @@ def figure_of(judge, name, run, results):
     if "repose" in stem:
         return os.path.join(results, "reproduction", "repose_profiles.png")
     energy_judges = ("early_dissipation", "relaxation", "relaxation_timing", "dissipation_rise",
-                     "dissipation_rise_timing", "final_least", "final_drop", "final_by_class")
+                     "dissipation_rise_timing", "second_transition", "final_least", "final_drop", "final_by_class")
     if stem == "power":
         own, shared = "fig6_power.png", f"fig6_{name}.png"
     elif stem in energy_judges:

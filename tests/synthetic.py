@@ -57,7 +57,7 @@ def write_run(run_dir, n_snapshots=40, n=2000, snapshots_per_rev=8, rows_per_rev
 def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.5, spin_up_rev=0.3,
                     relax_lead_rev=3.0, rise_rev=4.0, period_rev=1.5, osc_amplitude=0.02, osc_phase_r_deg=180.0,
                     noise=0.002, seed=0, snapshots_per_rev=8, rows_per_rev=40, diss_rise_rev=None,
-                    diss_rise_share=0.8, rise_carried_by="power_cyl_large"):
+                    diss_rise_share=0.8, rise_carried_by="power_cyl_large", sl_ll_swings=()):
     """Order parameters and a timeseries with the paper's sequence placed where asked (known
     answers for analysis/timeline.py): phi_r's minimum at radial_rev; common minima of phi_o and
     phi_a at first_rev and second_rev (None: the series only falls after the first), each followed by
@@ -66,7 +66,9 @@ def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.
     dissipation ramping up over spin_up_rev, flat, relaxing from relax_lead_rev before the first
     minimum by 15 % to a flat minimum 3 rev after it, and the power equal to it; from diss_rise_rev
     (None: never) rising again over 2 rev by diss_rise_share of that drop, the extra power all
-    delivered as rise_carried_by. first_rev None: phi_o and phi_a only fall. Returns (op, ts)."""
+    delivered as rise_carried_by; for each (lo, hi, amount) of sl_ll_swings, small-large dissipating
+    `amount` W less and large-large as much more, linearly over [lo, hi] and kept after (their sum
+    and the total unchanged). first_rev None: phi_o and phi_a only fall. Returns (op, ts)."""
     rng = np.random.default_rng(seed)
     rev = np.arange(0, int(end_rev * snapshots_per_rev) + 1) / snapshots_per_rev
 
@@ -110,6 +112,10 @@ def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.
     ts = pd.DataFrame({"t": r * 4.0, "rev": r})
     for c, share in (("diss_ss", 0.4), ("diss_sl", 0.3), ("diss_ll", 0.1), ("diss_sw", 0.15), ("diss_lw", 0.05)):
         ts[c] = share * (level + extra)
+    for lo, hi, amount in sl_ll_swings:
+        swing = amount * np.clip((r - lo) / (hi - lo), 0, 1)
+        ts["diss_sl"] -= swing
+        ts["diss_ll"] += swing
     for c, share in (("power_cyl_small", 0.6), ("power_cyl_large", 0.3), ("power_end_small", 0.07),
                      ("power_end_large", 0.03)):
         ts[c] = share * level + (extra if c == rise_carried_by else 0.0)

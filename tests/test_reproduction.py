@@ -262,6 +262,28 @@ def test_a_dissipation_that_stays_at_its_minimum_has_not_risen():
     assert claims.dissipation_rise(falling).waits_for == "the quasi-stationary minimum"
 
 
+@pytest.mark.parametrize("second_swing, expected", [(0.5, "reproduced"), (-0.5, "partly")])
+def test_the_transition_into_the_second_cycle_against_the_early_stage(second_swing, expected):
+    """Small-large hands 0.5 W to large-large over rev 1-8 (the early stage, up to the relaxation's
+    start at 8) and `second_swing` W again over rev 32-38 (from the end of the first quasi-plateau,
+    the second cycle's fall, to its minimum at 38), their sum constant: both change considerably
+    and their sum is about constant; in the early stage's directions only when the swing is the
+    same way. While the second minimum has not come: the changes so far, waiting for it."""
+    swings = ((1.0, 8.0, 0.5), (32.0, 38.0, second_swing))
+    run = sequence_run(first_rev=11.0, second_rev=38.0, sl_ll_swings=swings)
+    v = claims.second_transition(run)
+    assert v.word == expected, v.text
+    assert [h for _, h in v.parts] == [True, second_swing > 0, True]
+    assert v.windows["first"][0] == run.timeline["cycles"][0]["rise"]["plateau"]["to_rev"]
+    assert v.windows["last"][1] == run.timeline["cycles"][1]["rev"]
+    assert abs(v.numbers["diss_sl_ll"][0]) < 0.01
+    running = sequence_run(first_rev=11.0, second_rev=38.0, end_rev=36.0, finished=False, sl_ll_swings=swings)
+    assert len(running.timeline["cycles"]) == 1
+    w = claims.second_transition(running)
+    assert w.word == "not yet" and w.waits_for == "the second common minimum"
+    assert w.shows.startswith("so far, rev ") and "sl -" in w.shows
+
+
 def test_the_spin_up_ramp_is_not_the_dissipations_noise():
     """A ramp from 10 % to the plateau over the first 0.3 rev, then 0.3 % noise: the noise of a
     one-revolution mean counted from the end of the spin-up is the plateau's own (the standard

@@ -15,7 +15,7 @@ once the timeline has reached it. Plain numpy/pandas.
 """
 from analysis.claims.bed import axial_at_the_ends, paper_repose, periodic_no_axial, repose_at_the_ends
 from analysis.claims.energy import (dissipation_rise, dissipation_rise_timing, early_dissipation, final_by_class,
-                                    final_drop, final_least, power, relaxation, relaxation_timing)
+                                    final_drop, final_least, power, relaxation, relaxation_timing, second_transition)
 from analysis.claims.structure import (first_cycle, first_cycle_timing, oscillation_period, oscillations_in_rise,
                                        radial_first, radial_timing, second_cycle, second_cycle_start,
                                        second_cycle_timing)
@@ -24,5 +24,5 @@ from analysis.claims.windows import change, final_window, mixed_start, window_me
 # The sequence of states, in the paper's order: the same judges on every drum
 SEQUENCE = (radial_first, radial_timing, first_cycle, first_cycle_timing, oscillations_in_rise, oscillation_period,
             early_dissipation, relaxation, relaxation_timing, power, dissipation_rise, dissipation_rise_timing,
-            second_cycle_start, second_cycle, second_cycle_timing,
+            second_cycle_start, second_transition, second_cycle, second_cycle_timing,
             final_least, final_drop, final_by_class, axial_at_the_ends)

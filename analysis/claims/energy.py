@@ -13,6 +13,19 @@ from analysis.claims.windows import (CLASSES, base, change, final_window, mixed_
 from analysis.verdicts import T, Verdict, beyond, finite, of_parts, not_yet, timing
 
 
+def class_changes(run, first, last):
+    """{column: (relative change, its uncertainty, first mean, last mean)}, window first -> last, of
+    the total dissipation, each class, the walls and small-large + large-large (diss_sl_ll)."""
+    d = run.dissipation
+    table = d.assign(diss_sl_ll=d["diss_sl"] + d["diss_ll"])
+    return {c: change(table, c, first, last) for c in ("diss_total",) + CLASSES + ("diss_walls", "diss_sl_ll")}
+
+
+def is_considerable(ch):
+    """A relative change (class_changes' tuple) larger than considerable_change and 'sigmas' uncertainties."""
+    return abs(ch[0]) > max(T("considerable_change"), T("sigmas") * ch[1])
+
+
 def early_dissipation(run):
     """'During the early stage the total dissipation hardly changes, despite considerable changes in
     the individual contributions' (fig. 5): the first and the last last_rev of the early stage
@@ -26,12 +39,10 @@ def early_dissipation(run):
         return Verdict(**base(run, claim, word="not", why=f"the early stage (rev {start:.1f}-{end:.1f}, to {by}) is "
                                                            f"shorter than {2 * w:g} rev"))
     first, last = (start, start + w), (end - w, end)
-    table = run.dissipation
-    rel = {c: change(table, c, first, last) for c in ("diss_total",) + CLASSES + ("diss_walls",)}
+    rel = class_changes(run, first, last)
     total, u_total = rel["diss_total"][:2]
-    lim = {c: max(T("considerable_change"), T("sigmas") * rel[c][1]) for c in rel}
     flat_lim = max(T("about_constant"), T("sigmas") * u_total)
-    considerable = [c for c in CLASSES + ("diss_walls",) if abs(rel[c][0]) > lim[c]]
+    considerable = [c for c in CLASSES + ("diss_walls",) if is_considerable(rel[c])]
     parts = [(f"total about constant (|{pct(total)}| <= {100 * flat_lim:.1f} %)", abs(total) <= flat_lim),
              ("a class changes considerably (" + (", ".join(c[5:] for c in considerable) or "none") + ")",
               bool(considerable))]
@@ -42,6 +53,64 @@ def early_dissipation(run):
                                       f"{c[5:]} {pct(*rel[c][:2])}" for c in CLASSES + ("diss_walls",))
                                   + f" (considerable: |change| > max({100 * T('considerable_change'):.0f} %, "
                                     f"{T('sigmas'):g} u))",
+                            numbers={c: rel[c][:2] for c in rel}))
+
+
+def second_transition(run):
+    """'There is a close resemblance between the evolution of the various contributions to the
+    dissipation during this transition period and that during the initial period ... between 2.5
+    and 12.5 revolutions with that between 30 and 42.5 revolutions ... while the contributions of
+    the small-large and large-large collisions to the total dissipation change substantially, their
+    sum remains virtually constant' (fig. 5): from the end of the first quasi-plateau (phi_o and
+    phi_a falling again) to the second common minimum, the first and last last_rev compared as in
+    the early stage; the directions against the early stage's. Before the second minimum: the
+    changes so far."""
+    claim = ("the transition into the second cycle repeats the early stage's: small-large and large-large change "
+             "considerably, in the early stage's directions, their sum about constant (paper: rev 2.5-12.5 and "
+             "30-42.5)")
+    cycles = run.timeline.get("cycles") or []
+    plateau = cycles[0]["rise"]["plateau"] if cycles else None
+    if not (plateau and plateau["ended"]):
+        if run.finished:
+            why = ("no second cycle: the first quasi-plateau never ends" if plateau else
+                   "no quasi-plateau after the first common minimum" if cycles else "no first common minimum")
+            shows = (f"the first quasi-plateau from rev {plateau['from_rev']:.1f} to the run's end" if plateau else
+                     "no first cycle to end")
+            return Verdict(**base(run, claim, word="not", why=why, shows=shows))
+        return not_yet(claim, "the end of the first quasi-plateau", runs=[run.name])
+    w, start = T("last_rev"), plateau["to_rev"]
+    end = cycles[1]["rev"] if len(cycles) > 1 else None
+    early = early_dissipation(run).numbers
+    directions = (f"the early stage's: sl {pct(*early['diss_sl'])}, ll {pct(*early['diss_ll'])}"
+                  if "diss_sl" in early else "the early stage's: not measured")
+
+    def words(first, last, rel):
+        return (f"{span(first)} -> {span(last)}: sl {pct(*rel['diss_sl'][:2])}, ll {pct(*rel['diss_ll'][:2])}, "
+                f"sl + ll {pct(*rel['diss_sl_ll'][:2])}, total {pct(*rel['diss_total'][:2])} ({directions})")
+
+    if end is None:
+        top = run.timeline["end_rev"]
+        so_far = words((start, start + w), (top - w, top), class_changes(run, (start, start + w), (top - w, top))) \
+            if top - w >= start + w else f"the second cycle's fall from rev {start:.1f}"
+        if run.finished:
+            return Verdict(**base(run, claim, word="not", why="no second common minimum", shows=so_far))
+        return not_yet(claim, "the second common minimum", runs=[run.name], shows=f"so far, {so_far}")
+    if end - start < 2 * w:
+        return Verdict(**base(run, claim, word="not", why=f"the transition (rev {start:.1f}-{end:.1f}) is shorter "
+                                                           f"than {2 * w:g} rev"))
+    first, last = (start, start + w), (end - w, end)
+    rel = class_changes(run, first, last)
+    s, lim = T("sigmas"), max(T("about_constant"), T("sigmas") * rel["diss_sl_ll"][1])
+    same = "diss_sl" in early and all(np.sign(rel[c][0]) == np.sign(early[c][0]) for c in ("diss_sl", "diss_ll"))
+    parts = [("small-large and large-large change considerably", is_considerable(rel["diss_sl"])
+              and is_considerable(rel["diss_ll"])),
+             ("in the early stage's directions", same),
+             (f"their sum about constant (|{pct(rel['diss_sl_ll'][0])}| <= {100 * lim:.1f} %)",
+              abs(rel["diss_sl_ll"][0]) <= lim)]
+    word, why = of_parts(parts)
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"first": first, "last": last},
+                            shows=words(first, last, rel) + f" (considerable: |change| > max("
+                                  f"{100 * T('considerable_change'):.0f} %, {s:g} u))",
                             numbers={c: rel[c][:2] for c in rel}))
 
 
