@@ -13,7 +13,8 @@ The stages, in the paper's order (fig. 1, 5, 6):
   slope of both over the next plateau_span_rev falls below plateau_slope: the quasi-plateau
   begins) and the quasi-plateau: to where phi_o and phi_a fall again (the middle of the first
   plateau_span_rev over which the slope of both is below -plateau_slope: the next cycle begins;
-  +- half that span), else to the next common minimum or the run's end. cycles[0] is the first cycle, cycles[1] the second.
+  +- half that span), else to the next common minimum or the run's end. cycles[0] is the first
+  cycle, cycles[1] the second.
 - relaxation: where the total dissipation leaves its early level (the mean over the first
   last_rev revolutions after the spin-up) for good: midway between the last revolution at which
   its one-revolution mean was at that level and the first from which it stays below it, by more

@@ -197,9 +197,9 @@ def dissipation_rise(run):
              (f"more power to the large at the cylinder ({span(before)} -> {span(after)}: {pct(large, u_large)})",
               finite(large) and large > T("sigmas") * u_large)]
     word, why = of_parts(parts)
-    shows = (f"minimum {1e3 * m['value']:.1f} mW at rev {m['lowest_rev']:.1f} -> highest since {1e3 * peak['value']:.1f} "
-             f"mW at rev {peak['rev']:.1f}{'' if run.finished else ' (so far)'}; early level "
-             f"{1e3 * rel['early_level']:.1f} mW; power to the large at the cylinder {pct(large, u_large)}")
+    shows = (f"early level {1e3 * rel['early_level']:.1f} mW -> quasi-stationary {1e3 * rise['level']:.1f} mW "
+             f"({span(before)}) -> highest since {1e3 * peak['value']:.1f} mW at rev {peak['rev']:.1f}"
+             f"{'' if run.finished else ' (so far)'}; power to the large at the cylinder {pct(large, u_large)}")
     return Verdict(**base(run, claim, word=word, why=why, parts=parts, shows=shows,
                             windows={"minimum": before, "peak": after},
                             numbers={"rise_rev": (rise["rev"], rise["uncertainty"]),
