@@ -125,14 +125,12 @@ def plateau_at(tl, k):
 
 
 def plateau_end_at(tl, k):
-    cycles = tl.get("cycles") or []
-    p = cycles[k]["rise"]["plateau"] if len(cycles) > k else None
+    p = claims.plateau_of(tl, k)
     return f"rev {p['to_rev']:.1f} +- {p['uncertainty']:.1f}" if p and p["ended"] else "not reached"
 
 
 def rise_again_at(tl):
-    rel = tl.get("relaxation") or {}
-    rise = rel.get("rise") or {} if rel.get("rev") is not None else {}
+    rise = claims.rise_of(tl) or {}
     if not rise.get("reached"):
         return "not reached"
     return (f"rev {rise['rev']:.1f} +- {rise['uncertainty']:.1f} (highest since {rise['peak']['value']:.3g} W at rev "

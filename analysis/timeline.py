@@ -219,9 +219,10 @@ def plateau_end(rev, raw, from_rev, until_rev):
 
 def relaxation(diss, after_rev):
     """Where the total dissipation leaves its early level for good, the minimum it relaxes to and
-    where it rises again (module docstring): {"early_level", "early_uncertainty", "rev",
-    "uncertainty", "minimum": {"rev", "value", "uncertainty", "confirmed"}, "rise": rise_again()}
-    or {"early_level", ..., "rev": None}."""
+    where it rises again (module docstring): {"early_level", "early_uncertainty", "noise" (of a
+    one-revolution mean against the early level, after the spin-up), "rev", "uncertainty",
+    "minimum": {"rev", "value", "uncertainty", "confirmed"}, "rise": rise_again()} or
+    {"early_level", ..., "rev": None}."""
     rev, total = diss["rev"].to_numpy(dtype=float), diss["diss_total"].to_numpy(dtype=float)
     w = T("last_rev")
     first = (rev >= after_rev) & (rev <= after_rev + w)
@@ -232,7 +233,7 @@ def relaxation(diss, after_rev):
     smooth = series.smooth
     u = math.hypot(series.u if np.isfinite(series.u) else 0.0, u_level if np.isfinite(u_level) else 0.0)
     below = smooth < level - max(T("relaxation_drop") * level, T("sigmas") * u)
-    out = {"early_level": level, "early_uncertainty": u_level, "rev": None}
+    out = {"early_level": level, "early_uncertainty": u_level, "noise": u, "rev": None}
     step = float(np.median(np.diff(rev)))
     need = int(round(1.0 / step))  # a revolution or more below
     for i in np.flatnonzero(below & (rev > after_rev + w)):
@@ -249,8 +250,8 @@ def relaxation(diss, after_rev):
 def rise_again(series, u, level, minimum):
     """Where the dissipation rises again from its confirmed quasi-stationary minimum (module
     docstring): {"reached": True, "rev", "uncertainty", "level" (the quasi-stationary level),
-    "peak": {"rev", "value"}, "recovered" (the peak's share of the drop early level -> that level),
-    "noise"}, or {"reached": False, "waits_for"}."""
+    "peak": {"rev", "value"}, "recovered" (the peak's share of the drop early level -> that level)},
+    or {"reached": False, "waits_for"}."""
     if not minimum["confirmed"]:
         return {"reached": False, "waits_for": "the quasi-stationary minimum"}
     rev, smooth = series.rev, series.smooth
@@ -268,8 +269,7 @@ def rise_again(series, u, level, minimum):
             return {"reached": True, "rev": float(0.5 * (rev[j] + rev[i])),
                     "uncertainty": float(0.5 * (rev[i] - rev[j])) + step / 2, "level": float(low),
                     "peak": {"rev": float(rev[k]), "value": float(smooth[k])},
-                    "recovered": float((smooth[k] - low) / (level - low)) if level > low else float("nan"),
-                    "noise": float(u)}
+                    "recovered": float((smooth[k] - low) / (level - low)) if level > low else float("nan")}
     return {"reached": False, "waits_for": "the dissipation to rise again from its minimum"}
 
 

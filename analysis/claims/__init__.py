@@ -19,7 +19,8 @@ from analysis.claims.energy import (dissipation_rise, dissipation_rise_timing, e
 from analysis.claims.structure import (first_cycle, first_cycle_timing, oscillation_period, oscillations_in_rise,
                                        radial_first, radial_timing, second_cycle, second_cycle_start,
                                        second_cycle_timing)
-from analysis.claims.windows import change, final_window, mixed_start, window_mean  # noqa: F401 (the judges' windows)
+# the judges' windows and stages, for the report and the scale table
+from analysis.claims.windows import change, final_window, mixed_start, plateau_of, rise_of, window_mean  # noqa: F401
 
 # The sequence of states, in the paper's order: the same judges on every drum
 SEQUENCE = (radial_first, radial_timing, first_cycle, first_cycle_timing, oscillations_in_rise, oscillation_period,

@@ -8,7 +8,8 @@ import dataclasses
 import numpy as np
 
 from analysis import energy, timeline
-from analysis.claims.windows import (CLASSES, base, change, final_window, mixed_start, pct, relaxed_window, span,
+from analysis.claims.windows import (CLASSES, base, change, final_window, mixed_start, pct, plateau_of, relaxed_window,
+                                     rise_of, span,
                                      spun_up, window_mean)
 from analysis.verdicts import T, Verdict, beyond, finite, of_parts, not_yet, timing
 
@@ -68,8 +69,7 @@ def second_transition(run):
     claim = ("the transition into the second cycle repeats the early stage's: small-large and large-large change "
              "considerably, in the early stage's directions, their sum about constant (paper: rev 2.5-12.5 and "
              "30-42.5)")
-    cycles = run.timeline.get("cycles") or []
-    plateau = cycles[0]["rise"]["plateau"] if cycles else None
+    cycles, plateau = run.timeline.get("cycles") or [], plateau_of(run.timeline)
     if not (plateau and plateau["ended"]):
         if run.finished:
             why = ("no second cycle: the first quasi-plateau never ends" if plateau else
@@ -128,10 +128,7 @@ def relaxation(run):
                                   shows=f"early level {1e3 * level:.1f} mW"))
         return not_yet(claim, "the dissipation to leave its early level", runs=[run.name],
                        shows=f"early level {1e3 * level:.1f} mW, not left yet")
-    m = rel["minimum"]
-    d = run.dissipation
-    u = float(np.hypot(rel["early_uncertainty"],  # the noise after the spin-up (its ramp is no noise)
-                       timeline.Series(d["rev"], d["diss_total"], noise_from=spun_up(run)).u))
+    m, u = rel["minimum"], rel["noise"]
     drop = (level - m["value"]) / level
     parts = [(f"leaves the early level at rev {rel['rev']:.1f} +- {rel['uncertainty']:.1f}", True),
              (f"drops {100 * drop:.1f} % (beyond {T('sigmas'):g} x {100 * u / level:.1f} %)",
@@ -172,8 +169,7 @@ def dissipation_rise(run):
     the last_rev window up to half a window past the highest one-revolution mean."""
     claim = ("the dissipation rises again from its quasi-stationary minimum, nearly to its early level, with more "
              "power to the large particles at the cylinder")
-    rel = run.timeline.get("relaxation") or {}
-    rise = rel.get("rise") if rel.get("rev") is not None else None
+    rel, rise = run.timeline.get("relaxation") or {}, rise_of(run.timeline)
     if rise is None:  # no relaxation (yet)
         v = relaxation(run)
         if v.word == "not":
@@ -209,8 +205,7 @@ def dissipation_rise(run):
 
 def risen(run):
     """The timeline's rise of the dissipation again (timeline.rise_again) once reached, else None."""
-    rel = run.timeline.get("relaxation") or {}
-    rise = rel.get("rise") if rel.get("rev") is not None else None
+    rise = rise_of(run.timeline)
     return rise if rise and rise["reached"] else None
 
 

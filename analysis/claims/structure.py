@@ -6,7 +6,7 @@ verdicts.Verdict."""
 import numpy as np
 
 from analysis import oscillations, timeline
-from analysis.claims.windows import base, span
+from analysis.claims.windows import base, plateau_of, span
 from analysis.verdicts import T, Verdict, finite, of_parts, not_yet, timing
 
 
@@ -127,15 +127,9 @@ def second_cycle_timing(run):
     return cycle_timing(run, 1)
 
 
-def first_plateau(run):
-    """The quasi-plateau after the first cycle (timeline.plateau_end), or None."""
-    cycles = run.timeline.get("cycles") or []
-    return cycles[0]["rise"]["plateau"] if cycles else None
-
-
 def plateau_words(run):
     """The first quasi-plateau in words ('' before it): its span, and whether phi_o and phi_a fall again."""
-    p = first_plateau(run)
+    p = plateau_of(run.timeline)
     if not p:
         return ""
     if p["ended"]:
@@ -153,7 +147,7 @@ def second_cycle_start(run):
              f"{T('paper_second_start_rev'):g})")
     if not run.timeline.get("cycles"):
         return no_cycle(run, claim, 0, "a first common minimum")
-    p = first_plateau(run)
+    p = plateau_of(run.timeline)
     if p is None:
         if run.finished:
             return Verdict(**base(run, claim, word="not", why="no quasi-plateau after the first cycle",

@@ -63,5 +63,16 @@ def relaxed_window(run):
     return (end - w, end), "the last revolutions"
 
 
+def plateau_of(tl, k=0):
+    """The quasi-plateau after cycle k of a timeline (timeline.plateau_end), or None before it."""
+    cycles = tl.get("cycles") or []
+    return cycles[k]["rise"]["plateau"] if len(cycles) > k else None
+
+
+def rise_of(tl):
+    """The dissipation's rise again of a timeline (timeline.rise_again), or None before its relaxation."""
+    return (tl.get("relaxation") or {}).get("rise")
+
+
 def base(run, claim, **kw):
     return dict(claim=claim, runs=[run.name], **kw)
