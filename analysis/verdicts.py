@@ -94,6 +94,9 @@ THRESHOLDS = {
     "antiphase_deg": (135, "oscillations", "phi_a and phi_r in anti-phase: their phase difference at least this"),
     "phi_o_amplitude_ratio": (0.5, "oscillations", "phi_o's amplitude at the period below this times phi_a's: "
                                                    "hardly visible"),
+    "plateau_amplitude_ratio": (1.0, "oscillations", "the oscillations on the quasi-plateau come 'to a lesser "
+                                                     "extent' when phi_a's amplitude there is below this times "
+                                                     "the rise's"),
     "seed_share": (0.5, "seed by seed", "a claim judged per seed is reproduced (partly) when at least this share "
                                         "of the seeds say so (partly or better)"),
 }

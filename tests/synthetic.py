@@ -57,12 +57,15 @@ def write_run(run_dir, n_snapshots=40, n=2000, snapshots_per_rev=8, rows_per_rev
 def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.5, spin_up_rev=0.3,
                     relax_lead_rev=3.0, rise_rev=4.0, period_rev=1.5, osc_amplitude=0.02, osc_phase_r_deg=180.0,
                     noise=0.002, seed=0, snapshots_per_rev=8, rows_per_rev=40, diss_rise_rev=None,
-                    diss_rise_share=0.8, rise_carried_by="power_cyl_large", sl_ll_swings=()):
+                    diss_rise_share=0.8, rise_carried_by="power_cyl_large", sl_ll_swings=(), plateau_osc_amplitude=0.0,
+                    plateau_period_rev=1.0):
     """Order parameters and a timeseries with the paper's sequence placed where asked (known
     answers for analysis/timeline.py): phi_r's minimum at radial_rev; common minima of phi_o and
     phi_a at first_rev and second_rev (None: the series only falls after the first), each followed by
     a rise of rise_rev revolutions to a quasi-plateau, with oscillations of period_rev in phi_a and
-    phi_r (phase of phi_r against phi_a: osc_phase_r_deg) during each rise and none in phi_o; the
+    phi_r (phase of phi_r against phi_a: osc_phase_r_deg) during each rise and none in phi_o, and of
+    plateau_osc_amplitude and plateau_period_rev (the same phase) on the quasi-plateau after the first rise
+    (to the second minimum's fall, or the end); the
     dissipation ramping up over spin_up_rev, flat, relaxing from relax_lead_rev before the first
     minimum by 15 % to a flat minimum 3 rev after it, and the power equal to it; from diss_rise_rev
     (None: never) rising again over 2 rev by diss_rise_share of that drop, the extra power all
@@ -92,11 +95,15 @@ def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.
             phi_a = phi_a + cycle_shape(rev, second_rev, 0.35, lead)
             rises.append((second_rev, second_rev + rise_rev))
     phi_r = 0.95 - 0.12 * np.exp(-((rev - radial_rev) / 1.0) ** 2)
-    for lo, hi in rises:
-        inside = (rev >= lo) & (rev <= hi)
-        w = 2 * np.pi * (rev - lo) / period_rev
-        phi_a = phi_a + np.where(inside, osc_amplitude * np.sin(w), 0.0)
-        phi_r = phi_r + np.where(inside, 0.5 * osc_amplitude * np.sin(w + np.radians(osc_phase_r_deg)), 0.0)
+    waves = [(lo, hi, period_rev, osc_amplitude) for lo, hi in rises]
+    if rises and plateau_osc_amplitude:
+        waves.append((rises[0][1], second_rev - 6.0 if second_rev is not None else end_rev, plateau_period_rev,
+                      plateau_osc_amplitude))
+    for lo, hi, period, amplitude in waves:
+        inside = (rev > lo) & (rev <= hi)
+        w = 2 * np.pi * (rev - lo) / period
+        phi_a = phi_a + np.where(inside, amplitude * np.sin(w), 0.0)
+        phi_r = phi_r + np.where(inside, 0.5 * amplitude * np.sin(w + np.radians(osc_phase_r_deg)), 0.0)
     op = pd.DataFrame({"snapshot": np.arange(len(rev)), "t": rev * 4.0, "rev": rev,
                        **{c: v + rng.normal(0, noise, len(rev)) for c, v in
                           (("phi_o", phi_o), ("phi_r", phi_r), ("phi_a", phi_a))}})

@@ -153,6 +153,30 @@ def test_oscillations_of_known_period_and_phase_in_the_rise(period, phase, expec
     assert lo == pytest.approx(11.0, abs=1.0) and hi == pytest.approx(16.0, abs=1.0)
 
 
+@pytest.mark.parametrize("amplitude, phase, expected", [(0.01, 180.0, "reproduced"), (0.03, 180.0, "partly"),
+                                                        (0.01, 0.0, "partly"), (0.0, 180.0, "not")])
+def test_oscillations_on_the_quasi_plateau_weaker_than_in_the_rise(amplitude, phase, expected):
+    """Oscillations placed on the quasi-plateau (rev 16-32), anti-phase or in phase, weaker (0.01)
+    or stronger (0.03) than the rise's 0.02, or none (noise only: its phase may fall in anti-phase,
+    its period is not significant): judged on the plateau the timeline finds."""
+    run = sequence_run(first_rev=11.0, second_rev=38.0, end_rev=45.0, rise_rev=5.0, plateau_osc_amplitude=amplitude,
+                       osc_phase_r_deg=phase)
+    v = claims.oscillations_on_plateau(run)
+    assert v.word == expected, v.text
+    lo, hi = v.windows["plateau"]
+    assert lo == pytest.approx(16.0, abs=1.5) and hi == pytest.approx(32.0, abs=1.5)
+    if amplitude:
+        assert v.numbers["period_rev"][0] == pytest.approx(1.0, rel=0.05)
+        assert v.numbers["amplitude_a"][0] == pytest.approx(amplitude, rel=0.2)
+    assert "the fall after it, rev 3" in v.shows
+
+
+def test_no_quasi_plateau_oscillations_before_the_plateau_or_without_a_cycle():
+    assert claims.oscillations_on_plateau(sequence_run(first_rev=11.0, second_rev=None, end_rev=14.0,
+                                                       finished=False)).word == "not yet"
+    assert claims.oscillations_on_plateau(sequence_run(first_rev=None, end_rev=20.0)).word == "not"
+
+
 def test_sinusoid_fit_finds_a_known_period_in_a_short_window_over_a_rising_trend():
     rev = np.arange(0, 4.01, 0.125)
     rng = np.random.default_rng(1)

@@ -17,13 +17,13 @@ from analysis.claims.bed import axial_at_the_ends, paper_repose, periodic_no_axi
 from analysis.claims.energy import (dissipation_rise, dissipation_rise_timing, early_dissipation, final_by_class,
                                     final_drop, final_least, power, relaxation, relaxation_timing, second_transition)
 from analysis.claims.structure import (first_cycle, first_cycle_timing, oscillation_period, oscillations_in_rise,
-                                       radial_first, radial_timing, second_cycle, second_cycle_start,
-                                       second_cycle_timing)
+                                       oscillations_on_plateau, radial_first, radial_timing, second_cycle,
+                                       second_cycle_start, second_cycle_timing)
 # the judges' windows and stages, for the report and the scale table
 from analysis.claims.windows import change, final_window, mixed_start, plateau_of, rise_of, window_mean  # noqa: F401
 
 # The sequence of states, in the paper's order: the same judges on every drum
 SEQUENCE = (radial_first, radial_timing, first_cycle, first_cycle_timing, oscillations_in_rise, oscillation_period,
-            early_dissipation, relaxation, relaxation_timing, power, dissipation_rise, dissipation_rise_timing,
-            second_cycle_start, second_transition, second_cycle, second_cycle_timing,
+            oscillations_on_plateau, early_dissipation, relaxation, relaxation_timing, power, dissipation_rise,
+            dissipation_rise_timing, second_cycle_start, second_transition, second_cycle, second_cycle_timing,
             final_least, final_drop, final_by_class, axial_at_the_ends)

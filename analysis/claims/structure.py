@@ -1,7 +1,7 @@
 """The claims on the structure of the bed (fig. 1): radial segregation first, each cycle (a common
 minimum of phi_o and phi_a, a fast rise, a quasi-plateau) and when it came, when the quasi-plateau
-ends in the second cycle's fall, the fast oscillations
-in the rise after a minimum and their period. Each judge takes a runs.RunTables and returns a
+ends in the second cycle's fall, the fast oscillations in the rise after a minimum and their period,
+and (weaker) on the quasi-plateau after it. Each judge takes a runs.RunTables and returns a
 verdicts.Verdict."""
 import numpy as np
 
@@ -183,6 +183,27 @@ def oscillation_parts(osc):
              finite(amp["o"]) and amp["o"] < T("phi_o_amplitude_ratio") * amp["a"])]
 
 
+def window_oscillations(run, lo, hi):
+    """oscillations.in_window over [lo, hi], periods searched up to half the window, or up to the
+    longest one that counts as the paper's if that is longer."""
+    longest = max((hi - lo) / 2, T("paper_period_rev") * T("period_factor"))
+    return oscillations.in_window(run.order_parameters, lo, hi, max_period_rev=longest)
+
+
+def oscillation_words(osc):
+    """What a window's oscillations show, in words (its span, correlation, phase, amplitudes)."""
+    amp = osc["amplitude_at_period"]
+    return (f"{span((osc['from_rev'], osc['to_rev']))}, detrended: correlation of phi_a and phi_r "
+            f"{osc['correlation_a_r']:+.2f}, phase {osc['phase_a_r_deg']:.0f} deg; amplitudes "
+            f"phi_a {amp['a']:.4f}, phi_r {amp['r']:.4f}, phi_o {amp['o']:.4f}")
+
+
+def oscillation_numbers(osc):
+    pa = osc["period_a"] or {}
+    return {"period_rev": (pa.get("period_rev"), None), "p_value": (pa.get("p_value"), None),
+            "correlation_a_r": (osc["correlation_a_r"], None), "amplitude_a": (osc["amplitude_at_period"]["a"], None)}
+
+
 def rise_oscillations(run, cycle, claim):
     """The oscillation verdict in the rise after one common minimum (oscillations.in_window)."""
     lo, hi = rise_window(cycle)
@@ -192,19 +213,11 @@ def rise_oscillations(run, cycle, claim):
                            runs=[run.name])
         return Verdict(**base(run, claim, word="not", why=f"the rise lasts {hi - lo:.1f} rev, fewer than "
                                                            f"{T('oscillation_min_rev'):g}", windows={"rise": (lo, hi)}))
-    # periods up to half the rise, or up to the longest one that counts as the paper's if that is longer
-    longest = max((hi - lo) / 2, T("paper_period_rev") * T("period_factor"))
-    osc = oscillations.in_window(run.order_parameters, lo, hi, max_period_rev=longest)
+    osc = window_oscillations(run, lo, hi)
     parts = oscillation_parts(osc)
     word, why = of_parts(parts)
-    pa = osc["period_a"] or {}
-    amp = osc["amplitude_at_period"]
     return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"rise": (lo, hi)},
-                            shows=f"{span((lo, hi))}, detrended: correlation of phi_a and phi_r "
-                                  f"{osc['correlation_a_r']:+.2f}, phase {osc['phase_a_r_deg']:.0f} deg; amplitudes "
-                                  f"phi_a {amp['a']:.4f}, phi_r {amp['r']:.4f}, phi_o {amp['o']:.4f}",
-                            numbers={"period_rev": (pa.get("period_rev"), None), "p_value": (pa.get("p_value"), None),
-                                     "correlation_a_r": (osc["correlation_a_r"], None)}))
+                            shows=oscillation_words(osc), numbers=oscillation_numbers(osc)))
 
 
 def oscillations_in_rise(run):
@@ -240,3 +253,55 @@ def oscillation_period(run):
                                 f"{'yes' if ok else 'no'}); p = {p:.3f}" + ("" if significant else ", not significant"),
                             shows=f"{period:.2f} rev in {span(v.windows['rise'])}",
                             numbers={"period_rev": (period, None)}))
+
+
+def oscillations_on_plateau(run):
+    """'Superimposed on the short-lived states of strong axial segregation, and to a lesser extent on
+    the longer-lived states of weaker axial segregation, are rapid oscillations' (the paper's
+    summary): the oscillation parts of the rise (oscillation_parts) judged on the first quasi-plateau
+    (timeline.plateau_end), and one more: phi_a's amplitude there below the rise's
+    (plateau_amplitude_ratio). Weaker oscillations may not be there at all, so the part the verdict
+    hinges on (of_parts) is a phi_a period standing out of red noise, not the phase, which noise
+    alone puts in anti-phase a quarter of the time. The fall out of the plateau into the next cycle, once it has begun,
+    is measured the same way and added to what the run shows."""
+    claim = ("fast oscillations, to a lesser extent than in the rise, on the longer-lived quasi-plateau of weaker "
+             "axial segregation")
+    cycles = run.timeline.get("cycles") or []
+    if not cycles:
+        return no_cycle(run, claim, 0, "a common minimum, its rise and the quasi-plateau after it")
+    p = plateau_of(run.timeline)
+    if p is None:
+        if run.finished:
+            return Verdict(**base(run, claim, word="not", why="no quasi-plateau after the first cycle",
+                                  shows="the rise after the first common minimum goes on to the run's end"))
+        return not_yet(claim, "the first quasi-plateau", runs=[run.name])
+    lo, hi = p["from_rev"], p["to_rev"]
+    if hi - lo < T("oscillation_min_rev"):
+        if not p["ended"] and not run.finished:
+            return not_yet(claim, f"{T('oscillation_min_rev'):g} rev of the quasi-plateau "
+                                  f"(rev {lo:.1f}-{hi:.1f} so far)", runs=[run.name])
+        why = f"the quasi-plateau lasts {hi - lo:.1f} rev, fewer than {T('oscillation_min_rev'):g}"
+        return Verdict(**base(run, claim, word="not", why=why, windows={"plateau": (lo, hi)}))
+    osc = window_oscillations(run, lo, hi)
+    in_rise = window_oscillations(run, *rise_window(cycles[0]))
+    a, a_rise = osc["amplitude_at_period"]["a"], in_rise["amplitude_at_period"]["a"]
+    ratio = T("plateau_amplitude_ratio")
+    exchange, period, phi_o = oscillation_parts(osc)
+    lesser = finite(a) and finite(a_rise) and a < ratio * a_rise
+    parts = [period, exchange, phi_o,
+             (f"to a lesser extent than in the rise (phi_a {a:.4f} < {ratio:g} x {a_rise:.4f}, "
+              f"{span((in_rise['from_rev'], in_rise['to_rev']))})", lesser)]
+    word, why = of_parts(parts)
+    shows = oscillation_words(osc) + (f" ({a / a_rise:.2f} x the rise's phi_a)" if finite(a) and finite(a_rise)
+                                      and a_rise > 0 else "")
+    numbers = oscillation_numbers(osc)
+    end = run.timeline["end_rev"]
+    fall_to = cycles[1]["rev"] if len(cycles) > 1 else end
+    if p["ended"] and fall_to - hi >= T("oscillation_min_rev"):
+        fall = window_oscillations(run, hi, fall_to)
+        pf = fall["period_a"] or {}
+        shows += ("; the fall after it, " + oscillation_words(fall)
+                  + (f", period {pf['period_rev']:.2f} rev (p = {pf['p_value']:.3f})" if pf.get("period_rev") else ""))
+        numbers["fall_amplitude_a"] = (fall["amplitude_at_period"]["a"], None)
+    return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"plateau": (lo, hi)},
+                            shows=shows, numbers=numbers))
