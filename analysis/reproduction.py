@@ -4,11 +4,12 @@ under results/reproduction/ and the machine-readable results/reproduction/claims
     /usr/bin/python3 -m analysis.reproduction [--results DIR] [--out FILE]    (./run_all.sh report)
 
 Each run is read once (runs.RunTables) and its timeline found (analysis/timeline.py: the paper's
-sequence of states, where this run shows them). Each claim is a judge of analysis/claims.py that
+sequence of states, where this run shows them). Each claim is a judge of analysis/claims/ that
 returns a Verdict (analysis/verdicts.py), judged on the window where the paper places it on the
 run's own timeline; when a stage came is a row of its own. A claim judged seed by seed is one
 Verdict over the seeds (verdicts.over_seeds). REPRODUCTION.md and claims.json are both written
-from the Verdicts. Adding a claim: a judge in claims.py and a line in ROWS.
+from the Verdicts. Adding a claim: a judge in analysis/claims/ and a place in claims.SEQUENCE (the
+sequence of states, on every drum) or a line in ROWS.
 Plain numpy/pandas/matplotlib.
 """
 import argparse
@@ -32,7 +33,7 @@ STUDIES = ("scaled_d100", "scaled_d150", "seeds_d100", "periodic", "mono_small",
 SEQUENCE_STUDIES = ("scaled_d100", "scaled_d150", "paper")  # the drums the paper's sequence is judged on
 REPOSE_STUDIES = ("scaled_d100", "mono_small", "mono_large", "periodic", "paper_mono_large")
 
-# The rows of the claims table, in the paper's order: (judge of claims.py, the studies it is judged on)
+# The rows of the claims table, in the paper's order: (judge of analysis/claims/, the studies it is judged on)
 ROWS = tuple((judge, SEQUENCE_STUDIES) for judge in claims.SEQUENCE) + (
     (claims.paper_repose, ("paper", "paper_mono_large")),
     (claims.repose_at_the_ends, REPOSE_STUDIES),
@@ -333,7 +334,7 @@ def write(results, out):
               f"![space-time]({os.path.relpath(os.path.join(fig_dir, 'space_time.png'), here)})"]
     lines += ["", "## Claims", ""] + claim_lines(judged, here)
     lines += ["", "### What the verdicts mean", "",
-              "Each claim is a judge of analysis/claims.py (ROWS of analysis/reproduction.py, in this order); a study "
+              "Each claim is a judge of analysis/claims/ (ROWS of analysis/reproduction.py, in this order); a study "
               "with several seeds is judged seed by seed (reproduced when at least `seed_share` of the seeds are). A "
               "number against a threshold: *reproduced* when beyond it by more than `sigmas` uncertainties, *not* when "
               "short of it by more, *partly* in between; the comparison is printed after the word. A claim of several "
