@@ -138,6 +138,20 @@ def plateau_words(run):
     return f"the quasi-plateau from rev {p['from_rev']:.1f}, not left at rev {p['to_rev']:.1f}"
 
 
+def first_plateau(run, claim, waits):
+    """(the first quasi-plateau, None), or (None, the claim's verdict without one): no common minimum
+    (no_cycle, waiting for `waits`), or a rise that has not ended (not yet; not once finished)."""
+    if not run.timeline.get("cycles"):
+        return None, no_cycle(run, claim, 0, waits)
+    p = plateau_of(run.timeline)
+    if p is not None:
+        return p, None
+    if run.finished:
+        return None, Verdict(**base(run, claim, word="not", why="no quasi-plateau after the first cycle",
+                                    shows="the rise after the first common minimum goes on to the run's end"))
+    return None, not_yet(claim, "the first quasi-plateau", runs=[run.name])
+
+
 def second_cycle_start(run):
     """'This state is apparently rather unstable, since from here on the whole process more or less
     repeats itself' (the second cycle 'starts after about 30 revolutions', fig. 3): the first
@@ -145,14 +159,9 @@ def second_cycle_start(run):
     revolution."""
     claim = (f"when: the quasi-plateau ends and phi_o, phi_a fall again into the second cycle (paper: ~rev "
              f"{T('paper_second_start_rev'):g})")
-    if not run.timeline.get("cycles"):
-        return no_cycle(run, claim, 0, "a first common minimum")
-    p = plateau_of(run.timeline)
-    if p is None:
-        if run.finished:
-            return Verdict(**base(run, claim, word="not", why="no quasi-plateau after the first cycle",
-                                  shows="the rise after the first common minimum goes on to the run's end"))
-        return not_yet(claim, "the first quasi-plateau", runs=[run.name])
+    p, verdict = first_plateau(run, claim, "a first common minimum")
+    if verdict:
+        return verdict
     if not p["ended"]:
         if run.finished:
             return Verdict(**base(run, claim, word="not", why="the quasi-plateau lasts to the run's end",
@@ -262,19 +271,14 @@ def oscillations_on_plateau(run):
     (timeline.plateau_end), and one more: phi_a's amplitude there below the rise's
     (plateau_amplitude_ratio). Weaker oscillations may not be there at all, so the part the verdict
     hinges on (of_parts) is a phi_a period standing out of red noise, not the phase, which noise
-    alone puts in anti-phase a quarter of the time. The fall out of the plateau into the next cycle, once it has begun,
-    is measured the same way and added to what the run shows."""
+    alone puts in anti-phase a quarter of the time. The fall out of the plateau into the next cycle,
+    once it has begun, is measured the same way and added to what the run shows."""
     claim = ("fast oscillations, to a lesser extent than in the rise, on the longer-lived quasi-plateau of weaker "
              "axial segregation")
-    cycles = run.timeline.get("cycles") or []
-    if not cycles:
-        return no_cycle(run, claim, 0, "a common minimum, its rise and the quasi-plateau after it")
-    p = plateau_of(run.timeline)
-    if p is None:
-        if run.finished:
-            return Verdict(**base(run, claim, word="not", why="no quasi-plateau after the first cycle",
-                                  shows="the rise after the first common minimum goes on to the run's end"))
-        return not_yet(claim, "the first quasi-plateau", runs=[run.name])
+    p, verdict = first_plateau(run, claim, "a common minimum, its rise and the quasi-plateau after it")
+    if verdict:
+        return verdict
+    cycles = run.timeline["cycles"]
     lo, hi = p["from_rev"], p["to_rev"]
     if hi - lo < T("oscillation_min_rev"):
         if not p["ended"] and not run.finished:
@@ -295,8 +299,7 @@ def oscillations_on_plateau(run):
     shows = oscillation_words(osc) + (f" ({a / a_rise:.2f} x the rise's phi_a)" if finite(a) and finite(a_rise)
                                       and a_rise > 0 else "")
     numbers = oscillation_numbers(osc)
-    end = run.timeline["end_rev"]
-    fall_to = cycles[1]["rev"] if len(cycles) > 1 else end
+    fall_to = cycles[1]["rev"] if len(cycles) > 1 else run.timeline["end_rev"]
     if p["ended"] and fall_to - hi >= T("oscillation_min_rev"):
         fall = window_oscillations(run, hi, fall_to)
         pf = fall["period_a"] or {}
