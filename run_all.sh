@@ -59,18 +59,28 @@ except study.StudyError as e:
     sys.exit(2)' "$1"
 }
 
-run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any order
+run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any order; the command
+  # line is checked (run_study.py --check) before anything is built or started
   local study=$1; shift
-  local all=0 jobs=1 rest=()
+  local all=0 jobs=1 seed= rest=()
   while [ $# -gt 0 ]; do
     case "$1" in
       --all-seeds) all=1 ;;
       -j|--jobs) jobs=${2:?"run_all.sh: $1 needs a number"}; shift ;;
+      --seed) seed=${2:?"run_all.sh: --seed needs a number"}; rest+=("$1" "$2"); shift ;;
+      --seed=*) seed=${1#--seed=}; rest+=("$1") ;;
       *) rest+=("$1") ;;
     esac
     shift
   done
   [[ "$jobs" =~ ^[1-9][0-9]*$ ]] || { echo "run_all.sh: -j $jobs: must be a whole number >= 1" >&2; exit 2; }
+  if [ "$all" = 1 ] && [ -n "$seed" ]; then
+    echo "run_all.sh run: --seed $seed with --all-seeds: one or the other (--all-seeds runs every seed the study lists)" >&2
+    exit 2
+  fi
+  $PY -c 'import numpy' 2>/dev/null || setup  # a fresh machine: Debian's packages first, to check with
+  $PY -m yade_scripts.run_study "$study" "${rest[@]}" --check || exit 2
+  setup  # then what is missing is built (a no-op when done)
   if [ "$all" = 0 ]; then  # one seed: -j N is its threads (OpenMP)
     exec "$YADE" -j "$jobs" "$ROOT/yade_scripts/run_study.py" "$study" "${rest[@]}"  # exec: signals reach the simulation
   fi
@@ -168,7 +178,6 @@ case "$cmd" in
     cd "$ROOT" && $PY -m pytest -q tests "$@" ;;
   run)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh run STUDY [options]" >&2; exit 2; }
-    setup
     run "$@" ;;
   analyse|analyze)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh analyse STUDY [--seed K] [--force]" >&2; exit 2; }
@@ -209,8 +218,7 @@ case "$cmd" in
       for f in $files; do "$0" slurm "$f" "${run_args[@]}" || exit $?; done
       exit 0
     fi
-    setup
-    failed=0 names=()
+    failed=0 names=()  # each run() checks its command line, then builds what is missing
     for f in $files; do
       ( run "$f" --all-seeds -j "$jobs" "${run_args[@]}" ) || failed=1
       names+=("$(basename "$f" .toml)")

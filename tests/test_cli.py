@@ -127,3 +127,32 @@ def test_a_sweep_writes_validated_study_files_runs_them_and_compares_them(tmp_pa
         assert meta["params"]["mu"] == mu and meta["state"] == "finished"
     assert "| tiny-mu-0.3/seed0 |" in proc.stdout and "| tiny-mu-0.5/seed0 |" in proc.stdout
     assert (tmp_path / "res" / "comparisons" / "sweep-tiny.png").exists()
+
+
+def test_all_seeds_with_one_seed_is_refused_naming_both_and_nothing_is_written(tmp_path):
+    """'--all-seeds --seed 1' ran seed 1 once per seed of the study and summed it up as every seed;
+    one or the other: exit 2, both named, no folder, no seed started."""
+    for seed in (["--seed", "1"], ["--seed=1"]):
+        proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "run", "smoke", "--all-seeds", *seed, "--results",
+                               str(tmp_path / "res")], capture_output=True, text=True, cwd=ROOT, timeout=60)
+        assert proc.returncode == 2 and "--seed 1 with --all-seeds" in proc.stderr, proc.stderr
+        assert "started" not in proc.stdout and not (tmp_path / "res").exists()
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--revolutions", "-3", "--revolutions = -3.0: must be a finite number > 0"),
+    ("--max-minutes", "0", "--max-minutes = 0.0: must be > 0"),
+    ("--revolutions", "abc", "argument --revolutions: invalid float value: 'abc'"),
+])
+def test_bad_run_options_are_refused_once_before_any_seed_starts(tmp_path, option, value, message):
+    """The command line is checked before the build and before the seeds: with --all-seeds the
+    message comes once, on the terminal (not in every seed's log), and no seed starts."""
+    study_file = tmp_path / "bad_options.toml"
+    study_file.write_text(f'extends = "{ROOT}/studies/smoke.toml"\nseeds = [0, 1]\n')
+    for extra in ([], ["--all-seeds"]):
+        proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "run", str(study_file), option, value, *extra,
+                               "--results", str(tmp_path / "res")], capture_output=True, text=True, cwd=ROOT,
+                              timeout=60)
+        assert proc.returncode == 2 and proc.stderr.count(message) == 1, proc.stderr
+        assert "started" not in proc.stdout and "Using python version" not in proc.stdout + proc.stderr
+        assert not (tmp_path / "res").exists()

@@ -12,7 +12,7 @@ after that much wall time (state "paused", or "paused while settling"), and so d
 SIGINT, SIGHUP and SIGUSR1 (run_control.PAUSE_SIGNALS; a batch system's warning): within
 about a second of wall time, at any phase and scale, with a checkpoint (inside an output
 row if need be; the resumed run is the same to the bit). --checkpoint-minutes adds
-checkpoints on a wall-clock interval.
+checkpoints on a wall-clock interval. --check only checks the command line (no YADE needed).
 Exit codes: run_record.EXIT (0 done or paused, 2 bad input, 3 busy, 4 not finite, 5 not
 writable; docs/safety.md says what each guarantees).
 """
@@ -85,6 +85,9 @@ def parse_args(argv):
                     help="also checkpoint after this much wall time without one (inside a row if need be)")
     ap.add_argument("--max-particles", type=int, default=100_000,
                     help="refuse studies with more particles (the paper's drum has 41,769)")
+    ap.add_argument("--check", action="store_true",
+                    help="only check the command line (the study, its values, these options) and exit: 0 when a "
+                         "run could start, 2 naming what is wrong; needs no YADE, writes nothing")
     return ap.parse_args(argv)
 
 
@@ -280,6 +283,8 @@ def main(argv):
     quiet_when_closed()  # a closed stdout (`| head`) never fails a run
     args = parse_args(argv)
     name, params, chain, seed, target = checked(args)
+    if args.check:  # run_all.sh asks before it builds anything (a typo costs no build, --all-seeds says it once)
+        return EXIT["done"]
     run_dir = layout.run_dir(args.results, name, seed)
     check_folder_params(run_dir, params)
     run = Run(name, params, chain, seed, run_dir, target, Stopper(args.max_minutes), args.checkpoint_minutes)
