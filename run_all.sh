@@ -25,9 +25,9 @@
 #   ./run_all.sh vtk STUDY|RUN_DIR [--seed K] [--every K] [--out DIR]   snapshots and the turning drum as
 #                                        VTK (binary, zlib) + run.pvd for ParaView
 #   ./run_all.sh slurm STUDY [--seeds ...] [--time T] [-j N] [--mem M] [--account A] [--partition P]
-#                      [--container IMAGE] [--target portable] [--dry-run]   an sbatch array (one task per
-#                                        seed, checkpoint before the limit, requeue until finished; the
-#                                        plugin built once, here)
+#                      [--container IMAGE] [--max-particles N] [--target portable] [--dry-run]   an sbatch
+#                                        array (one task per seed, checkpoint before the limit, requeue until
+#                                        finished; the plugin built once, here)
 #   ./run_all.sh bench STUDY [--steps N] [--engine E] [--profile] [--start BED | --drop-seconds S]
 #                                        speed, µs per particle-step, from the study's settled bed, a bed
 #                                        file (npz), or a bed placed and let fall S seconds
@@ -226,7 +226,7 @@ case "$cmd" in
     $PY -m analysis.compare "${names[@]}" --results "$results" --name "sweep-$(basename "$base" .toml)" || failed=1
     exit $failed ;;
   slurm)
-    [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [-j N] [--mem M] [--account A] [--partition P] [--container IMAGE] [--target portable] [--dry-run]" >&2; exit 2; }
+    [ $# -ge 1 ] || { echo "usage: ./run_all.sh slurm STUDY [--seeds ...] [--time T] [--grace-seconds S] [-j N] [--mem M] [--account A] [--partition P] [--container IMAGE] [--max-particles N] [--target portable] [--dry-run]" >&2; exit 2; }
     dry=0; args=(); target=(); image=
     while [ $# -gt 0 ]; do
       case "$1" in

@@ -48,6 +48,24 @@ def test_dry_run_prints_the_array_script():
     assert bad.returncode == 2 and "--seeds" in bad.stderr
 
 
+def test_each_tasks_line_is_checked_as_its_run_checks_it_and_a_big_study_can_be_submitted(tmp_path):
+    """A value every task would refuse (exit 2 in each task's log, on the cluster, after the queue)
+    is refused here, once; a study above run_study.py's 100,000-particle guard goes through with
+    --max-particles, which each task's run gets."""
+    big = tmp_path / "long_drum.toml"
+    big.write_text(f'extends = "{ROOT}/studies/paper.toml"\nL = 0.66\n')  # three paper drums long: ~125k
+    for args, needle in ((["smoke", "--revolutions", "-3"], "--revolutions = -3.0: must be a finite number > 0"),
+                         ([str(big)], "above --max-particles = 100,000")):
+        proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", *args, "--dry-run"], capture_output=True,
+                              text=True, cwd=ROOT)
+        assert proc.returncode == 2 and proc.stderr.count(needle) == 1 and not proc.stdout, (args, proc.stderr)
+    out = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", str(big), "--max-particles", "200000",
+                          "--revolutions", "10", "--dry-run"], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert f'run_study.py {big} --seed "$seed" --results {ROOT}/results --revolutions 10.0 --max-particles 200000 &' \
+        in out.stdout
+
+
 @pytest.fixture(scope="module")
 def slurm(tmp_path_factory):
     if os.geteuid() != 0 or not local_slurm.install():

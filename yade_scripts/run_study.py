@@ -282,7 +282,10 @@ def main(argv):
     the exit code (EXIT)."""
     quiet_when_closed()  # a closed stdout (`| head`) never fails a run
     args = parse_args(argv)
-    name, params, chain, seed, target = checked(args)
+    try:
+        name, params, chain, seed, target = checked(args)
+    except study.StudyError as e:
+        bad_input(str(e))
     if args.check:  # run_all.sh asks before it builds anything (a typo costs no build, --all-seeds says it once)
         return EXIT["done"]
     run_dir = layout.run_dir(args.results, name, seed)
@@ -296,33 +299,31 @@ def main(argv):
 
 
 def checked(args):
-    """(name, params, chain, seed, target revolution) of the command line, or exit 2 naming what is
-    wrong: the study, the seed, --revolutions, the size against --max-particles, --max-minutes,
-    --checkpoint-minutes, --results."""
-    try:
-        name, params, chain = study.load(args.study)
-    except study.StudyError as e:
-        bad_input(str(e))
+    """(name, params, chain, seed, target revolution) of the command line, or study.StudyError naming
+    what is wrong: the study, the seed, --revolutions, the size against --max-particles,
+    --max-minutes, --checkpoint-minutes, --results (slurm_array checks each task's line with it)."""
+    name, params, chain = study.load(args.study)
     seed = params["seeds"][0] if args.seed is None else args.seed
     if seed < 0:
-        bad_input(f"--seed = {seed}: must be >= 0")
+        raise study.StudyError(f"--seed = {seed}: must be >= 0")
     target = params["revolutions"] if args.revolutions is None else args.revolutions
     if not (target > 0 and math.isfinite(target)):
-        bad_input(f"--revolutions = {target}: must be a finite number > 0")
+        raise study.StudyError(f"--revolutions = {target}: must be a finite number > 0")
     n_particles = sum(packing.particle_counts(params))
     if n_particles > args.max_particles:
         steps_per_rev = study.revolution_period(params) / params["dt"]
         cpu_h = n_particles * steps_per_rev * US_PER_PARTICLE_STEP * 1e-6 / 3600
-        bad_input(f"{name}: {n_particles:,} particles (D = {params['D']!r}, L = {params['L']!r}): about "
-                  f"{n_particles * BYTES_PER_PARTICLE / 2 ** 30:.1f} GiB of memory and {cpu_h:.3g} CPU-hours per "
-                  f"revolution; above --max-particles = {args.max_particles:,} (raise it to run this)")
+        raise study.StudyError(
+            f"{name}: {n_particles:,} particles (D = {params['D']!r}, L = {params['L']!r}): about "
+            f"{n_particles * BYTES_PER_PARTICLE / 2 ** 30:.1f} GiB of memory and {cpu_h:.3g} CPU-hours per "
+            f"revolution; above --max-particles = {args.max_particles:,} (raise it to run this)")
     if args.max_minutes is not None and not args.max_minutes > 0:
-        bad_input(f"--max-minutes = {args.max_minutes}: must be > 0")
+        raise study.StudyError(f"--max-minutes = {args.max_minutes}: must be > 0")
     if not (args.checkpoint_minutes > 0 and math.isfinite(args.checkpoint_minutes)):
-        bad_input(f"--checkpoint-minutes = {args.checkpoint_minutes}: must be a finite number > 0")
+        raise study.StudyError(f"--checkpoint-minutes = {args.checkpoint_minutes}: must be a finite number > 0")
     for folder in (args.results, os.path.join(args.results, name)):
         if os.path.exists(folder) and not os.path.isdir(folder):
-            bad_input(f"--results = {args.results}: {folder} is a file, not a folder")
+            raise study.StudyError(f"--results = {args.results}: {folder} is a file, not a folder")
     return name, params, chain, seed, target
 
 

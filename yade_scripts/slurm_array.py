@@ -3,7 +3,7 @@ requeue until the run is finished.
 
     /usr/bin/python3 -m yade_scripts.slurm_array STUDY [--seeds 0 1 ...] [--time 48:00:00]
            [--grace-seconds 300] [--revolutions R] [--results DIR] [--partition P] [--account A]
-           [--mem M] [-j THREADS] [--container IMAGE]
+           [--mem M] [-j THREADS] [--container IMAGE] [--max-particles N]
     (./run_all.sh slurm STUDY [...] [--target portable] [--dry-run] prints it or submits it)
 
 SLURM sends SIGTERM to the batch shell `--grace-seconds` before the limit (`--signal=B:TERM@`);
@@ -15,7 +15,10 @@ finished, or that cannot go on (bad input or a damaged folder, exit 2; folder lo
 directly (yade_scripts/yade, -j THREADS OpenMP threads on --cpus-per-task=THREADS), inside an
 Apptainer/Singularity image with --container: the plugin is built once, at submission
 (`./run_all.sh slurm` runs setup, in the image with --container; `--target portable` for a
-cluster whose nodes differ), and no task ever builds it. Plain Python (study.py only).
+cluster whose nodes differ), and no task ever builds it. Each task's command line is checked
+as the run checks it (run_study.checked) before anything is written or submitted: a value that
+every task would refuse (--revolutions, a study above --max-particles) is said once, here. Plain
+Python (no YADE).
 """
 import argparse
 import os
@@ -23,7 +26,7 @@ import re
 import shlex
 import sys
 
-from yade_scripts import layout, run_meta, study
+from yade_scripts import layout, run_meta, run_study, study
 from yade_scripts.layout import ROOT
 
 TEMPLATE = """#!/bin/bash
@@ -44,7 +47,7 @@ seed=${{seeds[$SLURM_ARRAY_TASK_ID]}}
 cd {root}
 echo "task $SLURM_ARRAY_TASK_ID (seed $seed) on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}"
 # the simulation itself (built at submission; a task never builds), its signals its own
-{container}yade_scripts/yade -j {threads} yade_scripts/run_study.py {study} --seed "$seed" --results {results}{revolutions} &
+{container}yade_scripts/yade -j {threads} yade_scripts/run_study.py {study} --seed "$seed" --results {results}{options} &
 pid=$!
 [ "$stop" = 0 ] || kill -TERM "$pid" 2>/dev/null   # a warning that came before the run had started
 rc=0
@@ -71,12 +74,22 @@ def logs_folder(results, logs=None):
     return os.path.abspath(logs or os.path.join(results, "slurm-logs"))
 
 
+def task_options(revolutions=None, max_particles=None):
+    """The run_study.py options every task's run gets beside its seed and results folder."""
+    return [a for k, v in (("--revolutions", revolutions), ("--max-particles", max_particles)) if v is not None
+            for a in (k, str(v))]
+
+
 def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolutions=None, results=None,
-           partition=None, logs=None, account=None, mem=None, threads=1, container=None):
+           partition=None, logs=None, account=None, mem=None, threads=1, container=None, max_particles=None):
     name, p, _ = study.load(study_arg)
     seeds = list(p["seeds"] if seeds is None else seeds)
     if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise study.StudyError(f"--seeds = {seeds!r}: must be distinct integers >= 0")
+    results = os.path.abspath(results or layout.RESULTS)
+    options = task_options(revolutions, max_particles)
+    for seed in seeds:  # each task's line as its run will check it (it raises study.StudyError)
+        run_study.checked(run_study.parse_args([study_arg, "--seed", str(seed), "--results", results, *options]))
     if not re.fullmatch(r"(\d+-)?\d{1,3}(:\d{2}){0,2}", time):
         raise study.StudyError(f"--time = {time!r}: not a SLURM time (e.g. 48:00:00, 2-00:00:00, 90)")
     if grace_seconds < 10:
@@ -90,7 +103,6 @@ def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolution
             raise study.StudyError(f"{what} = {value!r}: not a SLURM name")
     if container is not None and not os.path.isfile(container):
         raise study.StudyError(f"--container = {container!r}: no such image file")
-    results = os.path.abspath(results or layout.RESULTS)
     logs = logs_folder(results, logs)
     for what, value in (("the study's name", name), ("the logs folder (--results)", logs)):
         if SBATCH_UNSAFE.search(value):
@@ -105,7 +117,7 @@ def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolution
         root=shlex.quote(ROOT),
         study=shlex.quote(os.path.abspath(study.study_path(study_arg))), seeds=" ".join(map(str, seeds)),
         results=shlex.quote(results), logs=logs,
-        revolutions=f" --revolutions {revolutions}" if revolutions is not None else "", threads=threads,
+        options="".join(f" {shlex.quote(a)}" for a in options), threads=threads,
         extra="".join(f"#SBATCH --{k}={v}\n" for k, v in (("partition", partition), ("account", account),
                                                           ("mem", mem)) if v),
         container=f"{container_prefix(container)} " if container else "")
@@ -130,6 +142,8 @@ def main(argv):
     ap.add_argument("--mem", default=None, help="memory per task, e.g. 4G (a paper-scale run needs ~0.2 GB)")
     ap.add_argument("-j", "--threads", type=int, default=1, help="OpenMP threads per task (its --cpus-per-task)")
     ap.add_argument("--container", default=None, help="an Apptainer/Singularity image to run each task in")
+    ap.add_argument("--max-particles", type=int, default=None,
+                    help="each task's run: allow a study above run_study.py's guard (100,000 particles)")
     ap.add_argument("--print-logs-folder", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.print_logs_folder:  # for run_all.sh: where sbatch will write the logs (made before submitting)
@@ -138,7 +152,7 @@ def main(argv):
     try:
         text = script(args.study, args.seeds, args.time, args.grace_seconds, args.revolutions, args.results,
                       args.partition, account=args.account, mem=args.mem, threads=args.threads,
-                      container=args.container)
+                      container=args.container, max_particles=args.max_particles)
     except study.StudyError as e:
         print(f"slurm_array.py: {e}", file=sys.stderr)
         return 2
