@@ -74,6 +74,9 @@ def git_commit():
         return None
 
 
+MAX_PARTICLES = 100_000  # the guard's default: a larger study needs --max-particles (a typo in D or L is costly)
+
+
 def parse_args(argv):
     ap = argparse.ArgumentParser(prog="run_study.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("study")
@@ -83,7 +86,7 @@ def parse_args(argv):
     ap.add_argument("--max-minutes", type=float, default=None, help="pause after this much wall time")
     ap.add_argument("--checkpoint-minutes", type=float, default=30.0,
                     help="also checkpoint after this much wall time without one (inside a row if need be)")
-    ap.add_argument("--max-particles", type=int, default=100_000,
+    ap.add_argument("--max-particles", type=int, default=MAX_PARTICLES,
                     help="refuse studies with more particles (the paper's drum has 41,769)")
     ap.add_argument("--check", action="store_true",
                     help="only check the command line (the study, its values, these options) and exit: 0 when a "

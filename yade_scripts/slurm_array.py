@@ -82,14 +82,13 @@ def task_options(revolutions=None, max_particles=None):
 
 def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolutions=None, results=None,
            partition=None, logs=None, account=None, mem=None, threads=1, container=None, max_particles=None):
-    name, p, _ = study.load(study_arg)
+    results = os.path.abspath(results or layout.RESULTS)
+    options = task_options(revolutions, max_particles)
+    # the tasks' line as their runs will check it (study.StudyError); the seeds, the one part that differs, below
+    name, p, *_ = run_study.checked(run_study.parse_args([study_arg, "--results", results, *options]))
     seeds = list(p["seeds"] if seeds is None else seeds)
     if not seeds or any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         raise study.StudyError(f"--seeds = {seeds!r}: must be distinct integers >= 0")
-    results = os.path.abspath(results or layout.RESULTS)
-    options = task_options(revolutions, max_particles)
-    for seed in seeds:  # each task's line as its run will check it (it raises study.StudyError)
-        run_study.checked(run_study.parse_args([study_arg, "--seed", str(seed), "--results", results, *options]))
     if not re.fullmatch(r"(\d+-)?\d{1,3}(:\d{2}){0,2}", time):
         raise study.StudyError(f"--time = {time!r}: not a SLURM time (e.g. 48:00:00, 2-00:00:00, 90)")
     if grace_seconds < 10:
@@ -143,7 +142,8 @@ def main(argv):
     ap.add_argument("-j", "--threads", type=int, default=1, help="OpenMP threads per task (its --cpus-per-task)")
     ap.add_argument("--container", default=None, help="an Apptainer/Singularity image to run each task in")
     ap.add_argument("--max-particles", type=int, default=None,
-                    help="each task's run: allow a study above run_study.py's guard (100,000 particles)")
+                    help=f"each task's run: allow a study above run_study.py's guard ({run_study.MAX_PARTICLES:,} "
+                         "particles)")
     ap.add_argument("--print-logs-folder", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.print_logs_folder:  # for run_all.sh: where sbatch will write the logs (made before submitting)
