@@ -92,7 +92,7 @@ def save(fig, path, dpi=DPI):
 
 TIMELINE_KEY = ("dotted: end of the spin-up (grey), phi_r's first minimum (orange); solid: a common minimum of "
                 "phi_o and phi_a (+- shaded), hatched: its rise; dash-dot black: the quasi-plateau ends (phi_o and "
-                "phi_a fall again); dashed purple: the dissipation leaves its early level, dash-dot purple: it "
+                "phi_a fall into the next minimum); dashed purple: the dissipation leaves its early level, dash-dot purple: it "
                 "rises again; grey band: the final state")
 
 

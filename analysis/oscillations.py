@@ -194,6 +194,19 @@ def sinusoid_fit(rev, values, min_period_rev, max_period_rev, surrogates=200, se
             "reason": None, "explained": float(share[k])}
 
 
+def fisher_combined(p_values):
+    """Fisher's combined p-value of independent tests (disjoint windows): the chance under noise
+    alone of -2 sum(ln p) at least this large, chi-squared with 2n degrees of freedom (closed form
+    for even degrees). A window without a period counts as p = 1."""
+    ps = [1.0 if p is None else min(max(float(p), 1e-300), 1.0) for p in p_values]
+    half = -sum(math.log(p) for p in ps)  # chi-squared / 2
+    term, total = 1.0, 1.0
+    for k in range(1, len(ps)):
+        term *= half / k
+        total += term
+    return float(min(1.0, math.exp(-half) * total))
+
+
 def in_window(op, from_rev, to_rev, min_period_rev=0.5, max_period_rev=None, surrogates=200):
     """The fast oscillations within one window of a run (the paper sees them in the fast rise after
     each minimum): phi_a's period from sinusoid_fit (a sinusoid and a cubic trend fitted

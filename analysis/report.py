@@ -236,7 +236,7 @@ ANALYSIS_KEYS = {
     "updated": "when (UTC)",
     "timeline": "the run's own timeline (timeline.run_timeline): end_rev, spin_up, relaxation (with its minimum "
                 "and the rise again from it), radial, cycles (each with its rise and the quasi-plateau after it, to "
-                "where phi_o and phi_a fall again), lowest, final; each stage a revolution and an uncertainty, or what it waits for",
+                "where phi_o and phi_a fall into the next common minimum), lowest, final; each stage a revolution and an uncertainty, or what it waits for",
     "wall_contacts": "fraction of each species on the cylinder and coordination, over the mixed start and the "
                      "last 2 rev (fused engine runs)",
     "figures": "the figures made (figures/)",

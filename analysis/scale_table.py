@@ -90,7 +90,7 @@ def timeline_lines(runs_by_study, studies=SCALE_STUDIES):
                f"{T('paper_relaxation_rev'):g}"),
               ("first common minimum of phi_o and phi_a", lambda tl: cycle_at(tl, 0), f"{T('paper_first_rev'):g}"),
               ("quasi-plateau after it", lambda tl: plateau_at(tl, 0), f"~{T('paper_plateau_rev'):g}"),
-              ("the quasi-plateau ends: phi_o and phi_a fall again", lambda tl: plateau_end_at(tl, 0),
+              ("the quasi-plateau ends: phi_o and phi_a fall into the next minimum", lambda tl: plateau_end_at(tl, 0),
                f"~{T('paper_second_start_rev'):g}"),
               ("relaxed dissipation minimum", lambda tl: (
                   at((tl.get("relaxation") or {}).get("minimum"))

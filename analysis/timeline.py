@@ -11,10 +11,11 @@ The stages, in the paper's order (fig. 1, 5, 6):
 - cycles: each common minimum of phi_o and phi_a (a minimum of each that stands out of the
   series' dips, the two within minima_within_rev), with the fast rise after it (to where the
   slope of both over the next plateau_span_rev falls below plateau_slope: the quasi-plateau
-  begins) and the quasi-plateau: to where phi_o and phi_a fall again (the middle of the first
-  plateau_span_rev over which the slope of both is below -plateau_slope: the next cycle begins;
-  +- half that span), else to the next common minimum or the run's end. cycles[0] is the first
-  cycle, cycles[1] the second.
+  begins) and the quasi-plateau: to where phi_o and phi_a fall into the next common minimum (the
+  next cycle begins; plateau_end), else to the run's end. A fall that no common minimum follows
+  (a step, a wiggle of the fast oscillations) does not end it: only the minimum tells a fall into
+  a new cycle from the plateau's own ups and downs. cycles[0] is the first cycle, cycles[1] the
+  second.
 - relaxation: where the total dissipation leaves its early level (the mean over the first
   last_rev revolutions after the spin-up) for good: midway between the last revolution at which
   its one-revolution mean was at that level and the first from which it stays below it, by more
@@ -183,11 +184,11 @@ def common_minima(mo, ma):
     return pairs
 
 
-def rise_after(series, at_rev, until_rev):
-    """The fast rise after a common minimum at at_rev (series: {"phi_o": Series, "phi_a": Series}):
-    {"from_rev", "to_rev", "ended" (a quasi-plateau began before until_rev), "rise_o", "rise_a"
-    (one-revolution means, to_rev less at_rev), "plateau": {"from_rev", "to_rev", "ended" (phi_o and
-    phi_a fall again at to_rev: plateau_end), "uncertainty"} or None}."""
+def rise_after(series, at_rev, until_rev, next_minimum=None):
+    """The fast rise after a common minimum at at_rev (series: {"phi_o": Series, "phi_a": Series}),
+    to until_rev (the next common minimum, next_minimum, or the run's end): {"from_rev", "to_rev",
+    "ended" (a quasi-plateau began before until_rev), "rise_o", "rise_a" (one-revolution means,
+    to_rev less at_rev), "plateau": plateau_end() or None}."""
     span = T("plateau_span_rev")
     rev = series["phi_o"].rev
     smooth = {c: series[c].smooth for c in ("phi_o", "phi_a")}
@@ -201,20 +202,50 @@ def rise_after(series, at_rev, until_rev):
     to = {c: float(np.interp(end, rev, smooth[c])) for c in smooth}
     return {"from_rev": at_rev, "to_rev": end, "ended": ended, "rise_o": to["phi_o"] - at["phi_o"],
             "rise_a": to["phi_a"] - at["phi_a"],
-            "plateau": plateau_end(rev, raw, end, min(until_rev, float(rev[-1]))) if ended else None}
+            "plateau": plateau_end(series, end, min(until_rev, float(rev[-1])), next_minimum) if ended else None}
 
 
-def plateau_end(rev, raw, from_rev, until_rev):
-    """The quasi-plateau from from_rev: it ends in the first span of plateau_span_rev over which
-    phi_o and phi_a (raw: their values) both fall, their slopes below -plateau_slope (the mirror of
-    its start): at that span's middle, +- half the span (a steep fall is seen when it has covered a
-    fifth of the span, a slow one later). {"from_rev", "to_rev", "ended", "uncertainty"}; not
-    ended: to until_rev."""
-    span = T("plateau_span_rev")
-    for r in rev[(rev >= from_rev) & (rev <= until_rev - span)]:
-        if all(slope(rev, raw[c], r, r + span) < -T("plateau_slope") for c in raw):
-            return {"from_rev": from_rev, "to_rev": float(r + span / 2), "ended": True, "uncertainty": span / 2}
-    return {"from_rev": from_rev, "to_rev": until_rev, "ended": False, "uncertainty": span / 2}
+def plateau_end(series, from_rev, until_rev, next_minimum=None):
+    """The quasi-plateau from from_rev, to where phi_o and phi_a fall into the next common minimum
+    (next_minimum: {"phi_o": minimum, "phi_a": minimum}, minima_of's dicts). For each of the two,
+    the fall begins at the knee of the two-piece line (the plateau with its own slope, then the
+    fall) that fits the one-revolution mean best from from_rev to the minimum (fall_start), so that
+    a slowly rising plateau (the paper's), a flat one and one with a step of its own all end where
+    the fall into the minimum begins. The plateau ends at the mean of the two, +- the larger of
+    their uncertainties and half their distance (as a common minimum). Without a next common
+    minimum the plateau has not ended: it runs to until_rev (the run's end). {"from_rev", "to_rev",
+    "ended", "uncertainty"}."""
+    if next_minimum is None:
+        return {"from_rev": from_rev, "to_rev": until_rev, "ended": False,
+                "uncertainty": 0.5 * T("minimum_window_rev")}
+    (r_o, u_o), (r_a, u_a) = (fall_start(series[c], from_rev, next_minimum[c]["rev"]) for c in ("phi_o", "phi_a"))
+    return {"from_rev": from_rev, "to_rev": 0.5 * (r_o + r_a), "ended": True,
+            "uncertainty": float(max(u_o, u_a, 0.5 * abs(r_o - r_a)))}
+
+
+def fall_start(s, from_rev, to_rev):
+    """(knee, uncertainty) of the continuous two-piece line fitted by least squares to the
+    one-revolution mean of Series s over [from_rev, to_rev], the knee at a row at least half a
+    running-mean window inside; uncertainty: half the span of knees whose fit is worse by less than
+    'sigmas'^2 noise variances of a one-revolution mean per revolution of rows (the rows of a
+    revolution share their noise), at least half the running mean's window."""
+    rev, smooth = s.rev, s.smooth
+    sel = (rev >= from_rev) & (rev <= to_rev)
+    t, y = rev[sel], smooth[sel]
+    half = 0.5 * T("minimum_window_rev")
+    knees = t[(t >= t[0] + half) & (t <= t[-1] - half)]
+    if len(knees) == 0:
+        return float(0.5 * (t[0] + t[-1])), float(0.5 * (t[-1] - t[0]))
+
+    def sse(k):
+        a = np.column_stack([np.ones_like(t), np.minimum(t - k, 0.0), np.maximum(t - k, 0.0)])
+        return float(np.sum((y - a @ np.linalg.lstsq(a, y, rcond=None)[0]) ** 2))
+    cost = np.array([sse(k) for k in knees])
+    best = int(np.argmin(cost))
+    rows_per_rev = 1.0 / float(np.median(np.diff(t)))
+    u = s.u if np.isfinite(s.u) else 0.0
+    near = knees[cost <= cost[best] + T("sigmas") ** 2 * u ** 2 * rows_per_rev]
+    return float(knees[best]), float(max(half, 0.5 * (near.max() - near.min())))
 
 
 def relaxation(diss, after_rev):
@@ -326,7 +357,7 @@ def run_timeline(op, diss, power=None, finished=False):
         cycles = common_minima(mo, ma)
         for k, c in enumerate(cycles):
             until = cycles[k + 1]["rev"] if k + 1 < len(cycles) else float(rev[-1])
-            c["rise"] = rise_after(series, c["rev"], until)
+            c["rise"] = rise_after(series, c["rev"], until, cycles[k + 1] if k + 1 < len(cycles) else None)
             for m in (c["phi_o"], c["phi_a"]):
                 m.pop("index", None)
         out["cycles"] = cycles

@@ -45,9 +45,8 @@ THRESHOLDS = {
     "radial_search_rev": (5.0, "timeline", "phi_r's first minimum is looked for up to this revolution"),
     "plateau_slope": (0.005, "timeline", "the fast rise after a minimum ends (the quasi-plateau begins) where the "
                                          "slope of phi_o and of phi_a over the next plateau_span_rev is below this "
-                                         "[per revolution]; the quasi-plateau ends (both fall again) where both "
-                                         "slopes are below minus this"),
-    "plateau_span_rev": (2.0, "timeline", "the span over which the slope of the quasi-plateau is fitted"),
+                                         "[per revolution]"),
+    "plateau_span_rev": (2.0, "timeline", "the span over which the slope at the rise's end is fitted"),
     "relaxation_drop": (0.02, "timeline", "the dissipation has left its early level when its one-revolution mean "
                                           "lies below it by more than this fraction and 'sigmas' noise, for a "
                                           "revolution or more; it rises again when it lies above its "

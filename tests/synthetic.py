@@ -58,14 +58,18 @@ def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.
                     relax_lead_rev=3.0, rise_rev=4.0, period_rev=1.5, osc_amplitude=0.02, osc_phase_r_deg=180.0,
                     noise=0.002, seed=0, snapshots_per_rev=8, rows_per_rev=40, diss_rise_rev=None,
                     diss_rise_share=0.8, rise_carried_by="power_cyl_large", sl_ll_swings=(), plateau_osc_amplitude=0.0,
-                    plateau_period_rev=1.0):
+                    plateau_period_rev=1.0, plateau_step=None, plateau_rise=0.0):
     """Order parameters and a timeseries with the paper's sequence placed where asked (known
     answers for analysis/timeline.py): phi_r's minimum at radial_rev; common minima of phi_o and
     phi_a at first_rev and second_rev (None: the series only falls after the first), each followed by
     a rise of rise_rev revolutions to a quasi-plateau, with oscillations of period_rev in phi_a and
     phi_r (phase of phi_r against phi_a: osc_phase_r_deg) during each rise and none in phi_o, and of
-    plateau_osc_amplitude and plateau_period_rev (the same phase) on the quasi-plateau after the first rise
-    (to the second minimum's fall, or the end); the
+    plateau_osc_amplitude and plateau_period_rev (the same phase; a tuple: those periods taking turns
+    every 5 rev) on the quasi-plateau after the first rise
+    (to the second minimum's fall, or the end); plateau_step (at_rev, depth): phi_o and phi_a step
+    down by depth over the 2 rev from at_rev and stay there (a fall no minimum follows); plateau_rise:
+    phi_o and phi_a rise by this much, linearly, over the first quasi-plateau (to the second fall;
+    the paper's plateau 'where this rise becomes very slow'); the
     dissipation ramping up over spin_up_rev, flat, relaxing from relax_lead_rev before the first
     minimum by 15 % to a flat minimum 3 rev after it, and the power equal to it; from diss_rise_rev
     (None: never) rising again over 2 rev by diss_rise_share of that drop, the extra power all
@@ -94,6 +98,13 @@ def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.
             phi_o = phi_o + cycle_shape(rev, second_rev, 0.35, lead)
             phi_a = phi_a + cycle_shape(rev, second_rev, 0.35, lead)
             rises.append((second_rev, second_rev + rise_rev))
+    if plateau_rise and first_rev is not None:
+        lo, hi = first_rev + rise_rev, (second_rev - 6.0 if second_rev is not None else end_rev)
+        climb = plateau_rise * np.clip((rev - lo) / (hi - lo), 0, 1)
+        phi_o, phi_a = phi_o + climb, phi_a + climb
+    if plateau_step is not None:
+        step = plateau_step[1] * np.clip((rev - plateau_step[0]) / 2.0, 0, 1)
+        phi_o, phi_a = phi_o - step, phi_a - step
     phi_r = 0.95 - 0.12 * np.exp(-((rev - radial_rev) / 1.0) ** 2)
     waves = [(lo, hi, period_rev, osc_amplitude) for lo, hi in rises]
     if rises and plateau_osc_amplitude:
@@ -101,7 +112,12 @@ def sequence_tables(first_rev=11.0, second_rev=38.0, end_rev=45.0, radial_rev=2.
                       plateau_osc_amplitude))
     for lo, hi, period, amplitude in waves:
         inside = (rev > lo) & (rev <= hi)
-        w = 2 * np.pi * (rev - lo) / period
+        if np.ndim(period):  # periods taking turns, each for 5 rev (a wandering period), phase continuous
+            periods = np.asarray(period, dtype=float)[(np.maximum(rev - lo, 0) // 5.0).astype(int) % len(period)]
+            w = np.cumsum(2 * np.pi * np.gradient(rev) / periods)
+            w -= w[np.searchsorted(rev, lo)]
+        else:
+            w = 2 * np.pi * (rev - lo) / period
         phi_a = phi_a + np.where(inside, amplitude * np.sin(w), 0.0)
         phi_r = phi_r + np.where(inside, 0.5 * amplitude * np.sin(w + np.radians(osc_phase_r_deg)), 0.0)
     op = pd.DataFrame({"snapshot": np.arange(len(rev)), "t": rev * 4.0, "rev": rev,

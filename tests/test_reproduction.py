@@ -171,6 +171,33 @@ def test_oscillations_on_the_quasi_plateau_weaker_than_in_the_rise(amplitude, ph
     assert "the fall after it, rev 3" in v.shows
 
 
+def test_a_wandering_period_on_a_long_plateau_is_measured_window_by_window():
+    """Oscillations as strong as the rise's (0.02) on a 22-rev plateau, their period taking turns
+    between 0.75 and 1.0 rev every 5 rev (paper seed0's plateau): one sinusoid over the whole plateau
+    finds them weaker than they are, which would make them 'lesser' than the rise's by construction;
+    judged in windows of the rise's length they are as strong as the rise's (partly: not lesser),
+    the period significant in the windows together."""
+    run = sequence_run(first_rev=11.0, second_rev=None, end_rev=37.0, finished=False, rise_rev=5.0,
+                       plateau_osc_amplitude=0.02, plateau_period_rev=(0.75, 1.0))
+    lo, hi = run.timeline["cycles"][0]["rise"]["plateau"]["from_rev"], run.timeline["end_rev"]
+    whole = claims.structure.window_oscillations(run, lo, hi)["amplitude_at_period"]["a"]
+    assert whole < 0.75 * 0.02
+    v = claims.oscillations_on_plateau(run)
+    assert v.word == "partly", v.text
+    assert [h for _, h in v.parts] == [True, True, True, False]
+    assert v.numbers["amplitude_a"][0] == pytest.approx(0.02, rel=0.2)
+    assert "windows together (Fisher's p = " in v.why and " in 4 of 4 windows" in v.why
+
+
+def test_fishers_combined_p_value_known_answers():
+    """One test: its own p. Two of p = 0.1: -2 ln(0.01) = 9.21 on 4 degrees, p = 0.01 (1 + 4.605) =
+    0.056. Noise-like p-values (0.5 each) stay insignificant; a missing period counts as 1."""
+    assert oscillations.fisher_combined([0.03]) == pytest.approx(0.03)
+    assert oscillations.fisher_combined([0.1, 0.1]) == pytest.approx(0.01 * (1 - np.log(0.01)), rel=1e-9)
+    assert oscillations.fisher_combined([0.5] * 4) > 0.5
+    assert oscillations.fisher_combined([0.01, None]) == oscillations.fisher_combined([0.01, 1.0])
+
+
 def test_no_quasi_plateau_oscillations_before_the_plateau_or_without_a_cycle():
     assert claims.oscillations_on_plateau(sequence_run(first_rev=11.0, second_rev=None, end_rev=14.0,
                                                        finished=False)).word == "not yet"
@@ -241,9 +268,41 @@ def test_a_quasi_plateau_that_never_ends_is_not_a_second_cycle():
     running = sequence_run(first_rev=11.0, second_rev=None, end_rev=30.0, finished=False)
     assert not running.timeline["cycles"][0]["rise"]["plateau"]["ended"]
     assert claims.second_cycle_start(running).word == "not yet"
-    assert claims.second_cycle_start(running).waits_for == "phi_o and phi_a to fall again"
+    assert claims.second_cycle_start(running).waits_for == "phi_o and phi_a to fall into a second common minimum"
     finished = sequence_run(first_rev=11.0, second_rev=None, end_rev=30.0, finished=True)
     assert claims.second_cycle_start(finished).word == "not"
+
+
+def test_a_step_down_on_the_quasi_plateau_is_not_the_fall_into_the_second_cycle():
+    """phi_o and phi_a step down by 0.03 over rev 20-22, on the quasi-plateau after the first minimum
+    (rev 11, the rise to 15), and stay there (paper seed0 at rev 24-26): a fall whose 2-rev slopes
+    are below -plateau_slope, which the rule of slopes alone read as the plateau's end. With no
+    common minimum after it the plateau has not ended (the second cycle's start waits); with the
+    second cycle's fall placed at rev 32 (minimum at 38) the plateau ends there, not at the step."""
+    step = (20.0, 0.03)
+    running = sequence_run(first_rev=11.0, second_rev=None, end_rev=30.0, finished=False, plateau_step=step)
+    rev, op = running.order_parameters["rev"].to_numpy(), running.order_parameters
+    assert all(timeline.slope(rev, op[c].to_numpy(), 20.0, 22.0) < -2 * T("plateau_slope") for c in ("phi_o", "phi_a"))
+    p = running.timeline["cycles"][0]["rise"]["plateau"]
+    assert not p["ended"] and p["to_rev"] == pytest.approx(30.0, abs=0.1)
+    assert claims.second_cycle_start(running).word == "not yet"
+    later = sequence_run(first_rev=11.0, second_rev=38.0, end_rev=45.0, plateau_step=step)
+    one = later.timeline["cycles"][0]["rise"]["plateau"]
+    assert one["ended"] and one["to_rev"] == pytest.approx(32.0, abs=one["uncertainty"])
+    assert one["uncertainty"] < 1.0
+    assert claims.second_cycle_start(later).word == "reproduced"
+
+
+@pytest.mark.parametrize("rise", [0.05, -0.02])
+def test_a_sloping_quasi_plateau_ends_where_the_fall_into_the_second_minimum_begins(rise):
+    """The paper's plateau, 'where this rise becomes very slow' (phi_o and phi_a rising by 0.05 from
+    rev 15 to 32), or one sinking slowly by 0.02 (-0.0012/rev, within plateau_slope): either ends at
+    rev 32, where the fall into the minimum at 38 begins, not where the plateau crosses its median
+    level or first dips."""
+    run = sequence_run(first_rev=11.0, second_rev=38.0, end_rev=45.0, plateau_rise=rise, plateau_osc_amplitude=0.01)
+    one = run.timeline["cycles"][0]["rise"]["plateau"]
+    assert one["ended"] and one["to_rev"] == pytest.approx(32.0, abs=one["uncertainty"])
+    assert one["uncertainty"] < 1.0
 
 
 @pytest.mark.parametrize("share, carried_by, expected", [(0.8, "power_cyl_large", "reproduced"),
@@ -305,7 +364,7 @@ def test_the_transition_into_the_second_cycle_against_the_early_stage(second_swi
     assert len(running.timeline["cycles"]) == 1
     w = claims.second_transition(running)
     assert w.word == "not yet" and w.waits_for == "the second common minimum"
-    assert w.shows.startswith("so far, rev ") and "sl -" in w.shows
+    assert w.shows.startswith("so far, the quasi-plateau, rev ") and "sl -" in w.shows
 
 
 def test_the_spin_up_ramp_is_not_the_dissipations_noise():

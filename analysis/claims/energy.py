@@ -63,23 +63,19 @@ def second_transition(run):
     and 12.5 revolutions with that between 30 and 42.5 revolutions ... while the contributions of
     the small-large and large-large collisions to the total dissipation change substantially, their
     sum remains virtually constant' (fig. 5): from the end of the first quasi-plateau (phi_o and
-    phi_a falling again) to the second common minimum, the first and last last_rev compared as in
-    the early stage; the directions against the early stage's. Before the second minimum: the
-    changes so far."""
+    phi_a falling into the second common minimum) to that minimum, the first and last last_rev
+    compared as in the early stage; the directions against the early stage's. Before the second
+    minimum (the plateau has not ended: timeline.plateau_end): the changes over the plateau so far."""
     claim = ("the transition into the second cycle repeats the early stage's: small-large and large-large change "
              "considerably, in the early stage's directions, their sum about constant (paper: rev 2.5-12.5 and "
              "30-42.5)")
     cycles, plateau = run.timeline.get("cycles") or [], plateau_of(run.timeline)
-    if not (plateau and plateau["ended"]):
+    if not plateau:
         if run.finished:
-            why = ("no second cycle: the first quasi-plateau never ends" if plateau else
-                   "no quasi-plateau after the first common minimum" if cycles else "no first common minimum")
-            shows = (f"the first quasi-plateau from rev {plateau['from_rev']:.1f} to the run's end" if plateau else
-                     "no first cycle to end")
-            return Verdict(**base(run, claim, word="not", why=why, shows=shows))
-        return not_yet(claim, "the end of the first quasi-plateau", runs=[run.name])
-    w, start = T("last_rev"), plateau["to_rev"]
-    end = cycles[1]["rev"] if len(cycles) > 1 else None
+            why = "no quasi-plateau after the first common minimum" if cycles else "no first common minimum"
+            return Verdict(**base(run, claim, word="not", why=why, shows="no first cycle to end"))
+        return not_yet(claim, "the first quasi-plateau", runs=[run.name])
+    w = T("last_rev")
     early = early_dissipation(run).numbers
     directions = (f"the early stage's: sl {pct(*early['diss_sl'])}, ll {pct(*early['diss_ll'])}"
                   if "diss_sl" in early else "the early stage's: not measured")
@@ -88,13 +84,16 @@ def second_transition(run):
         return (f"{span(first)} -> {span(last)}: sl {pct(*rel['diss_sl'][:2])}, ll {pct(*rel['diss_ll'][:2])}, "
                 f"sl + ll {pct(*rel['diss_sl_ll'][:2])}, total {pct(*rel['diss_total'][:2])} ({directions})")
 
-    if end is None:
-        top = run.timeline["end_rev"]
-        so_far = words((start, start + w), (top - w, top), class_changes(run, (start, start + w), (top - w, top))) \
-            if top - w >= start + w else f"the second cycle's fall from rev {start:.1f}"
+    if not plateau["ended"]:  # no second common minimum (timeline.plateau_end): the plateau so far
+        lo, top = plateau["from_rev"], run.timeline["end_rev"]
+        first, last = (lo, lo + w), (top - w, top)
+        so_far = (f"the quasi-plateau, {words(first, last, class_changes(run, first, last))}" if top - w >= lo + w
+                  else f"the quasi-plateau from rev {lo:.1f}")
         if run.finished:
-            return Verdict(**base(run, claim, word="not", why="no second common minimum", shows=so_far))
+            return Verdict(**base(run, claim, word="not", why="no second cycle: the first quasi-plateau never ends",
+                                  shows=so_far))
         return not_yet(claim, "the second common minimum", runs=[run.name], shows=f"so far, {so_far}")
+    start, end = plateau["to_rev"], cycles[1]["rev"]
     if end - start < 2 * w:
         return Verdict(**base(run, claim, word="not", why=f"the transition (rev {start:.1f}-{end:.1f}) is shorter "
                                                            f"than {2 * w:g} rev"))

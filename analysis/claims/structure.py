@@ -128,14 +128,16 @@ def second_cycle_timing(run):
 
 
 def plateau_words(run):
-    """The first quasi-plateau in words ('' before it): its span, and whether phi_o and phi_a fall again."""
+    """The first quasi-plateau in words ('' before it): its span, and whether phi_o and phi_a fall
+    from it into the second common minimum."""
     p = plateau_of(run.timeline)
     if not p:
         return ""
     if p["ended"]:
-        return (f"the quasi-plateau rev {p['from_rev']:.1f}-{p['to_rev']:.1f}, phi_o and phi_a falling again from "
-                f"rev {p['to_rev']:.1f}")
-    return f"the quasi-plateau from rev {p['from_rev']:.1f}, not left at rev {p['to_rev']:.1f}"
+        return (f"the quasi-plateau rev {p['from_rev']:.1f}-{p['to_rev']:.1f}, phi_o and phi_a falling from "
+                f"rev {p['to_rev']:.1f} into the second common minimum")
+    return (f"the quasi-plateau from rev {p['from_rev']:.1f}, not left at rev {p['to_rev']:.1f} (no fall into a "
+            f"second common minimum)")
 
 
 def first_plateau(run, claim, waits):
@@ -155,8 +157,8 @@ def first_plateau(run, claim, waits):
 def second_cycle_start(run):
     """'This state is apparently rather unstable, since from here on the whole process more or less
     repeats itself' (the second cycle 'starts after about 30 revolutions', fig. 3): the first
-    quasi-plateau ends, phi_o and phi_a falling again (timeline.plateau_end), against the paper's
-    revolution."""
+    quasi-plateau ends, phi_o and phi_a falling into the second common minimum (timeline.plateau_end:
+    a fall no minimum follows does not end it), against the paper's revolution."""
     claim = (f"when: the quasi-plateau ends and phi_o, phi_a fall again into the second cycle (paper: ~rev "
              f"{T('paper_second_start_rev'):g})")
     p, verdict = first_plateau(run, claim, "a first common minimum")
@@ -166,7 +168,8 @@ def second_cycle_start(run):
         if run.finished:
             return Verdict(**base(run, claim, word="not", why="the quasi-plateau lasts to the run's end",
                                   shows=plateau_words(run)))
-        return not_yet(claim, "phi_o and phi_a to fall again", runs=[run.name], shows=plateau_words(run))
+        return not_yet(claim, "phi_o and phi_a to fall into a second common minimum", runs=[run.name],
+                       shows=plateau_words(run))
     word, why = timing(p["to_rev"], p["uncertainty"], T("paper_second_start_rev"))
     return Verdict(**base(run, claim, word=word, why=why, shows=plateau_words(run) + f" (+- {p['uncertainty']:.1f})",
                             windows={"plateau": (p["from_rev"], p["to_rev"])},
@@ -264,15 +267,29 @@ def oscillation_period(run):
                             numbers={"period_rev": (period, None)}))
 
 
+def plateau_tiles(lo, hi, length):
+    """[lo, hi] cut into equal consecutive windows, as many as fit of at least `length` (one when
+    shorter)."""
+    n = max(1, int((hi - lo) // length))
+    edges = np.linspace(lo, hi, n + 1)
+    return list(zip(edges[:-1], edges[1:]))
+
+
 def oscillations_on_plateau(run):
     """'Superimposed on the short-lived states of strong axial segregation, and to a lesser extent on
     the longer-lived states of weaker axial segregation, are rapid oscillations' (the paper's
     summary): the oscillation parts of the rise (oscillation_parts) judged on the first quasi-plateau
     (timeline.plateau_end), and one more: phi_a's amplitude there below the rise's
-    (plateau_amplitude_ratio). Weaker oscillations may not be there at all, so the part the verdict
-    hinges on (of_parts) is a phi_a period standing out of red noise, not the phase, which noise
-    alone puts in anti-phase a quarter of the time. The fall out of the plateau into the next cycle,
-    once it has begun, is measured the same way and added to what the run shows."""
+    (plateau_amplitude_ratio). A long plateau is cut into consecutive windows as long as the rise's
+    (plateau_tiles), each measured as the rise is: one sinusoid over many revolutions loses an
+    oscillation whose period and phase wander, and its amplitude, lowered by that, would be
+    'lesser' by construction. The period is significant when the windows' p-values together are
+    (oscillations.fisher_combined); the other parts hold when they hold in more than half the
+    windows; the amplitude is the windows' median. Weaker oscillations may not be there at all, so
+    the part the verdict hinges on (of_parts) is a phi_a period standing out of red noise, not the
+    phase, which noise alone puts in anti-phase a quarter of the time. The fall out of the plateau
+    into the next cycle, once its minimum has come, is measured as the rise is and added to what
+    the run shows."""
     claim = ("fast oscillations, to a lesser extent than in the rise, on the longer-lived quasi-plateau of weaker "
              "axial segregation")
     p, verdict = first_plateau(run, claim, "a common minimum, its rise and the quasi-plateau after it")
@@ -286,19 +303,43 @@ def oscillations_on_plateau(run):
                                   f"(rev {lo:.1f}-{hi:.1f} so far)", runs=[run.name])
         why = f"the quasi-plateau lasts {hi - lo:.1f} rev, fewer than {T('oscillation_min_rev'):g}"
         return Verdict(**base(run, claim, word="not", why=why, windows={"plateau": (lo, hi)}))
-    osc = window_oscillations(run, lo, hi)
-    in_rise = window_oscillations(run, *rise_window(cycles[0]))
-    a, a_rise = osc["amplitude_at_period"]["a"], in_rise["amplitude_at_period"]["a"]
-    ratio = T("plateau_amplitude_ratio")
-    exchange, period, phi_o = oscillation_parts(osc)
+    rise = rise_window(cycles[0])
+    in_rise = window_oscillations(run, *rise)
+    tiles = [window_oscillations(run, a, b)
+             for a, b in plateau_tiles(lo, hi, max(rise[1] - rise[0], T("oscillation_min_rev")))]
+    n, ratio = len(tiles), T("plateau_amplitude_ratio")
+    a_rise = in_rise["amplitude_at_period"]["a"]
+    amps = [t["amplitude_at_period"]["a"] for t in tiles if finite(t["amplitude_at_period"]["a"])]
+    a = float(np.median(amps)) if amps else float("nan")
+    each = [oscillation_parts(t) for t in tiles]  # per window: the exchange, the period, phi_o
+
+    names = (f"phi_r in anti-phase with phi_a (|phase| >= {T('antiphase_deg')} deg)", None,
+             f"hardly visible in phi_o (amplitude < {T('phi_o_amplitude_ratio')} x phi_a's)")
+
+    def most(k):
+        held = sum(bool(parts[k][1]) for parts in each)
+        return (each[0][k][0] if n == 1 else f"{names[k]} in {held} of {n} windows"), held > n / 2
+
+    exchange, phi_o = most(0), most(2)
+    ps = [(t["period_a"] or {}).get("p_value") for t in tiles]
+    combined = oscillations.fisher_combined(ps)
+    period = each[0][1] if n == 1 else (
+        f"a significant phi_a period in the {n} windows together (Fisher's p = {combined:.3f} of "
+        + ", ".join("none" if q is None else f"{q:.3f}" for q in ps) + f"; needs < {T('period_p_value'):g})",
+        combined < T("period_p_value"))
     lesser = finite(a) and finite(a_rise) and a < ratio * a_rise
     parts = [period, exchange, phi_o,
-             (f"to a lesser extent than in the rise (phi_a {a:.4f} < {ratio:g} x {a_rise:.4f}, "
-              f"{span((in_rise['from_rev'], in_rise['to_rev']))})", lesser)]
+             (f"to a lesser extent than in the rise (phi_a {a:.4f}{' (median)' if n > 1 else ''} < {ratio:g} x "
+              f"{a_rise:.4f}, {span((in_rise['from_rev'], in_rise['to_rev']))})", lesser)]
     word, why = of_parts(parts)
-    shows = oscillation_words(osc) + (f" ({a / a_rise:.2f} x the rise's phi_a)" if finite(a) and finite(a_rise)
-                                      and a_rise > 0 else "")
-    numbers = oscillation_numbers(osc)
+    if n == 1:
+        shows, numbers = oscillation_words(tiles[0]), oscillation_numbers(tiles[0])
+    else:
+        shows = (f"{span((lo, hi))} in {n} windows of {(hi - lo) / n:.1f} rev (the rise's length): "
+                 + "; ".join(f"{span((t['from_rev'], t['to_rev']))}: {tile_words(t)}" for t in tiles))
+        numbers = tiles_numbers(tiles, a)
+        numbers["p_value"] = (combined, None)
+    shows += f" ({a / a_rise:.2f} x the rise's phi_a)" if finite(a) and finite(a_rise) and a_rise > 0 else ""
     fall_to = cycles[1]["rev"] if len(cycles) > 1 else run.timeline["end_rev"]
     if p["ended"] and fall_to - hi >= T("oscillation_min_rev"):
         fall = window_oscillations(run, hi, fall_to)
@@ -308,3 +349,24 @@ def oscillations_on_plateau(run):
         numbers["fall_amplitude_a"] = (fall["amplitude_at_period"]["a"], None)
     return Verdict(**base(run, claim, word=word, why=why, parts=parts, windows={"plateau": (lo, hi)},
                             shows=shows, numbers=numbers))
+
+
+def tile_words(osc):
+    """One window of a long plateau in a few words: phi_a's period and its p-value, the phase of
+    phi_r against phi_a, phi_a's amplitude."""
+    pa = osc["period_a"] or {}
+    period = (f"period {pa['period_rev']:.2f} rev (p = {pa['p_value']:.3f})" if pa.get("period_rev") else
+              f"no period ({pa.get('reason')})")
+    return f"{period}, phase {osc['phase_a_r_deg']:.0f} deg, phi_a {osc['amplitude_at_period']['a']:.4f}"
+
+
+def tiles_numbers(tiles, amplitude):
+    """The numbers of a plateau judged in windows: the windows' median period and correlation, and
+    the median phi_a amplitude (amplitude)."""
+    def median(values):
+        values = [v for v in values if v is not None and finite(v)]
+        return float(np.median(values)) if values else None
+    pas = [t["period_a"] or {} for t in tiles]
+    return {"period_rev": (median(pa.get("period_rev") for pa in pas), None),
+            "correlation_a_r": (median(t["correlation_a_r"] for t in tiles), None),
+            "amplitude_a": (amplitude, None)}
