@@ -182,14 +182,30 @@ def code_of_analysis():
     return sorted(path_of(m) for m in seen)
 
 
+def code_only(source):
+    """A module's code without what does not run: its syntax tree (no comments, no layout) less the
+    docstrings of the module, its classes and functions, as text."""
+    import ast
+
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
+            first = node.body[0]
+            value = first.value if isinstance(first, ast.Expr) else None
+            if isinstance(value, ast.Constant) and isinstance(value.value, str):
+                node.body = node.body[1:]  # dumped, never compiled: an empty body is fine
+    return ast.dump(tree)
+
+
 def analysis_version():
     """Hash of the code an analysis runs (code_of_analysis: this module, the analysis modules it
-    imports and the contract it reads the folder by, yade_scripts/layout.py): analyses made by other
-    code are redone, and a change to a module that only reads them (reproduction) redoes none."""
+    imports and the contract it reads the folder by, yade_scripts/layout.py), as code_only reads it:
+    analyses made by other code are redone; a change to a comment, a docstring or the layout redoes
+    none, nor does a change to a module that only reads them (reproduction)."""
     h = hashlib.sha256()
     for path in code_of_analysis():
-        with open(path, "rb") as f:
-            h.update(os.path.relpath(path, layout.ROOT).encode() + b"\0" + f.read())
+        with open(path) as f:
+            h.update(os.path.relpath(path, layout.ROOT).encode() + b"\0" + code_only(f.read()).encode())
     return h.hexdigest()[:16]
 
 
@@ -231,7 +247,8 @@ ANALYSIS_KEYS = {
                          "their correlation and phase, amplitudes (oscillations.fast_oscillations)",
     "lost_snapshots": "snapshot numbers neither on disk nor thinned (damage): their rows are absent",
     "produced_by": "analysis/report.py",
-    "analysis_version": "hash of the analysis code (code_of_analysis): another hash redoes the analysis",
+    "analysis_version": "hash of the analysis code (code_of_analysis, comments and docstrings left out): another "
+                        "hash redoes the analysis",
     "inputs_sha256": "hash of meta.json, timeseries.csv and every snapshot: another hash redoes it",
     "updated": "when (UTC)",
     "timeline": "the run's own timeline (timeline.run_timeline): end_rev, spin_up, relaxation (with its minimum "

@@ -51,7 +51,7 @@ THRESHOLDS = {
                                           "lies below it by more than this fraction and 'sigmas' noise, for a "
                                           "revolution or more; it rises again when it lies above its "
                                           "quasi-stationary minimum by as much (this fraction of the early level)"),
-    # the claims (analysis/claims.py)
+    # the claims (analysis/claims/)
     "radial_by_rev": (2.5, "radial first", "the paper's first minimum of phi_r (~2.5 rev)"),
     "paper_first_rev": (11.0, "first cycle", "the paper's first common minimum of phi_o and phi_a"),
     "paper_second_rev": (38.0, "second cycle", "the paper's second minimum of phi_o"),

@@ -558,6 +558,20 @@ def test_the_analysis_version_hashes_the_code_an_analysis_runs():
     assert not files & {"analysis/reproduction.py", "analysis/compare.py", "analysis/thin.py"}
 
 
+def test_the_analysis_version_reads_code_not_comments_or_docstrings():
+    """Known answers: a comment, a docstring and the layout change nothing; a number, a string that
+    is not a docstring and a statement do."""
+    base = 'def f(x):\n    """Doc."""\n    return x + 1  # one\n'
+    same = ['def f(x):\n    """Another doc."""\n    return x + 1\n',
+            '# a comment\ndef f(x):\n    return (x +\n            1)\n']
+    other = ['def f(x):\n    """Doc."""\n    return x + 2\n',
+             'def f(x):\n    "Doc."\n    y = "text"\n    return x + 1\n',
+             'def f(x):\n    """Doc."""\n    print(x)\n    return x + 1\n']
+    assert all(report.code_only(s) == report.code_only(base) for s in same)
+    assert all(report.code_only(s) != report.code_only(base) for s in other)
+    assert report.code_only('"""Only a docstring."""\n') == report.code_only("")
+
+
 def test_currency_is_by_content_not_by_file_time(tmp_path):
     """A fresh clone's checkout gives every file a new time: the analysis is still up to date
     (nothing rewritten); a change of content is seen whatever the file times say."""
