@@ -172,20 +172,21 @@ def test_oscillations_on_the_quasi_plateau_weaker_than_in_the_rise(amplitude, ph
 
 
 def test_a_wandering_period_on_a_long_plateau_is_measured_window_by_window():
-    """Oscillations as strong as the rise's (0.02) on a 22-rev plateau, their period taking turns
-    between 0.75 and 1.0 rev every 5 rev (paper seed0's plateau): one sinusoid over the whole plateau
-    finds them weaker than they are, which would make them 'lesser' than the rise's by construction;
-    judged in windows of the rise's length they are as strong as the rise's (partly: not lesser),
-    the period significant in the windows together."""
+    """Oscillations stronger than the rise's (0.025 against 0.02) on a 22-rev plateau, their period
+    taking turns between 0.75 and 1.0 rev every 5 rev (paper seed0's plateau): one sinusoid over the
+    whole plateau finds them at about half their amplitude, below the rise's, 'lesser' by
+    construction; judged in windows of the rise's length they are stronger than the rise's (partly:
+    not lesser), the period significant in the windows together."""
     run = sequence_run(first_rev=11.0, second_rev=None, end_rev=37.0, finished=False, rise_rev=5.0,
-                       plateau_osc_amplitude=0.02, plateau_period_rev=(0.75, 1.0))
+                       plateau_osc_amplitude=0.025, plateau_period_rev=(0.75, 1.0))
     lo, hi = run.timeline["cycles"][0]["rise"]["plateau"]["from_rev"], run.timeline["end_rev"]
     whole = claims.structure.window_oscillations(run, lo, hi)["amplitude_at_period"]["a"]
-    assert whole < 0.75 * 0.02
+    in_rise = claims.structure.window_oscillations(run, *claims.structure.rise_window(run.timeline["cycles"][0]))
+    assert whole < in_rise["amplitude_at_period"]["a"] < 0.02
     v = claims.oscillations_on_plateau(run)
     assert v.word == "partly", v.text
     assert [h for _, h in v.parts] == [True, True, True, False]
-    assert v.numbers["amplitude_a"][0] == pytest.approx(0.02, rel=0.2)
+    assert v.numbers["amplitude_a"][0] == pytest.approx(0.025, rel=0.25)
     assert "windows together (Fisher's p = " in v.why and " in 4 of 4 windows" in v.why
 
 

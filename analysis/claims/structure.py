@@ -268,11 +268,11 @@ def oscillation_period(run):
 
 
 def plateau_tiles(lo, hi, length):
-    """[lo, hi] cut into equal consecutive windows, as many as fit of at least `length` (one when
-    shorter)."""
-    n = max(1, int((hi - lo) // length))
-    edges = np.linspace(lo, hi, n + 1)
-    return list(zip(edges[:-1], edges[1:]))
+    """Consecutive windows of `length` from lo, as many as fit in [lo, hi] (the rest, shorter, left
+    for later: a window once judged stays the same as the run goes on); [lo, hi] itself when
+    shorter."""
+    n = int((hi - lo) // length)
+    return [(lo + k * length, lo + (k + 1) * length) for k in range(n)] or [(lo, hi)]
 
 
 def oscillations_on_plateau(run):
@@ -281,7 +281,7 @@ def oscillations_on_plateau(run):
     summary): the oscillation parts of the rise (oscillation_parts) judged on the first quasi-plateau
     (timeline.plateau_end), and one more: phi_a's amplitude there below the rise's
     (plateau_amplitude_ratio). A long plateau is cut into consecutive windows as long as the rise's
-    (plateau_tiles), each measured as the rise is: one sinusoid over many revolutions loses an
+    from its start (plateau_tiles), each measured as the rise is: one sinusoid over many revolutions loses an
     oscillation whose period and phase wander, and its amplitude, lowered by that, would be
     'lesser' by construction. The period is significant when the windows' p-values together are
     (oscillations.fisher_combined); the other parts hold when they hold in more than half the
@@ -335,7 +335,8 @@ def oscillations_on_plateau(run):
     if n == 1:
         shows, numbers = oscillation_words(tiles[0]), oscillation_numbers(tiles[0])
     else:
-        shows = (f"{span((lo, hi))} in {n} windows of {(hi - lo) / n:.1f} rev (the rise's length): "
+        shows = (f"{span((lo, hi))} in {n} windows of {tiles[0]['to_rev'] - tiles[0]['from_rev']:.1f} rev (the rise's "
+                 f"length) from its start: "
                  + "; ".join(f"{span((t['from_rev'], t['to_rev']))}: {tile_words(t)}" for t in tiles))
         numbers = tiles_numbers(tiles, a)
         numbers["p_value"] = (combined, None)
