@@ -184,13 +184,14 @@ def common_minima(mo, ma):
     return pairs
 
 
-def rise_after(series, at_rev, until_rev, next_minimum=None):
+def rise_after(series, at_rev, next_minimum=None):
     """The fast rise after a common minimum at at_rev (series: {"phi_o": Series, "phi_a": Series}),
-    to until_rev (the next common minimum, next_minimum, or the run's end): {"from_rev", "to_rev",
-    "ended" (a quasi-plateau began before until_rev), "rise_o", "rise_a" (one-revolution means,
+    to the next common minimum (next_minimum: common_minima's dict) or the run's end: {"from_rev",
+    "to_rev", "ended" (a quasi-plateau began before that), "rise_o", "rise_a" (one-revolution means,
     to_rev less at_rev), "plateau": plateau_end() or None}."""
     span = T("plateau_span_rev")
     rev = series["phi_o"].rev
+    until_rev = next_minimum["rev"] if next_minimum else float(rev[-1])
     smooth = {c: series[c].smooth for c in ("phi_o", "phi_a")}
     raw = {c: series[c].values for c in ("phi_o", "phi_a")}
     end, ended = min(until_rev, float(rev[-1])), False
@@ -202,10 +203,10 @@ def rise_after(series, at_rev, until_rev, next_minimum=None):
     to = {c: float(np.interp(end, rev, smooth[c])) for c in smooth}
     return {"from_rev": at_rev, "to_rev": end, "ended": ended, "rise_o": to["phi_o"] - at["phi_o"],
             "rise_a": to["phi_a"] - at["phi_a"],
-            "plateau": plateau_end(series, end, min(until_rev, float(rev[-1])), next_minimum) if ended else None}
+            "plateau": plateau_end(series, end, next_minimum) if ended else None}
 
 
-def plateau_end(series, from_rev, until_rev, next_minimum=None):
+def plateau_end(series, from_rev, next_minimum=None):
     """The quasi-plateau from from_rev, to where phi_o and phi_a fall into the next common minimum
     (next_minimum: {"phi_o": minimum, "phi_a": minimum}, minima_of's dicts). For each of the two,
     the fall begins at the knee of the two-piece line (the plateau with its own slope, then the
@@ -213,10 +214,10 @@ def plateau_end(series, from_rev, until_rev, next_minimum=None):
     a slowly rising plateau (the paper's), a flat one and one with a step of its own all end where
     the fall into the minimum begins. The plateau ends at the mean of the two, +- the larger of
     their uncertainties and half their distance (as a common minimum). Without a next common
-    minimum the plateau has not ended: it runs to until_rev (the run's end). {"from_rev", "to_rev",
+    minimum the plateau has not ended: it runs to the run's end. {"from_rev", "to_rev",
     "ended", "uncertainty"}."""
     if next_minimum is None:
-        return {"from_rev": from_rev, "to_rev": until_rev, "ended": False,
+        return {"from_rev": from_rev, "to_rev": float(series["phi_o"].rev[-1]), "ended": False,
                 "uncertainty": 0.5 * T("minimum_window_rev")}
     (r_o, u_o), (r_a, u_a) = (fall_start(series[c], from_rev, next_minimum[c]["rev"]) for c in ("phi_o", "phi_a"))
     return {"from_rev": from_rev, "to_rev": 0.5 * (r_o + r_a), "ended": True,
@@ -356,8 +357,7 @@ def run_timeline(op, diss, power=None, finished=False):
         ma, _ = minima_of(series["phi_a"], after_rev=start)
         cycles = common_minima(mo, ma)
         for k, c in enumerate(cycles):
-            until = cycles[k + 1]["rev"] if k + 1 < len(cycles) else float(rev[-1])
-            c["rise"] = rise_after(series, c["rev"], until, cycles[k + 1] if k + 1 < len(cycles) else None)
+            c["rise"] = rise_after(series, c["rev"], cycles[k + 1] if k + 1 < len(cycles) else None)
             for m in (c["phi_o"], c["phi_a"]):
                 m.pop("index", None)
         out["cycles"] = cycles
