@@ -408,9 +408,7 @@ def currency(run_dir, force=False):
     there), else what the analysis is made again from (Stale). A damaged analysis.json is made
     again; a meta.json without params is refused."""
     runs.not_while_thinning(run_dir)
-    meta = runs.load_meta(run_dir)
-    if "params" not in meta:
-        raise runs.RunDataError(f"{os.path.join(run_dir, layout.META)}: no 'params' table (the resolved study)")
+    meta = runs.load_meta(run_dir, run_meta.ANALYSIS_KEYS, run_meta.ANALYSIS_PARAMS)
     inputs = inputs_digest(run_dir)
     fig_dir = os.path.join(run_dir, layout.FIGURES)
     layout.remove_stale_temporaries(run_dir, fig_dir)  # a killed analysis's

@@ -249,33 +249,9 @@ def write(results, out):
         lines.append(f"| {r['run']} | " + " | ".join(cells) + " | " +
                      " | ".join(f"{r[p][3]:+.3f}" for p in ("phi_o", "phi_r", "phi_a")) + " |")
     lines += ["", "## Figures", ""] + [f"- `{os.path.relpath(f, here)}`" for f in written]
-    write_together({os.path.join(fig_dir, "claims.json"): layout.json_text(claims),
+    layout.write_texts({os.path.join(fig_dir, "claims.json"): layout.json_text(claims),
                     out: "\n".join(lines) + "\n"})
     return out
-
-
-def write_together(texts):
-    """{path: text} written each to its temporary file first (fsynced), then all renamed into place
-    one after the other: a kill or a full disk while they are written leaves every file as it was,
-    so that claims.json and REPRODUCTION.md never disagree but for the instant of the renames (a
-    rerun writes both again)."""
-    temps = {}
-    try:
-        for path, text in texts.items():
-            tmp = temps[path] = layout.temp_path(path)
-            with open(tmp, "w") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            layout.fault_point("table", path)
-    except BaseException:
-        for tmp in temps.values():
-            if os.path.exists(tmp):
-                os.remove(tmp)
-        raise
-    for path, tmp in temps.items():
-        os.replace(tmp, path)
-        layout.fsync_folder(path)
 
 
 def main(argv=None):

@@ -85,11 +85,12 @@ def not_while_thinning(run_dir):
                            "is done (nothing was written)")
 
 
-def load_meta(run_dir):
-    """meta.json, checked: a table, its 'params' a table, its 'thinned_snapshots' [first, last]
-    ranges of snapshot numbers below snapshots_written; RunDataError naming the file otherwise."""
+def load_meta(run_dir, keys=(), params=()):
+    """meta.json, checked (run_meta.load_meta: its fields' kinds, the params against the study
+    schema, the snapshot counts, the `keys` and `params` asked for there); RunDataError naming the
+    file otherwise."""
     try:
-        return run_meta.load_meta(run_dir)
+        return run_meta.load_meta(run_dir, keys, params)
     except run_meta.MetaError as e:
         raise RunDataError(str(e)) from None
 
@@ -413,16 +414,37 @@ class Run(RunTables):
                 f"{self.state} at rev {self.revolutions_done:.2f})")
 
 
+def _names(v):
+    return type(v) is list and all(type(x) is str for x in v)
+
+
+# analysis.json's keys that say whether it is current (report.currency), each checked when there:
+# key: (check, what the value must be)
+ANALYSIS_FIELDS = {
+    "analysis_version": (lambda v: type(v) is str, "a version string"),
+    "inputs_sha256": (lambda v: type(v) is str, "a sha256 string"),
+    "figures": (_names, "a list of file names"),
+    "tables_sha256": (lambda v: type(v) is dict and all(type(x) is str for x in v.values()),
+                      "a table of file name: sha256"),
+}
+
+
 def load_analysis(run_dir):
-    """analysis.json of a run, checked (a table), or None when it has none yet; RunDataError naming
-    the file when it is not valid JSON or not a table."""
+    """analysis.json of a run, checked (a table, its ANALYSIS_FIELDS of their kinds), or None when it
+    has none yet; RunDataError naming the file and the key when it is not (the analysis makes it
+    again)."""
     path = os.path.join(run_dir, layout.ANALYSIS)
     if not os.path.exists(path):
         return None
     try:
-        return layout.read_json_table(path)
+        summary = layout.read_json_table(path)
     except layout.NotATable as e:
         raise RunDataError(f"{e}; run ./run_all.sh analyse to make it again") from None
+    for key, (check, meaning) in ANALYSIS_FIELDS.items():
+        if key in summary and not check(summary[key]):
+            raise RunDataError(f"{path}: {key} = {str(summary[key])[:60]!r}: must be {meaning}; run ./run_all.sh "
+                               "analyse to make it again")
+    return summary
 
 
 def load_run(study_or_dir, seed=None, results=layout.RESULTS):

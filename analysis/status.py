@@ -51,9 +51,7 @@ def status_row(run_dir):
     its node lost) is "stopped (no process)", with the time of its last row; a failed run says why
     (meta.json "failure_kind"); an unreadable meta.json is named, and the other runs still shown."""
     try:
-        m = runs.load_meta(run_dir)
-        if "params" not in m:  # (load_meta checks it is a table when it is there)
-            raise ValueError("no 'params' table")
+        m = runs.load_meta(run_dir, keys=("params",))
         state = str(m.get("state", "?"))
         live = runlock.lock_holder(run_dir) is not None
         if state in LIVE_STATES and not live:

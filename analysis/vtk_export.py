@@ -88,14 +88,16 @@ def drum_geometry(params, t):
     return points, polys
 
 
+# what the export reads of the resolved study (the drum it draws)
+VTK_PARAMS = ("D", "L", "omega", "cylinder_segments", "boundary")
+
+
 def export(run_dir, every=1, out=None):
     """Every `every`-th snapshot of a run as .vtp files and run.pvd in `out` (RUN_DIR/vtk by default).
     Returns (the folder, the frames written). The frames are written into a temporary folder beside
     `out` and moved into it only when all of them and run.pvd are: a damaged snapshot, a full disk or
     a kill leaves `out` as it was (frames without their run.pvd never)."""
-    meta = runs.load_meta(run_dir)
-    if "params" not in meta:
-        raise runs.RunDataError(f"{os.path.join(run_dir, layout.META)}: no 'params' table (the resolved study)")
+    meta = runs.load_meta(run_dir, keys=("params",), params=VTK_PARAMS)
     params = meta["params"]
     out = out or os.path.join(run_dir, "vtk")
     parent = os.path.dirname(os.path.abspath(out))

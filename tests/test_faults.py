@@ -196,3 +196,33 @@ def test_a_cut_back_that_fails_at_its_close_keeps_every_row(tmp_path, monkeypatc
     path.write_text("")
     recorders.Timeseries(str(path))
     assert path.read_text() == ",".join(recorders.COLUMNS) + "\n"
+
+
+def test_files_written_together_are_all_renamed_or_none(tmp_path, monkeypatch):
+    """layout.atomic_write_all: a full disk at the second of two files leaves both as they were, no
+    temporary file behind, and the error names the file it was writing; a kill (any exception) the
+    same; without a fault both hold the new text."""
+    import errno
+
+    a, b = tmp_path / "claims.json", tmp_path / "REPRODUCTION.md"
+    a.write_text("old a")
+    b.write_text("old b")
+
+    def full_at_b(kind, path):
+        if path == str(b):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(layout, "fault_point", full_at_b)
+    with pytest.raises(OSError) as e:
+        layout.write_texts({str(a): "new a", str(b): "new b"})
+    assert e.value.filename == str(b)
+    assert (a.read_text(), b.read_text()) == ("old a", "old b")
+    monkeypatch.setattr(layout, "fault_point", lambda kind, path: (_ for _ in ()).throw(KeyboardInterrupt)
+                        if path == str(b) else None)
+    with pytest.raises(KeyboardInterrupt):
+        layout.write_texts({str(a): "new a", str(b): "new b"})
+    assert (a.read_text(), b.read_text()) == ("old a", "old b")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["REPRODUCTION.md", "claims.json"]
+    monkeypatch.undo()
+    layout.write_texts({str(a): "new a", str(b): "new b"})
+    assert (a.read_text(), b.read_text()) == ("new a", "new b")

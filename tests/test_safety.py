@@ -3,6 +3,7 @@ ends in a clear message naming the file, key or value, a documented exit code (r
 and meta.json saying what happened; nothing written before is lost or changed; no traceback."""
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -362,7 +363,7 @@ def test_a_meta_json_whose_params_are_not_a_table_is_refused_everywhere(tmp_path
     proc = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, check=False)
     assert proc.returncode == 2 and "meta.json is damaged" in proc.stderr and "Traceback" not in proc.stderr
     out = subprocess.run([PY, "-m", "analysis.report", str(run_dir)], capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode == 2 and "'params' table" in out.stderr and "Traceback" not in out.stderr
+    assert out.returncode == 2 and "params = '5': must be a table" in out.stderr and "Traceback" not in out.stderr
     assert (run_dir / "meta.json").read_text() == '{"params": 5}'
 
 
@@ -576,7 +577,30 @@ def _set_meta(run_dir, **values):
     (run_dir / "meta.json").write_text(json.dumps(meta))
 
 
-DAMAGED_INPUTS = [
+def _edit_meta(run_dir, edit):
+    meta = json.load(open(run_dir / "meta.json"))
+    edit(meta)
+    (run_dir / "meta.json").write_text(json.dumps(meta))
+
+
+DAMAGED_META = [  # a meta.json edited by hand or by another tool: refused naming the key, by the analysis and status
+    ("meta params without D", lambda m: m["params"].pop("D"), "meta.json: params: no 'D'"),
+    ("meta params without cylinder_segments", lambda m: m["params"].pop("cylinder_segments"),
+     "meta.json: params: no 'cylinder_segments'"),
+    ("meta params without boundary", lambda m: m["params"].pop("boundary"), "meta.json: params: no 'boundary'"),
+    ("meta params D a string", lambda m: m["params"].update(D="x"), "params: D = 'x': must be of type float"),
+    ("meta params D negative", lambda m: m["params"].update(D=-0.1), "params: D = -0.1: must be > 0"),
+    ("meta no study", lambda m: m.pop("study"), "meta.json: no 'study'"),
+    ("meta seed a string", lambda m: m.update(seed="0"), "seed = '0': must be a whole number >= 0"),
+    ("meta revolutions_done a string", lambda m: m.update(revolutions_done="abc"),
+     "revolutions_done = 'abc': must be a finite number >= 0"),
+    ("meta revolutions_done NaN", lambda m: m.update(revolutions_done=float("nan")),
+     "revolutions_done = 'nan': must be a finite number >= 0"),
+    ("meta sessions not a list", lambda m: m.update(sessions={"a": 1}), "sessions = \"{'a': 1}\": must be a list"),
+]
+
+
+DAMAGED_INPUTS = [(what, lambda d, edit=edit: _edit_meta(d, edit), needle) for what, edit, needle in DAMAGED_META] + [
     ("timeseries empty", lambda d: (d / "timeseries.csv").write_text(""), "timeseries.csv: empty"),
     ("timeseries text cell", lambda d: _edit_csv_cell(d / "timeseries.csv", "e_kin", "abc"),
      "timeseries.csv: column e_kin, row 3: 'abc' is not a number"),
@@ -621,13 +645,49 @@ def test_damaged_analysis_inputs_are_named_with_exit_2_never_a_traceback(tmp_pat
     assert "Traceback" not in out.stderr
 
 
-def test_an_analysis_json_that_is_not_an_analysis_is_made_again(tmp_path):
+@pytest.mark.parametrize("what, edit, needle", DAMAGED_META, ids=[c[0] for c in DAMAGED_META])
+def test_a_damaged_meta_json_is_named_in_status_and_vtk(tmp_path, what, edit, needle):
+    """The same damaged meta.json in status (its row says what is wrong, no traceback) and in vtk
+    (exit 2, nothing written) as in the analysis."""
+    from analysis import status
+
     run_dir = tmp_path / "demo" / "seed0"
     shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
-    (run_dir / "analysis.json").write_text("[1, 2]")
+    _edit_meta(run_dir, edit)
+    row = status.status_row(str(run_dir))
+    missing = ": no '" in needle  # a key the analysis needs (status and vtk need fewer)
+    assert ("unreadable" in row[2] and needle.split("meta.json: ")[-1] in row[2]) != missing, row
+    out = subprocess.run([PY, "-m", "analysis.vtk_export", str(run_dir), "--out", str(tmp_path / "v"), "--every", "8"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert "Traceback" not in out.stderr, out.stderr[-1500:]
+    if needle != "meta.json: no 'study'":  # (the export draws the drum: it needs no study name)
+        assert out.returncode == 2 and needle.split("meta.json: ")[-1] in out.stderr, out.stderr[-1500:]
+        assert not (tmp_path / "v").exists()
+
+
+DAMAGED_ANALYSIS = [("[1, 2]", "not a table (got [1, 2])"), ('{"figures": null}', "figures = 'None': must be a list"),
+                    ('{"figures": 3}', "figures = '3'"), ('{"analysis_version": [1]}', "analysis_version = '[1]'"),
+                    ('{"tables_sha256": "x"}', "tables_sha256 = 'x': must be a table"),
+                    ('{"inputs_sha256": null}', "inputs_sha256 = 'None'")]
+
+
+def test_an_analysis_json_that_is_not_an_analysis_is_made_again(tmp_path):
+    """analysis.json is the analysis's own output: garbled, or one of the keys that say whether it is
+    current of the wrong kind, it is named and made again (never a traceback, never trusted)."""
+    from analysis import runs
+
+    run_dir = tmp_path / "demo" / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+    good = json.load(open(run_dir / "analysis.json"))
+    for text, needle in DAMAGED_ANALYSIS:
+        damaged = json.loads(text)
+        (run_dir / "analysis.json").write_text(json.dumps(dict(good, **damaged) if isinstance(damaged, dict)
+                                                          else damaged))
+        with pytest.raises(runs.RunDataError, match=re.escape(needle)):
+            runs.load_analysis(str(run_dir))
     out = subprocess.run([PY, "-m", "analysis.report", str(run_dir)], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0 and "analysed afresh" in out.stderr, out.stderr[-2000:]
-    assert isinstance(json.load(open(run_dir / "analysis.json")), dict)
+    assert json.load(open(run_dir / "analysis.json"))["figures"] == good["figures"]
 
 
 def test_a_lost_snapshot_is_named_by_the_analysis_and_kept_in_analysis_json(tmp_path):

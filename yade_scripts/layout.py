@@ -308,23 +308,36 @@ def atomic_write(path, write, kind=None):
     """write(tmp) then rename over path; the file and its folder are fsynced, so after a crash of
     the node the path holds the old or the new content, complete. kind: write_kind(path) unless
     given (the fault-injection hook)."""
-    tmp = temp_path(path)
+    atomic_write_all({path: write}, kind)
+
+
+def atomic_write_all(writes, kind=None):
+    """{path: write}: each write(tmp) to its own temporary file, fsynced, and only once every one is
+    written are they renamed into place, one after the other (each folder fsynced). A failure while
+    any is written (a full disk, a kill) leaves every path as it was, with no partial file, and the
+    error names the file; files written together (claims.json and REPRODUCTION.md) then never
+    disagree but for the instant of the renames. kind: as atomic_write's."""
+    temps = {}
     try:
-        write(tmp)
-        fd = os.open(tmp, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        fault_point(kind or write_kind(path), path)
-    except OSError as e:  # e.g. a full disk: no partial file is left, and the error names the file
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        if e.filename is None:
+        for path, write in writes.items():
+            tmp = temps[path] = temp_path(path)
+            write(tmp)
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            fault_point(kind or write_kind(path), path)
+    except BaseException as e:
+        for tmp in temps.values():
+            if os.path.exists(tmp):
+                os.remove(tmp)
+        if isinstance(e, OSError) and e.filename is None:
             e.filename = path
         raise
-    os.replace(tmp, path)
-    fsync_folder(path)
+    for path, tmp in temps.items():
+        os.replace(tmp, path)
+        fsync_folder(path)
 
 
 def fsync_folder(path):
@@ -341,11 +354,21 @@ def write_csv(path, table):
     atomic_write(path, lambda tmp: table.to_csv(tmp, index=False))
 
 
-def write_text(path, text, kind=None):
-    def w(tmp):
+def text_writer(text):
+    """A write(tmp) for atomic_write that puts text in tmp."""
+    def write(tmp):
         with open(tmp, "w") as f:
             f.write(text)
-    atomic_write(path, w, kind)
+    return write
+
+
+def write_text(path, text, kind=None):
+    atomic_write(path, text_writer(text), kind)
+
+
+def write_texts(texts):
+    """{path: text}, written together (atomic_write_all)."""
+    atomic_write_all({path: text_writer(text) for path, text in texts.items()})
 
 
 def json_text(data):

@@ -212,17 +212,50 @@ class MetaError(ValueError):
     """A run folder's meta.json that cannot be used; the message names the file and what is wrong."""
 
 
-def load_meta(run_dir):
-    """THE checked reader of a run folder's meta.json: a table, its 'params' a table (when there),
-    snapshots_written and thinned_snapshots consistent (written_problem, thinned_problem); MetaError
-    naming the file otherwise, FileNotFoundError when there is none."""
+def _count(v):
+    return type(v) is int and v >= 0
+
+
+def _number(v):
+    return type(v) in (int, float) and math.isfinite(v) and v >= 0
+
+
+# meta.json's keys that the tools read, each checked by load_meta when it is there:
+# key: (check, what the value must be). The params are checked against study.SCHEMA.
+FIELDS = {
+    "study": (lambda v: type(v) is str and v != "", "a study name"),
+    "seed": (_count, "a whole number >= 0"),
+    "state": (lambda v: type(v) is str, "a state (a string)"),
+    "revolutions_done": (_number, "a finite number >= 0"),
+    "target_rev": (lambda v: v is None or _number(v), "a finite number >= 0, or null"),
+    "n_small": (_count, "a whole number >= 0"),
+    "n_large": (_count, "a whole number >= 0"),
+    "rows_written": (_count, "a whole number >= 0"),
+    "settle_time_s": (lambda v: v is None or _number(v), "a finite number >= 0, or null"),
+    "energy_closure": (lambda v: v is None or type(v) is dict, "a table, or null"),
+    "sessions": (lambda v: type(v) is list and all(type(x) is dict for x in v), "a list of tables"),
+    "params": (lambda v: type(v) is dict, "a table (the resolved study)"),
+}
+# what the analysis reads of a run's meta.json: a folder without one of these is refused
+ANALYSIS_KEYS = ("study", "seed", "revolutions_done", "params")
+ANALYSIS_PARAMS = ("D", "L", "omega", "dt", "boundary", "species", "radius_small", "radius_large",
+                   "cylinder_segments", "cell_target", "timeseries_per_rev", "snapshots_per_rev")
+
+
+def load_meta(run_dir, keys=(), params=()):
+    """THE checked reader of a run folder's meta.json: a table; each of its FIELDS that is there of
+    the right kind; each params key of study.SCHEMA of its type and range (study.value_problem);
+    snapshots_written and thinned_snapshots consistent (written_problem, thinned_problem); the
+    `keys` and `params` a caller needs there (the analysis: ANALYSIS_KEYS, ANALYSIS_PARAMS).
+    MetaError naming the file, the key and the value otherwise; FileNotFoundError when there is none."""
     path = os.path.join(run_dir, layout.META)
     try:
         meta = layout.read_json_table(path)
     except layout.NotATable as e:
         raise MetaError(str(e)) from None
-    if not isinstance(meta.get("params", {}), dict):
-        raise MetaError(f"{path}: not a table with a 'params' table (got {str(meta)[:60]})")
+    problem = fields_problem(meta, keys, params)
+    if problem:
+        raise MetaError(f"{path}: {problem}")
     problem = written_problem(meta)
     if problem:
         raise MetaError(f"{path}: {problem}")
@@ -230,6 +263,26 @@ def load_meta(run_dir):
     if problem:
         raise MetaError(f"{path}: thinned_snapshots {problem}")
     return meta
+
+
+def fields_problem(meta, keys=(), params=()):
+    """What is wrong with meta.json's FIELDS and params (load_meta), or None."""
+    for key, (check, meaning) in FIELDS.items():
+        if key in meta and not check(meta[key]):
+            return f"{key} = {str(meta[key])[:60]!r}: must be {meaning}"
+    missing = [k for k in keys if k not in meta]
+    if missing:
+        return f"no {', '.join(repr(k) for k in missing)} (what the run is: rerun it, or restore its meta.json)"
+    recorded = meta.get("params", {})
+    for key, value in recorded.items():
+        problem = study.value_problem(key, value) if key in study.SCHEMA else None
+        if problem:
+            return f"params: {problem}"
+    missing = [k for k in params if k not in recorded]
+    if missing:
+        return (f"params: no {', '.join(repr(k) for k in missing)} (the resolved study the run was made with: "
+                "restore its meta.json)")
+    return None
 
 
 def written_problem(meta):

@@ -369,9 +369,7 @@ def check_folder_params(run_dir, params):
     if not os.path.exists(path):
         return
     try:
-        meta = run_meta.load_meta(run_dir)
-        if not isinstance(meta.get("params"), dict):
-            raise run_meta.MetaError(f"{path}: no 'params' table")
+        meta = run_meta.load_meta(run_dir, keys=("params",))
     except (OSError, run_meta.MetaError) as e:
         bad_input(f"{path} is damaged ({e}); nothing was changed. Restore it, or move the folder aside to start "
                   "afresh.")

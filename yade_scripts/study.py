@@ -178,6 +178,25 @@ def load(name_or_path):
     return os.path.splitext(os.path.basename(path))[0], params, chain
 
 
+def value_problem(key, value):
+    """What is wrong with the value of a SCHEMA key ("key = value: must be ..."), or None: its type
+    (an int where a float is asked is one), a finite number, SCHEMA's check. The study files'
+    validation and the check of a run's recorded params (run_meta.load_meta) both ask it."""
+    typ, check, meaning, _ = SCHEMA[key]
+    if typ is float and type(value) is int:
+        try:
+            value = float(value)
+        except OverflowError:
+            return f"{key} = an integer of {value.bit_length()} bits: must be a finite number (too large for a float)"
+    if type(value) is not typ:
+        return f"{key} = {value!r:.200}: must be of type {typ.__name__}"
+    if typ is float and not math.isfinite(value):
+        return f"{key} = {value!r}: must be a finite number"
+    if check is not None and not check(value):
+        return f"{key} = {value!r:.200}: must be {meaning}"
+    return None
+
+
 def validate(params, where="study"):
     for key, value in params.items():
         if key not in SCHEMA:
@@ -186,19 +205,11 @@ def validate(params, where="study"):
             close = difflib.get_close_matches(key, list(SCHEMA), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
             raise StudyError(f"{where}: unknown key '{key}' (= {value!r}){hint}; known keys: {', '.join(sorted(SCHEMA))}")
-        typ, check, meaning, _ = SCHEMA[key]
-        if typ is float and type(value) is int:
-            try:
-                value = params[key] = float(value)
-            except OverflowError:
-                raise StudyError(f"{where}: {key} = an integer of {value.bit_length()} bits: must be a finite "
-                                 "number (too large for a float)") from None
-        if type(value) is not typ:
-            raise StudyError(f"{where}: {key} = {value!r}: must be of type {typ.__name__}")
-        if typ is float and not math.isfinite(value):
-            raise StudyError(f"{where}: {key} = {value!r}: must be a finite number")
-        if check is not None and not check(value):
-            raise StudyError(f"{where}: {key} = {value!r}: must be {meaning}")
+        problem = value_problem(key, value)
+        if problem:
+            raise StudyError(f"{where}: {problem}")
+        if SCHEMA[key][0] is float:
+            params[key] = float(value)
     missing = [k for k in SCHEMA if k not in params and k != "description"]
     if missing:
         raise StudyError(f"{where}: missing keys: {', '.join(missing)}")
