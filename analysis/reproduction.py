@@ -38,7 +38,13 @@ ROWS = tuple((judge, SEQUENCE_STUDIES) for judge in claims.SEQUENCE) + (
 
 def collect(results):
     """{study: [runs.RunTables]} of every run of STUDIES, each analysis brought up to date first
-    and its tables handed on (report.analysed_run)."""
+    and its tables handed on (report.analysed_run). Every other run under results (the demo's
+    reference, a comparison run, a sweep's) is brought up to date too, so that no committed folder
+    keeps figures of older code; the report judges none of them."""
+    for name in runs.studies_with_runs(results):
+        if name not in STUDIES:
+            for d in runs.run_dirs(name, results):
+                report.analyse_run(d)
     return {name: [report.analysed_run(d) for d in runs.run_dirs(name, results)]
             for name in STUDIES if runs.run_dirs(name, results)}
 

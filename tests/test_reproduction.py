@@ -1,5 +1,6 @@
 """The reproduction report: its figures, the run timelines (known answers on synthetic runs with the
 paper's sequence placed where asked), the claims judged on them, and the writer."""
+import json
 import os
 
 import numpy as np
@@ -588,6 +589,20 @@ def test_report_writes_markdown_and_claims_json_from_the_same_verdicts(tmp_path,
     assert ((results / "reproduction" / "claims.json").read_bytes(), out.read_text()) == first
     assert not stale.exists() and not [n for n in os.listdir(results / "reproduction") if n.endswith(".part")]
     assert not [n for n in os.listdir(tmp_path) if n.endswith(".part")]
+
+
+def test_the_report_brings_every_run_up_to_date_and_judges_only_its_studies(tmp_path):
+    """A run of a study the report does not judge (the demo's reference, a sweep's) is analysed by
+    the report too, so that no committed folder keeps figures of older code; it is in no claim."""
+    results = tmp_path / "results"
+    synthetic.write_run(str(results / "scaled_d100" / "seed0"), n_snapshots=9, n=300)
+    synthetic.write_run(str(results / "my_own" / "seed0"), n_snapshots=9, n=300)
+    out = tmp_path / "REPRODUCTION.md"
+    reproduction.write(str(results), str(out))
+    summary = json.loads((results / "my_own" / "seed0" / "analysis.json").read_text())
+    assert summary["figures"] and all((results / "my_own" / "seed0" / "figures" / f).exists()
+                                      for f in summary["figures"])
+    assert "my_own" not in (results / "reproduction" / "claims.json").read_text()
 
 
 def test_the_space_time_slices_know_where_the_large_particles_are():

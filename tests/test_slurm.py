@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 import local_slurm  # noqa: E402
-from yade_scripts import study
+from yade_scripts import run_meta, study
 from conftest import ROOT
 
 
@@ -134,3 +134,37 @@ def test_array_hits_its_time_limit_checkpoints_requeues_and_finishes(slurm, tmp_
         assert len(ts) == int(np.ceil(revolutions * p["timeseries_per_rev"] - 1e-6)) or abs(ts["rev"].iloc[-1] - revolutions) < 0.03
         assert len(os.listdir(run_dir / "snapshots")) == len(ts) // (p["timeseries_per_rev"] // p["snapshots_per_rev"]) + 1
     assert "restart 1" in text  # requeued tasks ran again
+    _an_extension_stopped_by_the_time_limit_is_paused_and_requeued(slurm, study_file, results, revolutions)
+
+
+def _an_extension_stopped_by_the_time_limit_is_paused_and_requeued(slurm, study_file, results, revolutions):
+    """The finished seed 0 extended by an array with --revolutions far past the study's (50 more: no
+    1-minute task reaches it on any machine): its first task is stopped by the time limit short of
+    the target, so it must be recorded paused (not finished) and requeued, and the requeued task
+    resumes towards the same target; the array is then cancelled (its end would take hours)."""
+    target = revolutions + 50
+    sub = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", str(study_file), "--seeds", "0", "--time", "1",
+                          "--grace-seconds", "30", "--results", str(results), "-j", "1", "--mem", "512M",
+                          "--revolutions", str(target), "--account", "drum", "--partition", "drum"],
+                         capture_output=True, text=True, cwd=ROOT, env=slurm.env, timeout=600)
+    assert sub.returncode == 0 and "Submitted batch job" in sub.stdout, sub.stdout + sub.stderr
+    job = sub.stdout.split()[-1]
+    states, extension = set(), []
+    deadline = time.time() + 600
+    try:
+        while time.time() < deadline:
+            meta = _metas(results, (0,)).get(0, {})
+            extension = [x for x in meta.get("sessions", []) if abs((x.get("target_rev") or 0) - target) < 1e-6]
+            if extension:  # (before, the seed is the first array's, finished)
+                states.add(meta.get("state"))
+            if len(extension) >= 2:  # the first task's session ended short of the target, and the requeued one began
+                break
+            time.sleep(2)
+        else:
+            pytest.fail(f"the extension was not requeued in 600 s: states seen {states}, sessions {extension}")
+    finally:
+        subprocess.run(["scancel", job], env=slurm.env)
+    first, second = extension[:2]
+    assert "ended" in first and revolutions - 0.01 < first["from_rev"] < first["to_rev"] < target, first
+    assert abs(second["from_rev"] - first["to_rev"]) < 1e-9, (first, second)
+    assert run_meta.FINISHED not in states, states  # never recorded finished short of its target
