@@ -818,3 +818,34 @@ def test_a_thinned_folders_table_cut_short_with_its_analysis_gone_is_refused(tmp
         report.analyse_run(run)
     assert open(path).read() == before and not os.path.exists(os.path.join(run, lay.ANALYSIS))
     assert not os.path.exists(os.path.join(run, lay.ANALYSIS_PENDING))  # no table written before the refusal
+
+
+# numpy's loops for AVX-512 off: the vector units of an older CPU (another rounding of sums and logs)
+OTHER_CPU = {"NPY_DISABLE_CPU_FEATURES": "AVX512F AVX512CD AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL"}
+
+
+def test_an_analysis_on_other_vector_units_writes_the_same_analysis_json(tmp_path):
+    """The demo run analysed afresh twice, as numpy computes here and with its AVX-512 loops off (as
+    on a CPU without them): analysis.json is the same but for its time, its folder and the tables'
+    hashes, though the order parameters differ in their last digits (the CSV keeps every digit):
+    its numbers are rounded beyond that noise (verdicts.JSON_DIGITS). On a CPU without AVX-512 the
+    two analyses are the same anyway. (A synthetic bed shows no such noise: it has to be a real one.)"""
+    import shutil
+
+    from numpy.core._multiarray_umath import __cpu_features__
+
+    summaries, tables = [], []
+    for env in ({}, OTHER_CPU):
+        run_dir = tmp_path / ("other" if env else "here") / "demo" / "seed0"
+        shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run_dir)
+        out = subprocess.run([PY, "-m", "analysis.report", str(run_dir), "--force"], capture_output=True, text=True,
+                             cwd=ROOT, env=dict(os.environ, **env))
+        assert out.returncode == 0, out.stderr[-1500:]
+        summary = json.loads((run_dir / "analysis.json").read_text())
+        for key in ("updated", "tables_sha256", "run"):  # (the run's folder: two here)
+            summary.pop(key)
+        summaries.append(summary)
+        tables.append((run_dir / "order_parameters.csv").read_text())
+    assert summaries[0] == summaries[1]
+    if __cpu_features__.get("AVX512F"):  # the arithmetic did differ, or the test would prove nothing
+        assert tables[0] != tables[1]
