@@ -143,6 +143,7 @@ def _an_extension_stopped_by_the_time_limit_is_paused_and_requeued(slurm, study_
     the target, so it must be recorded paused (not finished) and requeued, and the requeued task
     resumes towards the same target; the array is then cancelled (its end would take hours)."""
     target = revolutions + 50
+    before = len(_metas(results, (0,))[0]["sessions"])  # the first array's segments
     sub = subprocess.run([os.path.join(ROOT, "run_all.sh"), "slurm", str(study_file), "--seeds", "0", "--time", "1",
                           "--grace-seconds", "30", "--results", str(results), "-j", "1", "--mem", "512M",
                           "--revolutions", str(target), "--account", "drum", "--partition", "drum"],
@@ -154,7 +155,7 @@ def _an_extension_stopped_by_the_time_limit_is_paused_and_requeued(slurm, study_
     try:
         while time.time() < deadline:
             meta = _metas(results, (0,)).get(0, {})
-            extension = [x for x in meta.get("sessions", []) if abs((x.get("target_rev") or 0) - target) < 1e-6]
+            extension = meta.get("sessions", [])[before:]
             if extension:  # (before, the seed is the first array's, finished)
                 states.add(meta.get("state"))
             if len(extension) >= 2:  # the first task's session ended short of the target, and the requeued one began
@@ -165,6 +166,7 @@ def _an_extension_stopped_by_the_time_limit_is_paused_and_requeued(slurm, study_
     finally:
         subprocess.run(["scancel", job], env=slurm.env)
     first, second = extension[:2]
+    assert abs(first["target_rev"] - target) < 0.05, first  # the target asked for (to a row: whole rows)
     assert "ended" in first and revolutions - 0.01 < first["from_rev"] < first["to_rev"] < target, first
     assert abs(second["from_rev"] - first["to_rev"]) < 1e-9, (first, second)
     assert run_meta.FINISHED not in states, states  # never recorded finished short of its target
