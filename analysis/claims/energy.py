@@ -233,22 +233,25 @@ def power(run):
     if last[0] < first[1]:
         return not_yet(claim, "revolutions after the mixed start", runs=[run.name])
     p = run.power
-    ch = {c: change(p, c, first, last) for c in ("power_cyl_small", "power_cyl_large", layout.POWER_END_WALLS, layout.POWER_TOTAL)}
+    walled = run.params.get("boundary") != "periodic"  # a periodic drum has no end walls: no part on them
+    ch = {c: change(p, c, first, last) for c in ("power_cyl_small", "power_cyl_large", layout.POWER_TOTAL)
+          + ((layout.POWER_END_WALLS,) if walled else ())}
     share = float(p[layout.POWER_CYLINDER].mean() / p[layout.POWER_TOTAL].mean())
     s = T("sigmas")
     d_large, d_small = ch["power_cyl_large"][3] - ch["power_cyl_large"][2], ch["power_cyl_small"][3] - ch["power_cyl_small"][2]
-    end_lim = max(T("about_constant"), s * ch[layout.POWER_END_WALLS][1])
-    parts = [(f"cylinder share {100 * share:.0f} % > {100 * T('cylinder_share'):.0f} %", share > T("cylinder_share")),
-             (f"end walls about constant (|{pct(ch[layout.POWER_END_WALLS][0])}| <= {100 * end_lim:.1f} %)",
-              abs(ch[layout.POWER_END_WALLS][0]) <= end_lim),
-             (f"the total drops ({pct(*ch[layout.POWER_TOTAL][:2])}, beyond {s:g} uncertainties)",
-              ch[layout.POWER_TOTAL][0] < -s * ch[layout.POWER_TOTAL][1]),
-             (f"mostly in the large at the cylinder ({1e3 * d_large:+.1f} mW against the small's {1e3 * d_small:+.1f})",
-              d_large < 0 and d_large < d_small)]
+    parts = [(f"cylinder share {100 * share:.0f} % > {100 * T('cylinder_share'):.0f} %", share > T("cylinder_share"))]
+    if walled:
+        end_lim = max(T("about_constant"), s * ch[layout.POWER_END_WALLS][1])
+        parts.append((f"end walls about constant (|{pct(ch[layout.POWER_END_WALLS][0])}| <= {100 * end_lim:.1f} %)",
+                      abs(ch[layout.POWER_END_WALLS][0]) <= end_lim))
+    parts += [(f"the total drops ({pct(*ch[layout.POWER_TOTAL][:2])}, beyond {s:g} uncertainties)",
+               ch[layout.POWER_TOTAL][0] < -s * ch[layout.POWER_TOTAL][1]),
+              (f"mostly in the large at the cylinder ({1e3 * d_large:+.1f} mW against the small's {1e3 * d_small:+.1f})",
+               d_large < 0 and d_large < d_small)]
     word, why = of_parts(parts)
-    shows = (f"{span(first)} -> {span(last)} ({where}): total {pct(*ch[layout.POWER_TOTAL][:2])}, end walls "
-             f"{pct(*ch[layout.POWER_END_WALLS][:2])}, cylinder to small {pct(*ch['power_cyl_small'][:2])}, to large "
-             f"{pct(*ch['power_cyl_large'][:2])}")
+    ends = f"end walls {pct(*ch[layout.POWER_END_WALLS][:2])}" if walled else "no end walls (periodic)"
+    shows = (f"{span(first)} -> {span(last)} ({where}): total {pct(*ch[layout.POWER_TOTAL][:2])}, {ends}, cylinder "
+             f"to small {pct(*ch['power_cyl_small'][:2])}, to large {pct(*ch['power_cyl_large'][:2])}")
     walls = run.wall_contacts
     if len(walls) and "fraction_on_cylinder_large" in walls and walls["fraction_on_cylinder_large"].notna().any():
         f = {w: walls[(walls["rev"] >= a) & (walls["rev"] <= b)]["fraction_on_cylinder_large"].mean()
