@@ -780,3 +780,19 @@ def test_every_row_points_to_a_figure_of_the_registry():
         kind = claims.FIGURE_OF[judge]
         shared = figures.report_figure(kind, "nostudy") if kind in figures.REPORT_FIGURES else None
         assert os.path.basename(path) in (figures.RUN_FIGURES[kind], shared)
+
+
+def test_the_power_verdict_of_a_periodic_drum_has_no_end_wall_part():
+    """A periodic drum delivers nothing at end walls (it has none): its power verdict is judged on
+    the cylinder and the total alone, with no relative change of a zero (the report once stopped on
+    ZeroDivisionError there); the walled drum's verdict keeps its end-wall part."""
+    op, ts = synthetic.sequence_tables(end_rev=20.0)
+    walled = synthetic.tables_run(op, ts)
+    ts = ts.copy()
+    ts["power_end_small"], ts["power_end_large"] = 0.0, 0.0
+    periodic = synthetic.tables_run(op, ts)
+    periodic.meta["params"]["boundary"] = "periodic"
+    v = claims.power(periodic)
+    assert v.word in verdicts.WORDS and not any("end walls" in text for text, _ in v.parts), v.parts
+    assert "no end walls (periodic)" in v.shows
+    assert any("end walls" in text for text, _ in claims.power(walled).parts)
