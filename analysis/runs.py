@@ -338,6 +338,11 @@ class RunTables:
     def bidisperse(self):
         return is_bidisperse(self.meta)
 
+    @property
+    def periodic(self):
+        """Periodic along the axis (no end walls), from the resolved study's boundary."""
+        return self.params.get("boundary") == "periodic"
+
     @functools.cached_property
     def timeseries(self):
         return load_timeseries(self.path)
@@ -440,10 +445,9 @@ def load_analysis(run_dir):
         summary = layout.read_json_table(path)
     except layout.NotATable as e:
         raise RunDataError(f"{e}; run ./run_all.sh analyse to make it again") from None
-    for key, (check, meaning) in ANALYSIS_FIELDS.items():
-        if key in summary and not check(summary[key]):
-            raise RunDataError(f"{path}: {key} = {str(summary[key])[:60]!r}: must be {meaning}; run ./run_all.sh "
-                               "analyse to make it again")
+    problem = layout.kinds_problem(summary, ANALYSIS_FIELDS)
+    if problem:
+        raise RunDataError(f"{path}: {problem}; run ./run_all.sh analyse to make it again")
     return summary
 
 

@@ -186,7 +186,10 @@ def finite(x):
 def beyond(value, uncertainty, threshold, larger=True, unit=""):
     """(word, comparison) for 'value beyond threshold': reproduced when beyond it by more than
     'sigmas' uncertainties, not when short of it by more, partly in between. The comparison is
-    printed with the numbers it compared, unrounded enough to show an edge (unit after them)."""
+    printed with the numbers it compared, unrounded enough to show an edge (unit after them). No
+    number (NaN: e.g. the relative change of a column whose first window is zero): not, saying so."""
+    if not finite(value):
+        return "not", f"no number to compare with {threshold:.4g}{unit} (got {value})"
     u = float(uncertainty) if finite(uncertainty) else 0.0
     margin = (value - threshold) if larger else (threshold - value)
     s = T("sigmas")

@@ -20,8 +20,12 @@ def window_mean(table, column, lo, hi):
 
 def change(table, column, first, last):
     """(relative change, its uncertainty, first mean, last mean) of a column from window `first`
-    to window `last` ((lo, hi) each)."""
+    to window `last` ((lo, hi) each); the change and its uncertainty NaN where the first mean is
+    zero or none (no relative change of a column that starts at nothing, e.g. a periodic drum's end
+    walls): the judges read a NaN as a part that does not hold (verdicts.beyond, finite)."""
     (a, ua), (b, ub) = window_mean(table, column, *first), window_mean(table, column, *last)
+    if not (np.isfinite(a) and a != 0):
+        return float("nan"), float("nan"), a, b
     return (b - a) / a, float(np.hypot(ua, ub)) / abs(a), a, b
 
 

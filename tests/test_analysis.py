@@ -61,6 +61,21 @@ def test_the_one_mixed_start_change_of_a_column():
     assert windows.mixed_start_change(table, "diss_total", 1.0, 10.0)[2] == 1.0
 
 
+def test_the_relative_change_of_a_column_that_starts_at_zero_is_no_number_and_judged_not():
+    """A column whose first window is zero (a periodic drum's end-wall power) has no relative change:
+    NaN, not a ZeroDivisionError that stops the report, nor an infinity; beyond() reads it as not."""
+    from analysis import windows
+    from analysis.verdicts import beyond
+
+    rev = np.arange(1, 401) / 40
+    table = pd.DataFrame({"rev": rev, "power_end_walls": np.where(rev <= 3, 0.0, 0.5)})
+    rel, u, first, last = windows.change(table, "power_end_walls", (1.0, 3.0), (8.0, 10.0))
+    assert np.isnan(rel) and np.isnan(u) and (first, last) == (0.0, 0.5)
+    word, why = beyond(rel, u, 0.1)
+    assert word == "not" and "no number" in why
+    assert beyond(0.2, 0.01, 0.1)[0] == "reproduced"  # a number is still judged as before
+
+
 @pytest.mark.parametrize("angle", [25.0, 32.0, 40.0])
 def test_tilted_flat_surface_gives_its_angle(angle):
     """Small spheres at the number density of a dense bed (solid fraction 0.6) in a 3 cm layer under

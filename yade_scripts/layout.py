@@ -444,6 +444,16 @@ def read_json_table(path):
     return data
 
 
+def kinds_problem(table, fields):
+    """The first of a JSON table's keys that is there and not of its kind, as "key = value: must be
+    ...", or None: fields maps key: (check, what the value must be) (run_meta.FIELDS for meta.json,
+    runs.ANALYSIS_FIELDS for analysis.json)."""
+    for key, (check, meaning) in fields.items():
+        if key in table and not check(table[key]):
+            return f"{key} = {str(table[key])[:60]!r}: must be {meaning}"
+    return None
+
+
 def read_meta(path):
     """The meta.json of the run folder path as a dict, or None (missing, unreadable, not a table):
     for the lookups that only report (the checked reader is run_meta.load_meta)."""

@@ -267,9 +267,9 @@ def load_meta(run_dir, keys=(), params=()):
 
 def fields_problem(meta, keys=(), params=()):
     """What is wrong with meta.json's FIELDS and params (load_meta), or None."""
-    for key, (check, meaning) in FIELDS.items():
-        if key in meta and not check(meta[key]):
-            return f"{key} = {str(meta[key])[:60]!r}: must be {meaning}"
+    problem = layout.kinds_problem(meta, FIELDS)
+    if problem:
+        return problem
     missing = [k for k in keys if k not in meta]
     if missing:
         return f"no {', '.join(repr(k) for k in missing)} (what the run is: rerun it, or restore its meta.json)"

@@ -28,7 +28,7 @@ def axial_at_the_ends(run):
 def repose_at_the_ends(run, paper_range=False):
     """The end walls' angle of repose above the middle's (the paper: 4-6 deg); periodic: within
     'sigmas' of zero."""
-    periodic = run.params.get("boundary") == "periodic"
+    periodic = run.periodic
     claim = ("periodic: no end-wall increase of the angle of repose" if periodic else
              f"the end walls' angle of repose {T('paper_repose_deg')[0]:g}-{T('paper_repose_deg')[1]:g} deg above "
              "the middle's" if paper_range else

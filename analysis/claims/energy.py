@@ -233,7 +233,7 @@ def power(run):
     if last[0] < first[1]:
         return not_yet(claim, "revolutions after the mixed start", runs=[run.name])
     p = run.power
-    walled = run.params.get("boundary") != "periodic"  # a periodic drum has no end walls: no part on them
+    walled = not run.periodic  # a periodic drum has no end walls: no part on them
     ch = {c: change(p, c, first, last) for c in ("power_cyl_small", "power_cyl_large", layout.POWER_TOTAL)
           + ((layout.POWER_END_WALLS,) if walled else ())}
     share = float(p[layout.POWER_CYLINDER].mean() / p[layout.POWER_TOTAL].mean())
