@@ -131,6 +131,7 @@ def save(fig, path, dpi=DPI):
 TIMELINE_MARKS = {
     "spin_up": ("end of the spin-up", dict(color="0.5", lw=0.8, ls=":")),
     "radial": ("phi_r's first minimum", dict(color="C1", lw=0.8, ls=":")),
+    "radial_lowest": ("phi_r's lowest, no rise from it (no first minimum)", dict(color="C1", lw=0.8, ls=(0, (1, 4)))),
     "minimum": ("common minimum of phi_o, phi_a (+- shaded)", dict(color="k", lw=1.0)),
     "rise": ("its fast rise", dict(hatch="//", ec="0.7", fill=False)),
     "plateau_end": ("the quasi-plateau ends (the fall)", dict(color="k", lw=0.8, ls="-.")),
@@ -149,7 +150,7 @@ def timeline_marks(tl):
     if tl.get("spin_up"):
         out.append(("spin_up", tl["spin_up"]["rev"], None))
     if tl.get("radial"):
-        out.append(("radial", tl["radial"]["rev"], None))
+        out.append(("radial" if tl["radial"].get("confirmed", True) else "radial_lowest", tl["radial"]["rev"], None))
     for c in tl.get("cycles") or []:
         out.append(("minimum", c["rev"], None))
         out.append(("rise", c["rise"]["from_rev"], c["rise"]["to_rev"]))

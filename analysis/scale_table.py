@@ -14,6 +14,21 @@ def at(m):
     return f"rev {m['rev']:.1f} +- {m['uncertainty']:.1f}" if m else "-"
 
 
+def radial_at(tl):
+    """phi_r's first minimum as both tables print it: where it is when phi_r rises from it; else its
+    lowest point within radial_search_rev, said so (a bed still falling there, or a periodic bed that
+    keeps its core, has no first minimum: its lowest point is not one)."""
+    rad = tl.get("radial")
+    if not rad:
+        return "-"
+    if rad.get("confirmed", True):
+        return at(rad)
+    limit = T("radial_search_rev")
+    end = tl.get("end_rev")
+    searched = limit if end is None else min(limit, end)
+    return at(rad) + f" (lowest up to rev {searched:.1f}, no rise from it{' yet' if searched < limit else ''})"
+
+
 def scale_row(run):
     """One drum (a runs.RunTables) of the scale table."""
     p, tl = run.params, run.timeline
@@ -21,8 +36,7 @@ def scale_row(run):
            "particles": run.meta["n_small"] + run.meta["n_large"], "rev": run.revolutions_done}
     su = tl.get("spin_up")
     row["spin_up"] = f"rev {su['rev']:.2f}" if su else "-"
-    rad = tl.get("radial")
-    row["radial"] = (at(rad) + ("" if rad["confirmed"] else " (lowest, no rise yet)")) if rad else "-"
+    row["radial"] = radial_at(tl)
     cycles = tl.get("cycles") or []
     for k, key in enumerate(("first", "second")):
         if len(cycles) > k:
@@ -83,7 +97,7 @@ def timeline_lines(runs_by_study, studies=SCALE_STUDIES):
     shown = [(name, runs_by_study[name][0]) for name in studies if runs_by_study.get(name)]
     stages = (("end of the spin-up", lambda tl: f"rev {tl['spin_up']['rev']:.2f} +- {tl['spin_up']['uncertainty']:.2f}"
                if tl.get("spin_up") else "-", "-"),
-              ("phi_r's first minimum", lambda tl: at(tl.get("radial")), f"~{T('radial_by_rev'):g}"),
+              ("phi_r's first minimum", radial_at, f"~{T('radial_by_rev'):g}"),
               ("the dissipation leaves its early level", lambda tl: (
                   f"rev {tl['relaxation']['rev']:.1f} +- {tl['relaxation']['uncertainty']:.1f}"
                   if (tl.get("relaxation") or {}).get("rev") is not None else "not reached"),

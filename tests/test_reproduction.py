@@ -796,3 +796,23 @@ def test_the_power_verdict_of_a_periodic_drum_has_no_end_wall_part():
     assert v.word in verdicts.WORDS and not any("end walls" in text for text, _ in v.parts), v.parts
     assert "no end walls (periodic)" in v.shows
     assert any("end walls" in text for text, _ in claims.power(walled).parts)
+
+
+@pytest.mark.parametrize("end_rev, tail", [(8.0, "(lowest up to rev 5.0, no rise from it)"),
+                                           (4.0, "(lowest up to rev 4.0, no rise from it yet)")])
+def test_a_phi_r_that_only_falls_has_its_lowest_point_not_a_first_minimum(end_rev, tail):
+    """phi_r falling through the whole search (radial_search_rev: a periodic bed that keeps its
+    core): the timeline keeps its lowest point, unconfirmed, and both tables and the figures' marks
+    say it is the lowest point with no rise from it, not a first minimum; a minimum phi_r rises
+    from prints as before."""
+    rev = np.arange(0, end_rev + 1e-9, 0.025)
+    phi_r = 0.98 - 0.06 * rev + np.random.default_rng(3).normal(0, 0.002, len(rev))
+    op = pd.DataFrame({"rev": rev, "phi_o": 0.98 - 0.04 * rev, "phi_r": phi_r, "phi_a": np.full(len(rev), 0.98)})
+    tl = timeline.run_timeline(op, pd.DataFrame())
+    assert tl["radial"]["confirmed"] is False
+    assert tl["radial"]["rev"] == pytest.approx(min(end_rev, T("radial_search_rev")), abs=0.6)
+    assert scale_table.radial_at(tl).endswith(tail)
+    assert [m[0] for m in figures.timeline_marks(tl)] == ["radial_lowest"]
+    risen = dict(tl, radial=dict(tl["radial"], confirmed=True))
+    assert scale_table.radial_at(risen) == scale_table.at(risen["radial"])
+    assert [m[0] for m in figures.timeline_marks(risen)] == ["radial"]
