@@ -15,18 +15,9 @@ def at(m):
 
 
 def radial_at(tl):
-    """phi_r's first minimum as both tables print it: where it is when phi_r rises from it; else its
-    lowest point within radial_search_rev, said so (a bed still falling there, or a periodic bed that
-    keeps its core, has no first minimum: its lowest point is not one)."""
-    rad = tl.get("radial")
-    if not rad:
-        return "-"
-    if rad.get("confirmed", True):
-        return at(rad)
-    limit = T("radial_search_rev")
-    end = tl.get("end_rev")
-    searched = limit if end is None else min(limit, end)
-    return at(rad) + f" (lowest up to rev {searched:.1f}, no rise from it{' yet' if searched < limit else ''})"
+    """phi_r's first minimum as both tables print it (claims.radial_note after it when phi_r does not
+    rise from it)."""
+    return at(tl.get("radial")) + claims.radial_note(tl)
 
 
 def scale_row(run):

@@ -694,6 +694,8 @@ def test_a_control_keeps_its_radial_core():
     op["phi_r"] = np.where(op["rev"] > 2.5, 0.83, op["phi_r"])
     kept = synthetic.tables_run(op, kept.timeseries, finished=False, study="control")
     assert not kept.timeline["radial"]["confirmed"] and claims.periodic_radial(kept).word == "reproduced"
+    assert "(lowest up to rev 5.0, no rise from it)" in claims.periodic_radial(kept).shows
+    assert "no rise" not in claims.periodic_radial(control_run(8.0)).shows  # a minimum it rises from
     flat = control_run(8.0)
     op = flat.order_parameters
     op["phi_r"] = 0.98 + np.random.default_rng(5).normal(0, 0.002, len(op))

@@ -21,7 +21,8 @@ from analysis.claims.structure import (first_cycle, first_cycle_timing, oscillat
                                        oscillations_on_plateau, radial_first, radial_timing, second_cycle,
                                        second_cycle_start, second_cycle_timing)
 # the judges' windows and stages, for the report and the scale table
-from analysis.claims.windows import change, final_window, mixed_start, plateau_of, rise_of, window_mean  # noqa: F401
+from analysis.claims.windows import (change, final_window, mixed_start, plateau_of, radial_note,  # noqa: F401
+                                     rise_of, window_mean)
 
 # The sequence of states, in the paper's order: the same judges on every drum
 SEQUENCE = (radial_first, radial_timing, first_cycle, first_cycle_timing, oscillations_in_rise, oscillation_period,

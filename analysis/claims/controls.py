@@ -7,7 +7,7 @@ and returns a verdicts.Verdict. The angle of repose's row is bed.repose_at_the_e
 within 'sigmas' of zero)."""
 from analysis import timeline
 from analysis.claims.structure import plateau_tiles, rise_window, tile_words, window_oscillations
-from analysis.claims.windows import base, plateau_of, span, window_mean
+from analysis.claims.windows import base, plateau_of, radial_note, span, window_mean
 from analysis.verdicts import T, Verdict, beyond, finite, not_yet, of_parts
 
 
@@ -55,8 +55,8 @@ def periodic_radial(run, walled=None):
     u = 2 ** 0.5 * timeline.noise(rev, phi_r)
     drop = mixed - rad["value"]
     word, why = beyond(drop, u, T("radial_core"))
-    shows = (f"phi_r lowest at rev {rad['rev']:.2f} ({rad['value']:.3f}; random mixing {mixed:.3f}: "
-             f"{drop:.3f} below){there}")
+    shows = (f"phi_r lowest at rev {rad['rev']:.2f}{radial_note(run.timeline)} ({rad['value']:.3f}; random "
+             f"mixing {mixed:.3f}: {drop:.3f} below){there}")
     searched = run.timeline["end_rev"] >= T("radial_search_rev") or run.finished
     if word != "reproduced" and not searched:
         return not_yet(claim, f"phi_r's lowest point up to rev {T('radial_search_rev'):g} (the control at rev "

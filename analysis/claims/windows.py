@@ -17,6 +17,18 @@ def span(w):
     return f"rev {w[0]:.1f}-{w[1]:.1f}"
 
 
+def radial_note(tl):
+    """What follows phi_r's first minimum (the timeline's "radial") where it prints: nothing when phi_r
+    rises from it; else that it is the lowest point up to radial_search_rev (or the run's end, sooner)
+    with no rise from it: a bed still falling there, or a periodic bed that keeps its core."""
+    rad = tl.get("radial")
+    if not rad or rad.get("confirmed", True):
+        return ""
+    limit, end = T("radial_search_rev"), tl.get("end_rev")
+    searched = limit if end is None else min(limit, end)
+    return f" (lowest up to rev {searched:.1f}, no rise from it{' yet' if searched < limit else ''})"
+
+
 def spun_up(run):
     """The end of the spin-up (rev), or None."""
     su = run.timeline.get("spin_up")
