@@ -150,7 +150,7 @@ def timeline_marks(tl):
     if tl.get("spin_up"):
         out.append(("spin_up", tl["spin_up"]["rev"], None))
     if tl.get("radial"):
-        out.append(("radial" if tl["radial"].get("confirmed", True) else "radial_lowest", tl["radial"]["rev"], None))
+        out.append(("radial" if tl["radial"]["confirmed"] else "radial_lowest", tl["radial"]["rev"], None))
     for c in tl.get("cycles") or []:
         out.append(("minimum", c["rev"], None))
         out.append(("rise", c["rise"]["from_rev"], c["rise"]["to_rev"]))

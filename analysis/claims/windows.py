@@ -22,7 +22,7 @@ def radial_note(tl):
     rises from it; else that it is the lowest point up to radial_search_rev (or the run's end, sooner)
     with no rise from it: a bed still falling there, or a periodic bed that keeps its core."""
     rad = tl.get("radial")
-    if not rad or rad.get("confirmed", True):
+    if not rad or rad["confirmed"]:
         return ""
     limit, end = T("radial_search_rev"), tl.get("end_rev")
     searched = limit if end is None else min(limit, end)
