@@ -605,8 +605,7 @@ def main(argv=None):
         ap.error("a study name or a run folder is needed")
     dirs = runs.run_dirs(args.study, args.results, args.seed)
     if not dirs:
-        print(f"report: no runs of '{args.study}'" + (f" with seed {args.seed}" if args.seed is not None else "")
-              + f" under {args.results}" + runs.did_you_mean(args.study, args.results), file=sys.stderr)
+        print(f"report: {runs.no_runs(args.study, args.results, args.seed)}", file=sys.stderr)
         return 2
     for d in dirs:
         try:

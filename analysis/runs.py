@@ -26,6 +26,17 @@ def run_dirs(study, results=layout.RESULTS, seed=None):
     return sorted(dirs, key=layout.seed_of)
 
 
+def no_runs(study, results=layout.RESULTS, seed=None):
+    """What a command says when run_dirs(study, results, seed) finds nothing: the one message of
+    report, vtk and load, for a run folder's path and a study's name alike; a study that has runs,
+    but not of that seed, gets its seeds."""
+    if seed is not None and run_dirs(study, results):
+        seeds = ", ".join(str(layout.seed_of(d)) for d in run_dirs(study, results))
+        return f"{study}: no run of seed {seed} under {results} (its seeds there: {seeds})"
+    return (f"{study}: not a run folder (no {layout.META}) and no runs of such a study"
+            + (f" with seed {seed}" if seed is not None else "") + f" under {results}" + did_you_mean(study, results))
+
+
 def studies_with_runs(results=layout.RESULTS):
     """The studies that have run folders under results, by name."""
     names = os.listdir(results) if os.path.isdir(results) else []
@@ -33,14 +44,16 @@ def studies_with_runs(results=layout.RESULTS):
 
 
 def did_you_mean(name, results=layout.RESULTS):
-    """' (did you mean 'x'? ...)' for a study name with no runs: the nearest study that has runs under
-    results, and the list of them; '' when there are none."""
+    """' (did you mean 'x'? ...)' for a study name (or a run folder's path) with no runs: the nearest
+    study that has runs under results, and the list of them; '' when there are none."""
     import difflib
 
     have = studies_with_runs(results)
     if not have:
         return ""
-    close = difflib.get_close_matches(os.path.basename(os.path.normpath(name)), have, n=1)
+    path = os.path.normpath(name)
+    study = os.path.basename(os.path.dirname(path) if layout.seed_of(path) is not None else path)  # …/study/seedK
+    close = difflib.get_close_matches(study, have, n=1)
     known = f"the studies with runs there: {', '.join(have)}"
     return f" (did you mean '{close[0]}'? {known})" if close else f" ({known})"
 
@@ -460,6 +473,5 @@ def load_run(study_or_dir, seed=None, results=layout.RESULTS):
     """
     dirs = run_dirs(study_or_dir, results, seed)
     if not dirs:
-        raise FileNotFoundError(f"{study_or_dir}: not a run folder and no run of such a study"
-                                + (f" with seed {seed}" if seed is not None else "") + f" under {results}")
+        raise FileNotFoundError(no_runs(study_or_dir, results, seed))
     return Run(dirs[0])

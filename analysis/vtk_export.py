@@ -155,10 +155,7 @@ def main(argv=None):
         return 2
     dirs = runs.run_dirs(args.study, args.results, args.seed)
     if not dirs:
-        print(f"vtk_export: {args.study}: not a run folder (no {layout.META}) and no runs of such a study"
-              + (f" with seed {args.seed}" if args.seed is not None else "") + f" under {args.results}"
-              + runs.did_you_mean(args.study, args.results),
-              file=sys.stderr)
+        print(f"vtk_export: {runs.no_runs(args.study, args.results, args.seed)}", file=sys.stderr)
         return 2
     if args.out and len(dirs) > 1:
         print(f"vtk_export: --out is for one run; {args.study} has {len(dirs)} (give --seed)", file=sys.stderr)

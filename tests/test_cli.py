@@ -96,7 +96,11 @@ def test_vtk_takes_a_study_and_a_seed_like_analyse(tmp_path):
     assert "Glyph" in proc.stdout and (tmp_path / "v" / "run.pvd").exists()
     bad = subprocess.run([os.path.join(ROOT, "run_all.sh"), "vtk", "demo", "--seed", "7"], capture_output=True,
                          text=True, cwd=ROOT)
-    assert bad.returncode == 2 and "no runs of such a study with seed 7" in bad.stderr
+    assert bad.returncode == 2 and "demo: no run of seed 7" in bad.stderr and "its seeds there: 0" in bad.stderr
+    for command in (["vtk", "demp", "--seed", "7"], ["analyse", "results/demp/seed0"]):  # a typo, a path: one message
+        bad = subprocess.run([os.path.join(ROOT, "run_all.sh")] + command, capture_output=True, text=True, cwd=ROOT)
+        assert bad.returncode == 2 and "not a run folder (no meta.json) and no runs of such a study" in bad.stderr
+        assert "did you mean 'demo'?" in bad.stderr, bad.stderr
 
 
 def test_studies_lists_every_study_with_its_particles_and_measured_cost(tmp_path):
