@@ -36,6 +36,8 @@ def write(tmp_path, text, name="bad.toml"):
     ("diamter = 0.1", ["unknown key", "diamter"]),
     ("omgea = 1.0", ["unknown key", "omgea", "did you mean 'omega'?"]),
     ("D = 'wide'", ["D", "'wide'", "float"]),
+    ("gravity = [0, 0, 9.81]", ["gravity = [0, 0, 9.81]", "must be of type float (>= 0)"]),  # a magnitude
+    ("species = ['small', 'large']", ["species", "of type str (one of 'bidisperse', 'small', 'large')"]),
     ("D = -0.1", ["D", "-0.1", "> 0"]),
     ("radius_small = 0", ["radius_small", "0"]),
     ("fill_fraction = 0.9", ["fill_fraction", "does not fit", "lower fill_fraction to"]),
@@ -146,6 +148,7 @@ def test_schedule_of_rows_snapshots_and_revolutions():
     ("extends device", "/dev/zero: not a study file (a special file)"),
     ("huge", "larger than 1048576 bytes"),
     ("typo", "did you mean 'paper'?"),
+    ("extends a study's file name", "/paper.toml (a bare name is a study of studies/: extends = 'paper')"),
 ])
 def test_a_study_that_is_not_a_file_is_refused_at_once(tmp_path, where, needle):
     """A folder, a device (read without end before), a huge file, or a near-miss name: a StudyError
@@ -153,6 +156,9 @@ def test_a_study_that_is_not_a_file_is_refused_at_once(tmp_path, where, needle):
     arg = {"folder": str(tmp_path) + "/", "device": "/dev/zero", "typo": "papr"}.get(where)
     if where == "extends device":
         (tmp_path / "s.toml").write_text('extends = "/dev/zero"\n')
+        arg = str(tmp_path / "s.toml")
+    if where == "extends a study's file name":  # read beside the extending file, where there is none
+        (tmp_path / "s.toml").write_text('extends = "paper.toml"\n')
         arg = str(tmp_path / "s.toml")
     if where == "huge":
         (tmp_path / "h.toml").write_text("# " + "x" * (1 << 20) + "\n")

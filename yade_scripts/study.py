@@ -131,7 +131,8 @@ def did_you_mean(path):
     import difflib
 
     if os.path.dirname(os.path.abspath(path)) != os.path.abspath(STUDIES_DIR):
-        return ""
+        stem = os.path.splitext(os.path.basename(path))[0]  # extends = "paper.toml" beside another folder's file
+        return f" (a bare name is a study of studies/: extends = {stem!r})" if stem in study_names() else ""
     close = difflib.get_close_matches(os.path.splitext(os.path.basename(path))[0], study_names(), n=1)
     return f" (did you mean '{close[0]}'? the studies: {', '.join(study_names())})" if close else \
         f" (the studies: {', '.join(study_names())})"
@@ -189,7 +190,7 @@ def value_problem(key, value):
         except OverflowError:
             return f"{key} = an integer of {value.bit_length()} bits: must be a finite number (too large for a float)"
     if type(value) is not typ:
-        return f"{key} = {value!r:.200}: must be of type {typ.__name__}"
+        return f"{key} = {value!r:.200}: must be of type {typ.__name__}" + (f" ({meaning})" if check is not None else "")
     if typ is float and not math.isfinite(value):
         return f"{key} = {value!r}: must be a finite number"
     if check is not None and not check(value):
