@@ -162,7 +162,6 @@ command_help() {  # COMMAND --help: its options, without building and without YA
     sweep) $PY -m yade_scripts.sweep --help
            echo "  -j N                  the seeds of each combination run N at once (one thread each)"
            echo "  --slurm               submit each combination as an sbatch array (./run_all.sh slurm) instead"
-           echo "  --dry-run             write and print the study files, run nothing"
            echo "  other options (--revolutions, --max-minutes, --results) go to each run" ;;
     *) usage | sed -n "/^  \.\/run_all\.sh $1\b/,/^  \.\/run_all\.sh [a-z]/p" | sed '$d' | grep . || usage ;;
   esac

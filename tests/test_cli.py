@@ -79,6 +79,7 @@ def test_a_mistyped_study_of_the_analysis_tools_exits_2_with_the_nearest_one_tha
     ("analyse", ["--seed", "--force"]), ("compare", ["studies"]), ("status", ["--results"]),
     ("thin", ["--last-revs", "--dry-run"]), ("report", ["--out"]), ("vtk", ["--every", "--out"]),
     ("slurm", ["--partition", "--dry-run"]), ("bench", ["--steps"]), ("setup", ["--target"]),
+    ("sweep", ["--set", "-j N", "--slurm", "--dry-run"]),
 ])
 def test_every_command_has_its_help_without_building_or_yade(command, needles):
     proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), command, "--help"], capture_output=True, text=True,
@@ -86,6 +87,8 @@ def test_every_command_has_its_help_without_building_or_yade(command, needles):
     assert proc.returncode == 0, proc.stderr
     for needle in needles:
         assert needle in proc.stdout, (command, needle, proc.stdout)
+    described = re.findall(r"^  (-[-\w]+)", proc.stdout, flags=re.M)  # an option's line: one meaning each
+    assert len(described) == len(set(described)), (command, sorted(o for o in described if described.count(o) > 1))
     assert "Using python version" not in proc.stdout + proc.stderr  # YADE was not imported
 
 

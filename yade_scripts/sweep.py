@@ -112,7 +112,7 @@ def main(argv):
     ap.add_argument("--folder", default=None, help="where the study files go (default studies/sweeps/STUDY)")
     ap.add_argument("--max-particles", type=int, default=run_study.MAX_PARTICLES,
                     help=f"refuse a combination with more particles (the runs' guard, {run_study.MAX_PARTICLES:,})")
-    ap.add_argument("--dry-run", action="store_true", help="print each file's path and text, write nothing")
+    ap.add_argument("--dry-run", action="store_true", help="print each file's path and text; write and run nothing")
     args = ap.parse_args(argv)
     try:
         if not args.set:
