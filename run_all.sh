@@ -134,7 +134,7 @@ results_dir() {  # the --results folder among run_study.py options (default resu
   echo "$dir"
 }
 
-COMMANDS="setup test run analyse compare status studies python thin report sweep slurm vtk bench help"
+COMMANDS="setup test run analyse compare status studies python thin report sweep slurm vtk bench version help"
 
 usage() {  # the header above, every command with its options
   sed -n '2,/^set -euo/{/^set -euo/d;p}' "$0" | sed 's/^# \{0,1\}//'

@@ -22,6 +22,8 @@ def test_help_lists_every_command_of_the_dispatcher():
         assert out.returncode == 0 and not out.stderr
         listed = set(re.findall(r"^  \./run_all\.sh ([a-z]+)", out.stdout, flags=re.M))
         assert cases <= listed, cases - listed
+    named = set(re.search(r'^COMMANDS="([a-z ]+)"', text, flags=re.M).group(1).split())  # what a typo is told
+    assert cases <= named, cases - named
 
 
 def test_a_mistyped_command_exits_2_with_the_nearest_one():
