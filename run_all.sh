@@ -285,15 +285,18 @@ case "$cmd" in
     $PY -m analysis.vtk_export "$@" ;;
   bench)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--against liggghts] [options]" >&2; exit 2; }
-    setup
-    if [ "${2:-}" = "--against" ]; then
-      [ "${3:-}" = "liggghts" ] || { echo "run_all.sh: bench --against: only 'liggghts' is known (got '${3:-}')" >&2; exit 2; }
-      bash "$ROOT/yade_scripts/setup.sh" liggghts
-      study=$1; shift 3
-      $PY -m benchmarks.against_liggghts "$study" "$@"
-    else
-      "$YADE" "$ROOT/yade_scripts/benchmark.py" "$@"
-    fi ;;
+    against=none bench_args=()  # --against CODE anywhere among the options
+    while [ $# -gt 0 ]; do
+      if [ "$1" = "--against" ]; then against=${2:-}; [ $# -ge 2 ] && shift; else bench_args+=("$1"); fi
+      shift
+    done
+    case "$against" in
+      none) setup; "$YADE" "$ROOT/yade_scripts/benchmark.py" "${bench_args[@]}" ;;
+      liggghts) setup; $PY -m benchmarks.against_liggghts "${bench_args[@]}" --check || exit $?  # before installing it
+                bash "$ROOT/yade_scripts/setup.sh" liggghts
+                $PY -m benchmarks.against_liggghts "${bench_args[@]}" ;;
+      *) echo "run_all.sh: bench --against: only 'liggghts' is known (got '$against')" >&2; exit 2 ;;
+    esac ;;
   *) echo "run_all.sh: unknown command '$cmd'$(did_you_mean "$cmd"); the commands: ${COMMANDS// /, } (./run_all.sh help)" >&2
      exit 2 ;;
 esac

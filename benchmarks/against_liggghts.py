@@ -138,16 +138,27 @@ def main(argv):
     ap.add_argument("--drop-seconds", type=float, default=0.5,
                     help="without --start or a settled run: the bed YADE places and drops this long")
     ap.add_argument("--start", default=None, help="start both codes from this bed (npz: pos, vel, ang_vel, radius, species)")
+    ap.add_argument("--check", action="store_true", help="check the study and the options, run nothing (before "
+                                                         "LIGGGHTS is installed)")
     args = ap.parse_args(argv)
+
+    def refuse(why):  # bad input: exit 2, as every command of the package
+        print(f"against_liggghts.py: {why}", file=sys.stderr)
+        sys.exit(2)
+
     try:
         name, p, _ = study.load(args.study)
     except study.StudyError as e:
-        sys.exit(f"against_liggghts.py: {e}")
-    if args.steps <= 0 or args.repeats <= 0 or any(t < 1 for t in args.threads):
-        sys.exit(f"against_liggghts.py: --steps, --repeats and --threads must be >= 1 (got {args.steps}, "
-                 f"{args.repeats}, {args.threads})")
+        refuse(e)
+    for key, value, ok in (("--steps", args.steps, args.steps >= 1), ("--repeats", args.repeats, args.repeats >= 1),
+                           ("--threads", args.threads, all(t >= 1 for t in args.threads)),
+                           ("--drop-seconds", args.drop_seconds, args.drop_seconds >= 0)):
+        if not ok:
+            refuse(f"{key} = {value}: must be {'>= 0' if key == '--drop-seconds' else '>= 1'}")
     if args.start is not None and not os.path.isfile(args.start):
-        sys.exit(f"against_liggghts.py: --start {args.start}: no such file")
+        refuse(f"--start {args.start}: no such file")
+    if args.check:
+        return 0
     if not shutil.which("liggghts"):
         sys.exit("against_liggghts.py: LIGGGHTS not found (apt-get install liggghts)")
     bed = start_bed(name, args.seed, args.drop_seconds, args.start)

@@ -438,10 +438,19 @@ def test_a_benchmark_starts_from_the_bed_asked_for():
     assert placed["start"] == "placed and dropped for 0.001 s"
 
 
-def test_a_side_by_side_benchmark_from_a_bed_that_is_not_there_is_refused():
-    proc = subprocess.run([PY, "-m", "benchmarks.against_liggghts", "demo", "--start", "no_such_bed.npz"],
-                          cwd=ROOT, capture_output=True, text=True)
-    assert proc.returncode != 0 and "--start no_such_bed.npz: no such file" in proc.stderr
+@pytest.mark.parametrize("args, needle", [
+    (["demo", "--start", "no_such_bed.npz", "--against", "liggghts"], "--start no_such_bed.npz: no such file"),
+    (["demo", "--threads", "0", "--against", "liggghts"], "--threads = [0]: must be >= 1"),  # --against last
+    (["--against", "liggghts", "demo", "--repeats", "0"], "--repeats = 0: must be >= 1"),
+    (["demo", "--against", "liggghts", "--drop-seconds", "-1"], "--drop-seconds = -1.0: must be >= 0"),
+    (["demp", "--against", "liggghts"], "did you mean 'demo'?"),
+    (["demo", "--against", "lammps"], "only 'liggghts' is known (got 'lammps')"),
+])
+def test_a_side_by_side_benchmark_with_bad_options_is_refused_before_liggghts_is_installed(args, needle):
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), "bench", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and needle in proc.stderr, proc.stderr[-1500:]
+    assert "liggghts" not in proc.stdout.lower() and "Traceback" not in proc.stderr  # nothing installed, nothing run
 
 
 def _array_task(tmp_path, results, revolutions=None, signal_after=None):
