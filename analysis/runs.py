@@ -88,6 +88,29 @@ def cli(prog, main):
         return WRITE_ERROR_EXIT
 
 
+def check_out(path, folder=False):
+    """Before a command works for minutes: the file (folder=True: the folder) it will write at `path`
+    can be had. RunDataError (exit 2) for a path that is the other kind or lies under a file; the
+    OSError of a write (exit 5) where the nearest folder there cannot be written: a temporary file
+    (layout.temp_path) made and removed there tells, whoever runs it. Leaves nothing."""
+    path = os.path.abspath(path)
+    if os.path.exists(path) and os.path.isdir(path) != folder:
+        raise RunDataError(f"{path}: {'not a folder' if folder else 'a folder, not a file'}; nothing was written")
+    up = os.path.dirname(path)
+    while not os.path.exists(up):
+        up = os.path.dirname(up)
+    if not os.path.isdir(up):
+        raise RunDataError(f"{path}: {up} is a file, not a folder; nothing was written")
+    probe = layout.temp_path(os.path.join(up, ".write-probe"))
+    try:
+        os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+    except OSError as e:
+        if e.errno in WRITE_ERRNOS:
+            raise OSError(e.errno, e.strerror, up) from None
+        raise RunDataError(f"{path}: nothing can be written in {up} ({e.strerror}); nothing was written") from None
+    os.remove(probe)
+
+
 def not_while_thinning(run_dir):
     """RunDataError when another process's `thin` holds the folder (it deletes snapshots as it goes):
     the analysis, vtk and the report wait for it to end rather than read a folder in change. A

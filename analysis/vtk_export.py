@@ -161,6 +161,8 @@ def main(argv=None):
         print(f"vtk_export: --out is for one run; {args.study} has {len(dirs)} (give --seed)", file=sys.stderr)
         return 2
     for d in dirs:
+        runs.check_out(args.out or os.path.join(d, "vtk"), folder=True)
+    for d in dirs:
         runs.not_while_thinning(d)
         out, n = export(d, args.every, args.out)
         print(f"vtk_export: {n} snapshots written to {out}; " + HOW_TO_VIEW.format(pvd=os.path.join(out, "run.pvd")))
