@@ -198,19 +198,19 @@ case "$cmd" in
   analyse|analyze)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh analyse STUDY [--seed K] [--force]" >&2; exit 2; }
     analysis_ready
-    $PY -m analysis.report "$@" ;;
+    exec $PY -m analysis.report "$@" ;;  # exec, as each command of one process below: a signal reaches it
   compare)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh compare STUDY..." >&2; exit 2; }
     analysis_ready
-    $PY -m analysis.compare "$@" ;;
-  status) analysis_ready; $PY -m analysis.status "$@" ;;
-  studies) analysis_ready; $PY -m analysis.studies "$@" ;;
+    exec $PY -m analysis.compare "$@" ;;
+  status) analysis_ready; exec $PY -m analysis.status "$@" ;;
+  studies) analysis_ready; exec $PY -m analysis.studies "$@" ;;
   python) analysis_ready; exec $PY "$@" ;;  # PYTHONPATH holds the project (above)
   thin)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh thin RUN_DIR [--last-revs R] [--dry-run]" >&2; exit 2; }
     analysis_ready
-    $PY -m analysis.thin "$@" ;;
-  report) analysis_ready; $PY -m analysis.reproduction "$@" ;;
+    exec $PY -m analysis.thin "$@" ;;
+  report) analysis_ready; exec $PY -m analysis.reproduction "$@" ;;
   sweep)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh sweep STUDY --set KEY=V1,V2 [--set ...] [-j N] [--slurm] [--dry-run]" >&2; exit 2; }
     analysis_ready
@@ -282,7 +282,7 @@ case "$cmd" in
   vtk)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh vtk STUDY|RUN_DIR [--seed K] [--every K] [--out DIR]" >&2; exit 2; }
     analysis_ready
-    $PY -m analysis.vtk_export "$@" ;;
+    exec $PY -m analysis.vtk_export "$@" ;;
   bench)
     [ $# -ge 1 ] || { echo "usage: ./run_all.sh bench STUDY [--against liggghts] [options]" >&2; exit 2; }
     against=none bench_args=()  # --against CODE anywhere among the options
@@ -291,10 +291,10 @@ case "$cmd" in
       shift
     done
     case "$against" in
-      none) setup; "$YADE" "$ROOT/yade_scripts/benchmark.py" "${bench_args[@]}" ;;
+      none) setup; exec "$YADE" "$ROOT/yade_scripts/benchmark.py" "${bench_args[@]}" ;;
       liggghts) setup; $PY -m benchmarks.against_liggghts "${bench_args[@]}" --check || exit $?  # before installing it
                 bash "$ROOT/yade_scripts/setup.sh" liggghts
-                $PY -m benchmarks.against_liggghts "${bench_args[@]}" ;;
+                exec $PY -m benchmarks.against_liggghts "${bench_args[@]}" ;;
       *) echo "run_all.sh: bench --against: only 'liggghts' is known (got '$against')" >&2; exit 2 ;;
     esac ;;
   *) echo "run_all.sh: unknown command '$cmd'$(did_you_mean "$cmd"); the commands: ${COMMANDS// /, } (./run_all.sh help)" >&2

@@ -753,6 +753,51 @@ def test_a_read_only_results_folder_gives_messages_not_tracebacks(read_only, smo
     ana = subprocess.run([PY, "-m", "analysis.report", str(read_only / "half" / "smoke" / "seed0"), "--force"],
                          capture_output=True, text=True, cwd=ROOT)
     assert ana.returncode == 5 and "Traceback" not in ana.stderr and "make it writable" in ana.stderr, ana.stderr[-1500:]
+    for command in (["analysis.reproduction", "--results", str(read_only / "done"), "--out", str(read_only / "R.md")],
+                    ["analysis.vtk_export", str(read_only / "done" / "smoke" / "seed0")]):
+        out = subprocess.run([PY, "-m", *command], capture_output=True, text=True, cwd=ROOT, timeout=60)
+        assert out.returncode == 5 and f"cannot write {read_only}" in out.stderr and "analysed" not in out.stdout, \
+            (command, out.stderr[-1500:])  # the report: before it looks for runs
+
+
+def test_sigterm_to_run_all_reaches_the_analysis_itself(tmp_path):
+    """./run_all.sh analyse (as report, compare, thin, vtk, status, bench) execs its one process: a
+    SIGTERM from timeout or a batch system ends the analysis, not only the shell in front of it
+    (which left it writing on), and analysis.json is whole, the old one or the new."""
+    run = tmp_path / "demo" / "seed0"
+    shutil.copytree(os.path.join(ROOT, "results", "demo", "seed0"), run)
+    proc = subprocess.Popen([os.path.join(ROOT, "run_all.sh"), "analyse", str(run), "--force"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(2.0)  # the analysis of the demo run takes ~10 s
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=30)
+        time.sleep(0.5)
+        left = subprocess.run(["pgrep", "-f", f"analysis.report {run}"], capture_output=True, text=True).stdout
+        assert left.strip() == "", "the analysis went on after its command was stopped"
+    finally:
+        subprocess.run(["pkill", "-f", f"analysis.report {run}"])
+    json.loads((run / "analysis.json").read_text())
+
+
+@pytest.mark.parametrize("command, out, needle", [
+    ("report", "{tmp}", "{tmp}: a folder, not a file"),
+    ("report", "{tmp}/a_file/R.md", "{tmp}/a_file is a file, not a folder"),
+    ("report", "/proc/R.md", "nothing can be written in /proc"),
+    ("vtk", "{tmp}/a_file", "{tmp}/a_file: not a folder"),
+    ("vtk", "/proc/v", "nothing can be written in /proc"),
+])
+def test_an_out_that_cannot_be_written_is_refused_before_any_work(tmp_path, command, out, needle):
+    """The report analyses every run (minutes) and vtk every snapshot before they write: an --out
+    that cannot be had is told at once, exit 2, the file there as it was, no traceback (the report
+    before it looks for runs: here, in a folder that has none)."""
+    (tmp_path / "a_file").write_text("mine")
+    args = ["vtk", "demo", "--every", "50"] if command == "vtk" else ["report", "--results", str(tmp_path)]
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), *args, "--out", out.format(tmp=tmp_path)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert proc.returncode == 2 and needle.format(tmp=tmp_path) in proc.stderr, proc.stderr[-1500:]
+    assert "analysed" not in proc.stdout and "Traceback" not in proc.stderr
+    assert (tmp_path / "a_file").read_text() == "mine" and sorted(os.listdir(tmp_path)) == ["a_file"]
 
 
 def test_a_meta_json_with_a_huge_snapshot_count_or_nested_too_deep_is_refused_and_status_shows_the_rest(tmp_path,
