@@ -106,7 +106,7 @@ def check_out(path, folder=False):
         os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
     except OSError as e:
         if e.errno in WRITE_ERRNOS:
-            raise OSError(e.errno, e.strerror, up) from None
+            raise OSError(e.errno, e.strerror + ("" if up == os.path.dirname(path) else f" in {up}"), path) from None
         raise RunDataError(f"{path}: nothing can be written in {up} ({e.strerror}); nothing was written") from None
     os.remove(probe)
 
