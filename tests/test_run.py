@@ -1,6 +1,7 @@
 """A short run of the smoke study: the data contract, the energy balance, resume after a kill."""
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -708,6 +709,10 @@ def test_a_run_to_fewer_revolutions_than_the_study_stops_at_target_not_finished(
     assert meta["state"] == "at target" and meta["finished"] is None
     again = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.05)
     assert "nothing to do" in again.stdout and "at target" in again.stdout
+    assert f"./run_all.sh run smoke --seed 0 --results {tmp_path} goes on to the study's revolutions" in again.stdout
+    analyse = re.search(r"next: \./run_all\.sh (analyse [^(]*) \(", again.stdout).group(1).split()  # as printed
+    done = subprocess.run([os.path.join(ROOT, "run_all.sh"), *analyse], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and "analysed to rev 0.05" in done.stdout, done.stderr[-1500:]
     run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
     meta = json.load(open(tmp_path / "smoke" / "seed0" / "meta.json"))
     assert meta["state"] == "finished" and meta["finished"]
@@ -771,7 +776,8 @@ def test_an_extension_stopped_before_its_target_is_paused_not_finished(smoke_run
     assert row[2] == "paused" and row[4] == "5"
     out = run_yade("yade_scripts/run_study.py", "smoke", "--results", results)
     assert "already finished" in out.stdout
-    assert f"next: ./run_all.sh analyse smoke --seed 0 (tables and figures in {run_dir / 'figures'})" in out.stdout
+    assert (f"next: ./run_all.sh analyse smoke --seed 0 --results {results} (tables and figures in {run_dir / 'figures'})"
+            in out.stdout)
     assert json.load(open(run_dir / "meta.json"))["state"] == "finished"
 
 

@@ -123,8 +123,10 @@ class Run:
     run_control.Stopper (the --max-minutes budget and signals); checkpoint_minutes: the wall-clock
     interval of extra checkpoints (and of settling.npz)."""
 
-    def __init__(self, name, params, chain, seed, run_dir, target_rev, stopper, checkpoint_minutes):
+    def __init__(self, name, params, chain, seed, run_dir, target_rev, stopper, checkpoint_minutes,
+                 asked=(None, layout.RESULTS)):
         self.name, self.p, self.seed, self.dir = name, params, seed, run_dir
+        self.asked = asked  # (the study as the command line gave it, --results): what next_steps prints
         self.chain = [os.path.relpath(c, ROOT) if c.startswith(ROOT) else os.path.basename(c) for c in chain]
         self.schedule = Schedule(params, target_rev)
         self.folder = RunFolder(run_dir)
@@ -262,13 +264,17 @@ class Run:
         return 0
 
     def next_steps(self, state):
-        """What a user does next, by the state the run stopped in: go on, or look at what it made."""
+        """What a user does next, by the state the run stopped in: go on, or look at what it made; the
+        commands as they would be typed here (the study file's path and the --results folder given)."""
+        study_arg, results = self.asked
+        where = "" if os.path.abspath(results) == os.path.abspath(layout.RESULTS) else f" --results {results}"
+        status = f"./run_all.sh status{where}"
         if state in run_meta.PAUSED_STATES:
-            return "next: the same command again goes on from here (./run_all.sh status shows where each run stands)"
-        further = (f"; ./run_all.sh run {self.name} goes on to the study's revolutions" if state == run_meta.AT_TARGET
-                   else "; run with --revolutions N to take it further")
-        return (f"next: ./run_all.sh analyse {self.name} --seed {self.seed} (tables and figures in "
-                f"{os.path.join(self.dir, 'figures')}), ./run_all.sh status{further}")
+            return f"next: the same command again goes on from here ({status} shows where each run stands)"
+        further = (f"; ./run_all.sh run {study_arg or self.name} --seed {self.seed}{where} goes on to the study's "
+                   "revolutions" if state == run_meta.AT_TARGET else "; run with --revolutions N to take it further")
+        return (f"next: ./run_all.sh analyse {self.name} --seed {self.seed}{where} (tables and figures in "
+                f"{os.path.join(self.dir, 'figures')}), {status}{further}")
 
     def at_target(self, ck, meta):
         """A checkpoint at or past the target: nothing to run; meta.json's state made right if a kill
@@ -319,7 +325,8 @@ def main(argv):
         return EXIT["done"]
     run_dir = layout.run_dir(args.results, name, seed)
     check_folder_params(run_dir, params)
-    run = Run(name, params, chain, seed, run_dir, target, Stopper(args.max_minutes), args.checkpoint_minutes)
+    run = Run(name, params, chain, seed, run_dir, target, Stopper(args.max_minutes), args.checkpoint_minutes,
+              asked=(args.study, args.results))
     lock = take_lock(run_dir, run.schedule)  # noqa: F841 (held until the process ends)
     try:
         return proceed(run)
