@@ -372,7 +372,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(runs.cli("order_parameters", main))
 
 
 def large_fraction_by_eighth(snapshot, L):

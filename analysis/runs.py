@@ -72,9 +72,13 @@ WRITE_ERROR_EXIT = 5
 def cli(prog, main):
     """Run a command-line main(); a RunDataError ends it with its message and exit 2, a file it cannot
     write (read-only, no permission, a full disk: WRITE_ERRNOS) with the file and why and exit 5; no
-    traceback. Every write is atomic (layout.atomic_write): what was there before is as it was."""
+    traceback. Every write is atomic (layout.atomic_write): what was there before is as it was. Its
+    output may be cut short by its reader (`| head`): the command then goes on quietly."""
     import sys
 
+    from yade_scripts.run_control import quiet_when_closed
+
+    quiet_when_closed()
     try:
         return main()
     except RunDataError as e:

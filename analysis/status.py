@@ -93,14 +93,17 @@ def main(argv=None):
     ap.add_argument("studies", nargs="*", help="the studies to show (default: every study with runs)")
     ap.add_argument("--results", default=layout.RESULTS, help="the results folder the run folders are in (default: results/ of the project)")
     args = ap.parse_args(argv)
-    studies = args.studies or sorted(s for s in (os.listdir(args.results) if os.path.isdir(args.results) else [])
-                                     if runs.run_dirs(s, args.results))
+    if not os.path.isdir(args.results):
+        print(f"status: --results {args.results}: no such folder", file=sys.stderr)
+        return 2
+    studies = args.studies or sorted(s for s in os.listdir(args.results) if runs.run_dirs(s, args.results))
     rows = []
     for study in dict.fromkeys(studies):
         for d in runs.run_dirs(study, args.results):
             rows.append(status_row(d))
     if not rows:
-        print("status: no runs" + (f" of {', '.join(args.studies)}" if args.studies else ""), file=sys.stderr)
+        print("status: no runs" + (f" of {', '.join(args.studies)}" if args.studies else "") + f" under {args.results}"
+              + (runs.did_you_mean(args.studies[0], args.results) if args.studies else ""), file=sys.stderr)
         return 2
     head = ("study", "run", "state", "rev done", "rev target", "particles", "energy closure (rel. error)", "rev/h", "ETA",
             "CPU-h left")
@@ -111,4 +114,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(runs.cli("status", main))

@@ -4,6 +4,7 @@ measured by their runs (the sessions in each run's meta.json: CPU-hours = wall t
     /usr/bin/python3 -m analysis.studies [--results DIR]        (./run_all.sh studies)
 """
 import argparse
+import os
 import sys
 
 from analysis import runs
@@ -45,6 +46,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m analysis.studies", description=__doc__.split("\n\n")[0])
     ap.add_argument("--results", default=layout.RESULTS)
     args = ap.parse_args(argv)
+    if not os.path.isdir(args.results):  # the measured costs are read there
+        print(f"studies: --results {args.results}: no such folder", file=sys.stderr)
+        return 2
     head = ("study", "description", "particles", "revolutions", "CPU-h per rev (measured)", "over rev")
     table = rows(args.results)
     widths = [max(len(str(r[i])) for r in table + [head]) for i in range(len(head))]
@@ -54,4 +58,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(runs.cli("studies", main))

@@ -2,6 +2,7 @@
 import json
 import os
 import re
+import signal
 import subprocess
 
 import pandas as pd
@@ -66,6 +67,20 @@ def test_an_analysis_tool_that_cannot_write_says_which_file_and_exits_5(tmp_path
     def read_only():
         raise OSError(30, "Read-only file system", str(tmp_path / "x.csv"))
     assert runs.cli("compare", read_only) == runs.WRITE_ERROR_EXIT
+
+
+@pytest.mark.parametrize("command", [["status"], ["studies"], ["slurm", "paper", "--seeds", "0", "--dry-run"],
+                                     ["sweep", "smoke", "--set", "mu=0.3,0.4", "--dry-run"]])
+def test_a_reader_that_goes_away_ends_no_command_in_a_traceback(command):
+    """`./run_all.sh status | head -1`: the reader closes the pipe before the command has written all;
+    the command ends as it would have (exit 0), quietly, or as any Unix tool does there (the shell's
+    printf of the SLURM script: SIGPIPE)."""
+    proc = subprocess.Popen([os.path.join(ROOT, "run_all.sh"), *command], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # before it writes a line
+    err = proc.stderr.read()
+    assert proc.wait(timeout=120) in (0, -signal.SIGPIPE) and "Traceback" not in err and "BrokenPipe" not in err, \
+        err[-1500:]
 
 
 @pytest.mark.parametrize("command", ["vtk", "compare", "analyse"])

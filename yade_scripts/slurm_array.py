@@ -26,7 +26,7 @@ import re
 import shlex
 import sys
 
-from yade_scripts import layout, run_meta, run_study, study
+from yade_scripts import layout, run_control, run_meta, run_study, study
 from yade_scripts.layout import ROOT
 
 TEMPLATE = """#!/bin/bash
@@ -129,6 +129,7 @@ def container_prefix(image):
 
 
 def main(argv):
+    run_control.quiet_when_closed()  # its text may be read by `| head`
     ap = argparse.ArgumentParser(prog="slurm_array.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("study", help="a study's name (studies/NAME.toml) or a study file's path")
     ap.add_argument("--seeds", type=int, nargs="+", default=None, help="the seeds, one task each (default: the "

@@ -17,7 +17,7 @@ import re
 import sys
 import tomllib
 
-from yade_scripts import layout, study
+from yade_scripts import layout, run_control, study
 from yade_scripts import run_study  # the runs' particle guard (no YADE needed to import it)
 
 SWEEPS = os.path.join(layout.ROOT, "studies", "sweeps")
@@ -106,6 +106,7 @@ def write(combos):
 
 
 def main(argv):
+    run_control.quiet_when_closed()  # its text may be read by `| head`
     ap = argparse.ArgumentParser(prog="python3 -m yade_scripts.sweep", description=__doc__.split("\n\n")[0])
     ap.add_argument("study")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2", help="a key and its values")
