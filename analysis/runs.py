@@ -10,7 +10,7 @@ import zipfile
 import numpy as np
 import pandas as pd
 
-from yade_scripts import layout, run_meta, runlock
+from yade_scripts import layout, run_control, run_meta, runlock
 
 
 def run_dirs(study, results=layout.RESULTS, seed=None):
@@ -76,9 +76,7 @@ def cli(prog, main):
     output may be cut short by its reader (`| head`): the command then goes on quietly."""
     import sys
 
-    from yade_scripts.run_control import quiet_when_closed
-
-    quiet_when_closed()
+    run_control.quiet_when_closed()
     try:
         return main()
     except RunDataError as e:
