@@ -150,11 +150,10 @@ def main(argv):
         name, p, _ = study.load(args.study)
     except study.StudyError as e:
         refuse(e)
-    for key, value, ok in (("--steps", args.steps, args.steps >= 1), ("--repeats", args.repeats, args.repeats >= 1),
-                           ("--threads", args.threads, all(t >= 1 for t in args.threads)),
-                           ("--drop-seconds", args.drop_seconds, args.drop_seconds >= 0)):
-        if not ok:
-            refuse(f"{key} = {value}: must be {'>= 0' if key == '--drop-seconds' else '>= 1'}")
+    for key, value, least in (("--steps", args.steps, 1), ("--repeats", args.repeats, 1), ("--threads", args.threads, 1),
+                              ("--drop-seconds", args.drop_seconds, 0)):
+        if min(value if isinstance(value, list) else [value]) < least:
+            refuse(f"{key} = {value}: must be >= {least}")
     if args.start is not None and not os.path.isfile(args.start):
         refuse(f"--start {args.start}: no such file")
     if args.check:
