@@ -193,8 +193,7 @@ def intro_lines():
 
 
 def write(results, out):
-    if not os.path.isdir(results):
-        raise runs.RunDataError(f"--results {results!r}: no such folder; {os.path.basename(out)} was not written")
+    runs.results_folder(results, then=f"{os.path.basename(out)} was not written")
     runs.check_out(out)  # before every run is analysed
     runs.check_out(os.path.join(results, "reproduction"), folder=True)
     data = collect(results)

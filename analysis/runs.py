@@ -30,11 +30,20 @@ def no_runs(study, results=layout.RESULTS, seed=None):
     """What a command says when run_dirs(study, results, seed) finds nothing: the one message of
     report, vtk and load, for a run folder's path and a study's name alike; a study that has runs,
     but not of that seed, gets its seeds."""
-    if seed is not None and run_dirs(study, results):
-        seeds = ", ".join(str(layout.seed_of(d)) for d in run_dirs(study, results))
+    others = run_dirs(study, results) if seed is not None else []  # its runs of every seed
+    if others:
+        seeds = ", ".join(str(layout.seed_of(d)) for d in others)
         return f"{study}: no run of seed {seed} under {results} (its seeds there: {seeds})"
     return (f"{study}: not a run folder (no {layout.META}) and no runs of such a study"
             + (f" with seed {seed}" if seed is not None else "") + f" under {results}" + did_you_mean(study, results))
+
+
+def results_folder(results, then=""):
+    """The --results folder a command reads its runs from; RunDataError (exit 2 through cli) when
+    there is no such folder, ended by `then`: what was therefore not done."""
+    if not os.path.isdir(results):
+        raise RunDataError(f"--results {results}: no such folder" + (f"; {then}" if then else ""))
+    return results
 
 
 def studies_with_runs(results=layout.RESULTS):

@@ -93,10 +93,7 @@ def main(argv=None):
     ap.add_argument("studies", nargs="*", help="the studies to show (default: every study with runs)")
     ap.add_argument("--results", default=layout.RESULTS, help="the results folder the run folders are in (default: results/ of the project)")
     args = ap.parse_args(argv)
-    if not os.path.isdir(args.results):
-        print(f"status: --results {args.results}: no such folder", file=sys.stderr)
-        return 2
-    studies = args.studies or sorted(s for s in os.listdir(args.results) if runs.run_dirs(s, args.results))
+    studies = args.studies or sorted(s for s in os.listdir(runs.results_folder(args.results)) if runs.run_dirs(s, args.results))
     rows = []
     for study in dict.fromkeys(studies):
         for d in runs.run_dirs(study, args.results):

@@ -4,7 +4,6 @@ measured by their runs (the sessions in each run's meta.json: CPU-hours = wall t
     /usr/bin/python3 -m analysis.studies [--results DIR]        (./run_all.sh studies)
 """
 import argparse
-import os
 import sys
 
 from analysis import runs
@@ -46,9 +45,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python3 -m analysis.studies", description=__doc__.split("\n\n")[0])
     ap.add_argument("--results", default=layout.RESULTS)
     args = ap.parse_args(argv)
-    if not os.path.isdir(args.results):  # the measured costs are read there
-        print(f"studies: --results {args.results}: no such folder", file=sys.stderr)
-        return 2
+    runs.results_folder(args.results)  # the measured costs are read there
     head = ("study", "description", "particles", "revolutions", "CPU-h per rev (measured)", "over rev")
     table = rows(args.results)
     widths = [max(len(str(r[i])) for r in table + [head]) for i in range(len(head))]
