@@ -121,7 +121,7 @@ run() {  # run STUDY [--all-seeds] [-j N] [run_study.py options]: flags in any o
   for s in $seeds; do
     [ -e "$logs/seed$s.rc" ] || { echo "  seed $s: not started"; continue; }
     local rc; rc=$(cat "$logs/seed$s.rc")
-    local state; state=$($PY -m yade_scripts.layout state "$(results_dir "${rest[@]}")" "$name" "$s")
+    local state; state=$($PY -m yade_scripts.run_meta state "$(results_dir "${rest[@]}")" "$name" "$s")
     [ "$rc" = 0 ] || failed=1
     echo "  seed $s: exit $rc, $state"
   done

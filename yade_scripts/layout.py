@@ -415,9 +415,6 @@ def save_npz(path, **arrays):
     atomic_write(path, w)
 
 
-NO_RUN_FOLDER = "no run folder"
-
-
 def keys_table(keys):
     """Markdown lines of a reference of a file's keys ({key: what it holds}): docs/meta_json.md,
     docs/analysis_json.md."""
@@ -463,29 +460,14 @@ def read_meta(path):
         return None
 
 
-def folder_state(path):
-    """The state of the run folder path as its meta.json records it, read as status and the reports
-    read it (run_meta.recorded_state), or NO_RUN_FOLDER (unreadable or missing)."""
-    meta = read_meta(path)
-    if not meta or "state" not in meta:
-        return NO_RUN_FOLDER
-    from yade_scripts import run_meta  # (run_meta builds on this module)
-    return str(run_meta.recorded_state(meta))
-
-
-def run_state(results, study, seed):
-    """folder_state of a study's seed."""
-    return folder_state(run_dir(results, study, seed))
-
-
 def main(argv):
-    """For run_all.sh and the SLURM script, so that no shell line spells the folder's layout:
-    `python3 -m yade_scripts.layout run-dir|state RESULTS STUDY SEED` prints run_dir or run_state."""
-    commands = {"run-dir": run_dir, "state": run_state}
-    if len(argv) == 4 and argv[0] in commands:
-        print(commands[argv[0]](*argv[1:]))
+    """For run_all.sh, so that no shell line spells the folder's layout:
+    `python3 -m yade_scripts.layout run-dir RESULTS STUDY SEED` prints run_dir (its state:
+    `python3 -m yade_scripts.run_meta state ...`)."""
+    if len(argv) == 4 and argv[0] == "run-dir":
+        print(run_dir(*argv[1:]))
         return 0
-    print("usage: python3 -m yade_scripts.layout run-dir|state RESULTS STUDY SEED", file=sys.stderr)
+    print("usage: python3 -m yade_scripts.layout run-dir RESULTS STUDY SEED", file=sys.stderr)
     return 2
 
 

@@ -9,6 +9,7 @@
 import datetime
 import math
 import os
+import sys
 
 from yade_scripts import layout, study
 
@@ -24,6 +25,7 @@ FINISHED = "finished"                        # at the study's revolutions and at
 FAILED = "failed"                            # stopped by an error (failure, failure_kind say which)
 LIVE_STATES = (SETTLING, ROTATING)           # the states of a folder that a process is writing
 PAUSED_STATES = (PAUSED, PAUSED_SETTLING)    # stopped on a request, with a checkpoint: a batch task requeues these
+NO_RUN_FOLDER = "no run folder"             # (folder_state) no meta.json there, or none that can be read
 
 
 def now():
@@ -101,6 +103,15 @@ def recorded_state(meta):
         return end_state(p, int(rows), schedule)
     except (KeyError, TypeError, ValueError, ZeroDivisionError, OverflowError):
         return state
+
+
+def folder_state(path):
+    """The state of the run folder path as its meta.json records it (recorded_state: as status and
+    the reports read it), or NO_RUN_FOLDER (unreadable or missing)."""
+    meta = layout.read_meta(path)
+    if not meta or "state" not in meta:
+        return NO_RUN_FOLDER
+    return str(recorded_state(meta))
 
 
 def new_meta(name, chain, p, seed, yade_version, git_commit, n_small, n_large, solid_volume, schedule):
@@ -327,9 +338,19 @@ def thinned_snapshots(meta):
     return {k for first, last in meta.get("thinned_snapshots") or () for k in range(first, last + 1)}
 
 
-if __name__ == "__main__":
-    import sys
+def main(argv):
+    """`--keys`: the reference of meta.json's keys (docs/meta_json.md); `state RESULTS STUDY SEED`:
+    folder_state of a study's seed, for run_all.sh and the SLURM script (no shell line reads a
+    meta.json)."""
+    if argv == ["--keys"]:
+        print(meta_keys_markdown(), end="")
+        return 0
+    if len(argv) == 4 and argv[0] == "state":
+        print(folder_state(layout.run_dir(*argv[1:])))
+        return 0
+    print("usage: python3 -m yade_scripts.run_meta --keys | state RESULTS STUDY SEED", file=sys.stderr)
+    return 2
 
-    if sys.argv[1:] != ["--keys"]:
-        sys.exit("usage: python3 -m yade_scripts.run_meta --keys   (the reference of meta.json's keys, docs/meta_json.md)")
-    print(meta_keys_markdown(), end="")
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

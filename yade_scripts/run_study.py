@@ -454,7 +454,7 @@ def take_lock(run_dir, schedule):
     except OSError as e:  # the folder cannot be made or written: nothing was written
         read_only = e.errno in (errno.EROFS, errno.EACCES, errno.EPERM)
         if read_only and rows_done(run_dir) >= schedule.n_rows_target:  # nothing would be written anyway
-            print(f"{run_dir}: its target already reached (state: {layout.folder_state(run_dir)}; a folder this "
+            print(f"{run_dir}: its target already reached (state: {run_meta.folder_state(run_dir)}; a folder this "
                   "process cannot write), nothing to do")
             sys.exit(EXIT["done"])
         print(f"run_study.py: cannot make or write the run folder {run_dir} ({e.strerror or e}); nothing was written",

@@ -53,7 +53,7 @@ pid=$!
 rc=0
 wait "$pid" || rc=$?
 while kill -0 "$pid" 2>/dev/null; do rc=0; wait "$pid" || rc=$?; done   # woken by the trap: wait for the pause
-state=$(/usr/bin/python3 -m yade_scripts.layout state {results} {name_arg} "$seed")
+state=$(/usr/bin/python3 -m yade_scripts.run_meta state {results} {name_arg} "$seed")
 case "$state" in {go_on}) go_on=1 ;; *) go_on=0 ;; esac
 # go on in a new task: paused on the signal (exit 0), or stopped by it before the run could catch it
 # (exit 143, the folder as a kill leaves it: whole); never a run that ended or cannot go on
@@ -110,7 +110,7 @@ def script(study_arg, seeds=None, time="48:00:00", grace_seconds=300, revolution
     # the states in which a task requeues itself (a batch task's case pattern)
     # (a live state or no folder yet: the signal came before the run could catch it, its exit is then 143)
     go_on = "|".join(shlex.quote(s) for s in (run_meta.PAUSED_STATES + run_meta.LIVE_STATES
-                                              + (run_meta.SETTLED, layout.NO_RUN_FOLDER)))
+                                              + (run_meta.SETTLED, run_meta.NO_RUN_FOLDER)))
     return TEMPLATE.format(
         name=name, name_arg=shlex.quote(name), go_on=go_on, last=len(seeds) - 1, time=time, grace=grace_seconds,
         root=shlex.quote(ROOT),
