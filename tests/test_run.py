@@ -2,6 +2,7 @@
 import json
 import os
 import re
+import shlex
 import shutil
 import signal
 import subprocess
@@ -703,18 +704,21 @@ def test_a_closed_stdout_does_not_fail_the_run(smoke_run, tmp_path):
 
 def test_a_run_to_fewer_revolutions_than_the_study_stops_at_target_not_finished(tmp_path):
     """--revolutions below the study's: state "at target" (the study's revolutions are not reached);
-    run again to the same target: nothing to do, still "at target"; to the study's: "finished"."""
-    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.05)
-    meta = json.load(open(tmp_path / "smoke" / "seed0" / "meta.json"))
+    run again to the same target: nothing to do, still "at target"; to the study's: "finished". The
+    printed next: commands run as printed, in a --results folder whose name holds a space."""
+    results = tmp_path / "my results"
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", results, "--revolutions", 0.05)
+    meta = json.load(open(results / "smoke" / "seed0" / "meta.json"))
     assert meta["state"] == "at target" and meta["finished"] is None
-    again = run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path, "--revolutions", 0.05)
+    again = run_yade("yade_scripts/run_study.py", "smoke", "--results", results, "--revolutions", 0.05)
     assert "nothing to do" in again.stdout and "at target" in again.stdout
-    assert f"./run_all.sh run smoke --seed 0 --results {tmp_path} goes on to the study's revolutions" in again.stdout
-    analyse = re.search(r"next: \./run_all\.sh (analyse [^(]*) \(", again.stdout).group(1).split()  # as printed
+    assert (f"./run_all.sh run smoke --seed 0 --results {shlex.quote(str(results))} goes on to the study's revolutions"
+            in again.stdout)
+    analyse = shlex.split(re.search(r"next: \./run_all\.sh (analyse [^(]*) \(", again.stdout).group(1))  # as printed
     done = subprocess.run([os.path.join(ROOT, "run_all.sh"), *analyse], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0 and "analysed to rev 0.05" in done.stdout, done.stderr[-1500:]
-    run_yade("yade_scripts/run_study.py", "smoke", "--results", tmp_path)
-    meta = json.load(open(tmp_path / "smoke" / "seed0" / "meta.json"))
+    run_yade("yade_scripts/run_study.py", "smoke", "--results", results)
+    meta = json.load(open(results / "smoke" / "seed0" / "meta.json"))
     assert meta["state"] == "finished" and meta["finished"]
 
 
@@ -749,7 +753,7 @@ def test_an_extension_stopped_before_its_target_is_paused_not_finished(smoke_run
     and the batch task's state read 'paused' (a task requeues it), never 'finished'; run again
     to the same target it goes on; without a target, the study's end is reached: finished."""
     from analysis import status
-    from yade_scripts import layout as lay
+    from yade_scripts import layout as lay, run_meta
 
     results = tmp_path / "r"
     shutil.copytree(os.path.dirname(smoke_run), results / "smoke")
@@ -771,7 +775,7 @@ def test_an_extension_stopped_before_its_target_is_paused_not_finished(smoke_run
     meta = json.load(open(run_dir / "meta.json"))
     assert 0.1 < meta["revolutions_done"] < 5 and meta["target_rev"] == pytest.approx(5.0, abs=1e-3)
     assert meta["state"] == "paused", meta["state"]
-    assert lay.run_state(str(results), "smoke", 0) == "paused"
+    assert run_meta.folder_state(lay.run_dir(str(results), "smoke", 0)) == "paused"
     row = status.status_row(str(run_dir))
     assert row[2] == "paused" and row[4] == "5"
     out = run_yade("yade_scripts/run_study.py", "smoke", "--results", results)

@@ -20,6 +20,7 @@ import argparse
 import errno
 import math
 import os
+import shlex
 import subprocess
 import sys
 import time
@@ -265,15 +266,18 @@ class Run:
 
     def next_steps(self, state):
         """What a user does next, by the state the run stopped in: go on, or look at what it made; the
-        commands as they would be typed here (the study file's path and the --results folder given)."""
+        commands as they would be typed here (the study file's path and the --results folder given,
+        quoted for the shell where they need it)."""
         study_arg, results = self.asked
-        where = "" if os.path.abspath(results) == os.path.abspath(layout.RESULTS) else f" --results {results}"
+        here = os.path.abspath(results) == os.path.abspath(layout.RESULTS)
+        where = "" if here else f" --results {shlex.quote(results)}"
         status = f"./run_all.sh status{where}"
         if state in run_meta.PAUSED_STATES:
             return f"next: the same command again goes on from here ({status} shows where each run stands)"
-        further = (f"; ./run_all.sh run {study_arg or self.name} --seed {self.seed}{where} goes on to the study's "
-                   "revolutions" if state == run_meta.AT_TARGET else "; run with --revolutions N to take it further")
-        return (f"next: ./run_all.sh analyse {self.name} --seed {self.seed}{where} (tables and figures in "
+        further = (f"; ./run_all.sh run {shlex.quote(study_arg or self.name)} --seed {self.seed}{where} goes on to "
+                   "the study's revolutions" if state == run_meta.AT_TARGET else
+                   "; run with --revolutions N to take it further")
+        return (f"next: ./run_all.sh analyse {shlex.quote(self.name)} --seed {self.seed}{where} (tables and figures in "
                 f"{os.path.join(self.dir, 'figures')}), {status}{further}")
 
     def at_target(self, ck, meta):
