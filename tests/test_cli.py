@@ -214,6 +214,22 @@ def test_a_stop_request_to_a_sweep_pauses_every_running_combination(tmp_path, st
     assert not (results / "comparisons").exists()
 
 
+def test_a_sweep_file_extends_its_base_relative_inside_the_project_and_absolute_outside(tmp_path):
+    """The sweep's files in studies/sweeps/ move with the project: a study of studies/ by a relative
+    path; a base outside the project (or files written outside it) by its absolute path, which a
+    relative one climbing out of the project would lose when the project moves."""
+    from yade_scripts import study, sweep
+
+    outside = tmp_path / "mine.toml"
+    outside.write_text(f'extends = "{ROOT}/studies/smoke.toml"\n')
+    cases = ((("smoke", None), "../../smoke.toml"), ((str(outside), None), str(outside)),
+             (("smoke", str(tmp_path / "sw")), os.path.join(ROOT, "studies", "smoke.toml")))
+    for (base, folder), extends in cases:
+        (path, text), = sweep.combinations(base, [("mu", [0.3])], folder=folder)
+        assert f'extends = "{extends}"\n' in text, (base, folder, text)
+        assert os.path.normpath(os.path.join(os.path.dirname(path), extends)) == study.study_path(base)
+
+
 def test_a_sweep_writes_validated_study_files_runs_them_and_compares_them(tmp_path):
     """sweep over mu: one study file per value (extending the base), every run, then compare's table;
     a bad value is refused before anything is written or run."""

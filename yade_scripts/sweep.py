@@ -5,9 +5,11 @@
 
 Each value is read as TOML (0.3, 2, "walls", true); a combination's file is
 studies/sweeps/<STUDY>/<STUDY>-<key>-<value>[-<key>-<value>...].toml, holding `extends` and its
-keys. Every combination is validated (study.load) before any file is written: a bad key or value
-ends the sweep with exit 2, naming the combination, and nothing written. A file already there
-with other content is not overwritten (exit 2). Prints the files, one a line. Plain Python.
+keys; `extends` is relative where the base study and the sweep's folder both lie in the project
+(they move with it), else the base's absolute path. Every combination is validated (study.load)
+before any file is written: a bad key or value ends the sweep with exit 2, naming the
+combination, and nothing written. A file already there with other content is not overwritten
+(exit 2). Prints the files, one a line. Plain Python.
 """
 import argparse
 import itertools
@@ -71,6 +73,7 @@ def combinations(base, sets, folder=None, max_particles=None):
         if repeated:
             raise study.StudyError(f"--set {key}: {', '.join(repeated)} given twice (each combination runs once)")
     folder = folder or os.path.join(SWEEPS, name)
+    in_project = all(os.path.commonpath([os.path.abspath(f), layout.ROOT]) == layout.ROOT for f in (base_path, folder))
     out, named = [], {}
     for values in itertools.product(*(v for _, v in sets)):
         file_name = "-".join([name] + [f"{k}-{slug(v)}" for k, v in zip(keys, values)]) + ".toml"
@@ -80,7 +83,7 @@ def combinations(base, sets, folder=None, max_particles=None):
                                    "that differ in their file names")
         named[file_name] = said
         path = os.path.join(folder, file_name)
-        extends = os.path.relpath(base_path, folder)
+        extends = os.path.relpath(base_path, folder) if in_project else os.path.abspath(base_path)
         description = f"{params.get('description', name)}; sweep: {said}"
         text = (f"# sweep of {name}: written by yade_scripts/sweep.py\nextends = {toml_value(extends)}\n"
                 f"description = {toml_value(description)}\n"
