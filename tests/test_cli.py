@@ -214,20 +214,26 @@ def test_a_stop_request_to_a_sweep_pauses_every_running_combination(tmp_path, st
     assert not (results / "comparisons").exists()
 
 
-def test_a_sweep_file_extends_its_base_relative_inside_the_project_and_absolute_outside(tmp_path):
+def test_a_sweep_file_extends_its_base_relative_inside_the_project_and_absolute_outside(tmp_path, monkeypatch):
     """The sweep's files in studies/sweeps/ move with the project: a study of studies/ by a relative
     path; a base outside the project (or files written outside it) by its absolute path, which a
-    relative one climbing out of the project would lose when the project moves."""
-    from yade_scripts import study, sweep
+    relative one climbing out of the project would lose when the project moves. The project is one
+    under tmp_path (the suite's own folders may lie inside the real one)."""
+    from yade_scripts import layout, study, sweep
 
-    outside = tmp_path / "mine.toml"
-    outside.write_text(f'extends = "{ROOT}/studies/smoke.toml"\n')
-    cases = ((("smoke", None), "../../smoke.toml"), ((str(outside), None), str(outside)),
-             (("smoke", str(tmp_path / "sw")), os.path.join(ROOT, "studies", "smoke.toml")))
+    project = tmp_path / "project"
+    (project / "studies").mkdir(parents=True)
+    monkeypatch.setattr(layout, "ROOT", str(project))
+    inside, outside = project / "studies" / "base.toml", tmp_path / "mine.toml"
+    for f in (inside, outside):
+        f.write_text(f'extends = "{ROOT}/studies/smoke.toml"\n')
+    sweeps = str(project / "studies" / "sweeps" / "base")
+    cases = (((inside, sweeps), "../../base.toml"), ((outside, sweeps), str(outside)),
+             ((inside, str(tmp_path / "sw")), str(inside)))
     for (base, folder), extends in cases:
-        (path, text), = sweep.combinations(base, [("mu", [0.3])], folder=folder)
+        (path, text), = sweep.combinations(str(base), [("mu", [0.3])], folder=folder)
         assert f'extends = "{extends}"\n' in text, (base, folder, text)
-        assert os.path.normpath(os.path.join(os.path.dirname(path), extends)) == study.study_path(base)
+        assert os.path.normpath(os.path.join(os.path.dirname(path), extends)) == str(base)
 
 
 def test_a_sweep_writes_validated_study_files_runs_them_and_compares_them(tmp_path):
