@@ -93,7 +93,8 @@ def main(argv=None):
     ap.add_argument("studies", nargs="*", help="the studies to show (default: every study with runs)")
     ap.add_argument("--results", default=layout.RESULTS, help="the results folder the run folders are in (default: results/ of the project)")
     args = ap.parse_args(argv)
-    studies = args.studies or sorted(s for s in os.listdir(runs.results_folder(args.results)) if runs.run_dirs(s, args.results))
+    runs.results_folder(args.results)
+    studies = args.studies or sorted(s for s in os.listdir(args.results) if runs.run_dirs(s, args.results))
     rows = []
     for study in dict.fromkeys(studies):
         for d in runs.run_dirs(study, args.results):

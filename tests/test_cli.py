@@ -83,14 +83,14 @@ def test_a_reader_that_goes_away_ends_no_command_in_a_traceback(command):
         err[-1500:]
 
 
-@pytest.mark.parametrize("command, ending", [("status", ""), ("studies", ""),
+@pytest.mark.parametrize("command, ending", [("status", ""), ("status paper", ""), ("studies", ""),
                                              ("report", "; REPRODUCTION.md was not written")])
 def test_a_results_folder_that_is_not_there_is_named_and_nothing_is_made(tmp_path, command, ending):
     """One check (runs.results_folder) for each command that reads a --results folder as a whole."""
     gone = tmp_path / "no_such_results"
-    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), command, "--results", str(gone)], capture_output=True,
-                          text=True, cwd=ROOT, timeout=120)
-    prog = {"report": "reproduction"}.get(command, command)
+    proc = subprocess.run([os.path.join(ROOT, "run_all.sh"), *command.split(), "--results", str(gone)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    prog = {"report": "reproduction"}.get(command, command.split()[0])
     assert proc.returncode == 2 and proc.stderr.strip().endswith(f"{prog}: --results {gone}: no such folder{ending}"), \
         proc.stderr[-1500:]
     assert os.listdir(tmp_path) == []
