@@ -268,7 +268,7 @@ def inputs_digest(run_dir):
 # analysis.json, key by key: what analyse_run writes (docs/analysis_json.md is made from this
 # table, `python3 -m analysis.report --keys`, and a test holds both against an analysis)
 ANALYSIS_KEYS = {
-    "run": "the run folder (relative to the project when inside it)",
+    "run": "the run folder: relative to the project when inside it, else its absolute path",
     "study": "the study's name (meta.json)",
     "seed": "the seed",
     "state": "meta.json's state when analysed (run_meta: settling ... finished, at target, failed)",
@@ -497,7 +497,7 @@ def run_summary(run_dir, stale, t):
     start = ((tl or {}).get("spin_up") or {}).get("rev", 0.0)  # every "first" window begins at the spin-up's end
     end = tl["end_rev"] if tl else None
     summary = {
-        "run": os.path.relpath(run_dir, layout.ROOT) if run_dir.startswith(layout.ROOT) else run_dir,
+        "run": os.path.relpath(run_dir, layout.ROOT) if layout.in_project(run_dir) else os.path.abspath(run_dir),
         "study": meta["study"], "seed": meta["seed"], "state": meta.get("state"),
         "revolutions_done": meta.get("revolutions_done"),
         "energy_balance_timeseries": energy.energy_balance(ts) if len(ts) else None,

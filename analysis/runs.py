@@ -39,11 +39,10 @@ def no_runs(study, results=layout.RESULTS, seed=None):
 
 
 def results_folder(results, then=""):
-    """The --results folder a command reads its runs from; RunDataError (exit 2 through cli) when
-    there is no such folder, ended by `then`: what was therefore not done."""
+    """Check the --results folder a command reads its runs from: RunDataError (exit 2 through cli)
+    when there is no such folder, ended by `then`: what was therefore not done."""
     if not os.path.isdir(results):
         raise RunDataError(f"--results {results}: no such folder" + (f"; {then}" if then else ""))
-    return results
 
 
 def studies_with_runs(results=layout.RESULTS):

@@ -126,6 +126,22 @@ PATH_IN_CODE = re.compile(rf"^[^\s]*(?:{NAMES})[^\s]*$")
 PATH_IN_SHELL = re.compile(rf"/(?:{NAMES})|/seed(?:\$\w+|\d+)(?:/|\"|$)")
 
 
+def test_in_project_goes_by_whole_folder_names(monkeypatch, tmp_path):
+    """A neighbouring folder whose name begins like the project's (<root>2) is outside it; a string
+    prefix test (str.startswith) would take it in."""
+    root = tmp_path / "drum"
+    (root / "studies").mkdir(parents=True)
+    monkeypatch.setattr(layout, "ROOT", str(root))
+    assert layout.in_project(str(root))
+    assert layout.in_project(str(root / "studies" / "x.toml"))
+    assert layout.in_project(str(root / "studies" / ".." / "results"))
+    assert not layout.in_project(str(tmp_path / "drum2" / "x.toml"))
+    assert not layout.in_project(str(root / ".." / "other"))
+    assert not layout.in_project(str(tmp_path))
+    monkeypatch.chdir(root / "studies")  # a relative path is read from the working folder
+    assert layout.in_project("x.toml") and not layout.in_project("../../drum2/x.toml")
+
+
 def test_no_code_but_the_contract_spells_a_run_folder_path():
     offenders = [f"{path}: {s[:70]!r}" for path in code_files() for s in string_literals(path) if PATH_IN_CODE.search(s)]
     offenders += [f"{path}: {c}" for path in code_files() for c in seed_folders_built_by_hand(path)]

@@ -34,6 +34,12 @@ MAX_THREADS = 256  # OpenMP threads (or seeds at once) a run or a batch task may
 VERSION_FILE = os.path.join(ROOT, "VERSION")  # the package's version (CHANGELOG.md, CITATION.cff, meta.json)
 
 
+def in_project(path):
+    """Whether path (relative to the working folder, or absolute) lies in this project: by whole folder
+    names, so a neighbouring folder whose name begins like the project's is not in it."""
+    return os.path.commonpath([os.path.abspath(path), ROOT]) == ROOT
+
+
 def package_version():
     """The package's version (VERSION), or 'unknown' when the file cannot be read."""
     try:

@@ -128,7 +128,7 @@ class Run:
                  asked=(None, layout.RESULTS)):
         self.name, self.p, self.seed, self.dir = name, params, seed, run_dir
         self.asked = asked  # (the study as the command line gave it, --results): what next_steps prints
-        self.chain = [os.path.relpath(c, ROOT) if c.startswith(ROOT) else os.path.basename(c) for c in chain]
+        self.chain = [os.path.relpath(c, ROOT) if layout.in_project(c) else os.path.basename(c) for c in chain]
         self.schedule = Schedule(params, target_rev)
         self.folder = RunFolder(run_dir)
         self.stopper, self.checkpoint_minutes = stopper, checkpoint_minutes

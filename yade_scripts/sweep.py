@@ -73,7 +73,7 @@ def combinations(base, sets, folder=None, max_particles=None):
         if repeated:
             raise study.StudyError(f"--set {key}: {', '.join(repeated)} given twice (each combination runs once)")
     folder = folder or os.path.join(SWEEPS, name)
-    in_project = all(os.path.commonpath([os.path.abspath(f), layout.ROOT]) == layout.ROOT for f in (base_path, folder))
+    in_project = layout.in_project(base_path) and layout.in_project(folder)
     out, named = [], {}
     for values in itertools.product(*(v for _, v in sets)):
         file_name = "-".join([name] + [f"{k}-{slug(v)}" for k, v in zip(keys, values)]) + ".toml"
